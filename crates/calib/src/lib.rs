@@ -1,0 +1,1 @@
+//! sightline-calib (work in progress).

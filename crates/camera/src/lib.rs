@@ -1,0 +1,1 @@
+//! sightline-camera (work in progress).

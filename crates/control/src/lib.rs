@@ -1,0 +1,1 @@
+//! sightline-control (work in progress).

@@ -1,0 +1,1 @@
+//! sightline-ga (work in progress).

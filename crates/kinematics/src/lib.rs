@@ -1,0 +1,1 @@
+//! sightline-kinematics (work in progress).

@@ -1,0 +1,1 @@
+//! sightline-report (work in progress).

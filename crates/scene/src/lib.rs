@@ -1,0 +1,1 @@
+//! sightline-scene (work in progress).

@@ -1,0 +1,1 @@
+//! sightline-sim (work in progress).

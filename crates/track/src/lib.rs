@@ -1,0 +1,1 @@
+//! sightline-track (work in progress).

@@ -1,0 +1,1 @@
+//! sightline-vision (work in progress).

@@ -1,0 +1,68 @@
+//! `sightline`: the command-line front end. Glue only: parsing, files, printing.
+//! Every algorithm lives in a library crate under `crates/`.
+
+use clap::{Parser, Subcommand};
+
+mod cmd;
+
+#[derive(Parser)]
+#[command(
+    name = "sightline",
+    version,
+    about = "Point a camera head at a moving target and keep it there (DISMC visual tracking)",
+    long_about = "Point a camera head at a moving target and keep it there.\n\
+                  With no subcommand, runs `sightline demo` (the embedded default scene)."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Forward kinematics, Jacobian and camera centre of a chain at a joint vector.
+    Kinematics(cmd::kinematics::Args),
+    /// The paper's experiment (DISMC vs PID): traces, metrics, figures, report.
+    Paper(cmd::control::PaperArgs),
+    /// Run any scenario file (one or several controllers).
+    Simulate(cmd::control::SimulateArgs),
+    /// Grid over the DISMC gain G (and T) against Theorem 1's bound.
+    Sweep(cmd::control::SweepArgs),
+    /// HSV colour segmentation of one image.
+    Hsv(cmd::vision::HsvArgs),
+    /// Locate a coloured target in a stereo pair (segment both, triangulate).
+    Locate(cmd::vision::LocateArgs),
+    /// In-process micro-benchmarks.
+    #[command(subcommand)]
+    Bench(cmd::vision::BenchCommand),
+    /// Stereo calibration from chessboard images.
+    Calibrate(cmd::calibrate::Args),
+    /// The closed loop from stereo images (a synthetic scene or image sequences).
+    Track(cmd::track::TrackArgs),
+    /// The embedded default demo (also what runs with no subcommand).
+    Demo(cmd::track::DemoArgs),
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        None => cmd::track::demo(cmd::track::DemoArgs::default()),
+        Some(Command::Kinematics(a)) => cmd::kinematics::run(a),
+        Some(Command::Paper(a)) => cmd::control::paper(a),
+        Some(Command::Simulate(a)) => cmd::control::simulate(a),
+        Some(Command::Sweep(a)) => cmd::control::sweep(a),
+        Some(Command::Hsv(a)) => cmd::vision::hsv(a),
+        Some(Command::Locate(a)) => cmd::vision::locate(a),
+        Some(Command::Bench(a)) => cmd::vision::bench(a),
+        Some(Command::Calibrate(a)) => cmd::calibrate::run(a),
+        Some(Command::Track(a)) => cmd::track::track(a),
+        Some(Command::Demo(a)) => cmd::track::demo(a),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
