@@ -31,7 +31,7 @@ enum Command {
     /// HSV colour segmentation of one image.
     Hsv(cmd::vision::HsvArgs),
     /// Locate a coloured target in a stereo pair (segment both, triangulate).
-    Locate(cmd::vision::LocateArgs),
+    Locate(cmd::locate::Args),
     /// In-process micro-benchmarks.
     #[command(subcommand)]
     Bench(cmd::vision::BenchCommand),
@@ -52,7 +52,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Simulate(a)) => cmd::control::simulate(a),
         Some(Command::Sweep(a)) => cmd::control::sweep(a),
         Some(Command::Hsv(a)) => cmd::vision::hsv(a),
-        Some(Command::Locate(a)) => cmd::vision::locate(a),
+        Some(Command::Locate(a)) => cmd::locate::run(a),
         Some(Command::Bench(a)) => cmd::vision::bench(a),
         Some(Command::Calibrate(a)) => cmd::calibrate::run(a),
         Some(Command::Track(a)) => cmd::track::track(a),

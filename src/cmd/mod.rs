@@ -2,5 +2,6 @@
 pub mod calibrate;
 pub mod control;
 pub mod kinematics;
+pub mod locate;
 pub mod track;
 pub mod vision;

@@ -3,8 +3,6 @@ use anyhow::bail;
 
 #[derive(clap::Args)]
 pub struct HsvArgs {}
-#[derive(clap::Args)]
-pub struct LocateArgs {}
 #[derive(clap::Subcommand)]
 pub enum BenchCommand {
     /// Segmentation throughput on one image.
@@ -13,9 +11,6 @@ pub enum BenchCommand {
 
 pub fn hsv(_a: HsvArgs) -> anyhow::Result<()> {
     bail!("`hsv` is not built yet")
-}
-pub fn locate(_a: LocateArgs) -> anyhow::Result<()> {
-    bail!("`locate` is not built yet")
 }
 pub fn bench(_a: BenchCommand) -> anyhow::Result<()> {
     bail!("`bench` is not built yet")
