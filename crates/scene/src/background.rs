@@ -1,0 +1,127 @@
+//! What is behind the target: a textured backdrop sphere around the head, and the lighting.
+
+use image::RgbImage;
+use nalgebra::Vector3;
+
+/// The texture painted on the backdrop sphere, addressed by the direction `q` (unit, base frame)
+/// from the base origin to the backdrop point: longitude `atan2(q_y, q_x)` and latitude
+/// `asin(q_z)` (e3 is "up", the PTU's pan axis).
+#[derive(Debug, Clone)]
+pub enum Backdrop {
+    /// One flat colour.
+    Uniform([u8; 3]),
+    /// A checkerboard in longitude/latitude with a seeded per-cell brightness variation.
+    Checker {
+        /// Cell size (radians of longitude and latitude).
+        cell_rad: f64,
+        /// The two cell colours.
+        colors: [[u8; 3]; 2],
+        /// Relative per-cell brightness variation in [0, 1) (0 = none).
+        variation: f64,
+        /// Seed of the per-cell variation.
+        seed: u64,
+    },
+    /// A photograph tiled (mirrored) over longitude/latitude.
+    Photo {
+        /// The picture.
+        image: RgbImage,
+        /// Angular size of one tile: (longitude, latitude) span in radians.
+        tile_rad: [f64; 2],
+    },
+}
+
+/// A backdrop sphere of radius `distance_m` centred on the base origin, so both cameras see
+/// it with correct parallax. The head's camera centres must lie inside it.
+#[derive(Debug, Clone)]
+pub struct Background {
+    /// Radius of the backdrop sphere (m), > |camera centre|.
+    pub distance_m: f64,
+    /// Its texture.
+    pub backdrop: Backdrop,
+}
+
+impl Default for Background {
+    fn default() -> Self {
+        Self {
+            distance_m: 6.0,
+            backdrop: Backdrop::Checker {
+                cell_rad: 5f64.to_radians(),
+                colors: [[70, 80, 95], [150, 155, 160]],
+                variation: 0.25,
+                seed: 1,
+            },
+        }
+    }
+}
+
+/// Directional light: Lambert shading `ambient + diffuse · max(0, n·l)` times the surface colour.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lighting {
+    /// Unit direction from the scene *towards* the light, base frame.
+    pub to_light: Vector3<f64>,
+    /// Ambient term (≥ 0).
+    pub ambient: f64,
+    /// Diffuse term (≥ 0).
+    pub diffuse: f64,
+}
+
+impl Default for Lighting {
+    fn default() -> Self {
+        Self {
+            to_light: Vector3::new(-0.3, -0.4, 0.866).normalize(),
+            ambient: 0.45,
+            diffuse: 0.6,
+        }
+    }
+}
+
+#[inline]
+fn hash2(a: i64, b: i64, seed: u64) -> f64 {
+    // SplitMix64 of the cell index: deterministic, platform independent.
+    let mut x = seed
+        ^ (a as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (b as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    x ^= x >> 31;
+    (x >> 11) as f64 / (1u64 << 53) as f64
+}
+
+impl Background {
+    /// Colour (linear 0..255 floats) of the backdrop in direction `q` (unit, base frame).
+    #[inline]
+    pub fn color(&self, q: [f32; 3]) -> [f32; 3] {
+        match &self.backdrop {
+            Backdrop::Uniform(c) => [c[0] as f32, c[1] as f32, c[2] as f32],
+            Backdrop::Checker {
+                cell_rad,
+                colors,
+                variation,
+                seed,
+            } => {
+                let lon = q[1].atan2(q[0]) as f64;
+                let lat = q[2].clamp(-1.0, 1.0).asin() as f64;
+                let a = (lon / cell_rad).floor() as i64;
+                let b = (lat / cell_rad).floor() as i64;
+                let c = colors[((a + b).rem_euclid(2)) as usize];
+                let k = (1.0 + variation * (2.0 * hash2(a, b, *seed) - 1.0)) as f32;
+                [c[0] as f32 * k, c[1] as f32 * k, c[2] as f32 * k]
+            }
+            Backdrop::Photo { image, tile_rad } => {
+                let lon = q[1].atan2(q[0]) as f64;
+                let lat = q[2].clamp(-1.0, 1.0).asin() as f64;
+                let (w, h) = (image.width() as i64, image.height() as i64);
+                // mirrored tiling: seamless at tile borders
+                let fold = |x: f64, n: i64| -> u32 {
+                    let p = (x * n as f64).floor() as i64;
+                    let m = p.rem_euclid(2 * n);
+                    (if m < n { m } else { 2 * n - 1 - m }) as u32
+                };
+                let u = fold(lon / tile_rad[0], w);
+                let v = fold(-lat / tile_rad[1], h);
+                let p = image.get_pixel(u, v).0;
+                [p[0] as f32, p[1] as f32, p[2] as f32]
+            }
+        }
+    }
+}

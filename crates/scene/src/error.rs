@@ -1,0 +1,80 @@
+//! Typed errors of the scene crate.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong while loading or rendering a scene.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SceneError {
+    /// A file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// A scene TOML file is malformed (syntax, unknown key, wrong type).
+    #[error("{path}: {message}")]
+    Toml {
+        /// The file (or `<inline>` for an embedded string).
+        path: PathBuf,
+        /// The parser's message (names the key and line).
+        message: String,
+    },
+    /// A value in the scene is out of its valid range.
+    #[error("{path}: `{key}` = {value}: {reason}")]
+    InvalidValue {
+        /// The file.
+        path: PathBuf,
+        /// The offending key.
+        key: String,
+        /// The offending value, formatted.
+        value: String,
+        /// Why it is rejected.
+        reason: String,
+    },
+    /// A points CSV is malformed.
+    #[error("{path}:{line}: {message}")]
+    Csv {
+        /// The CSV file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// A backdrop image could not be decoded.
+    #[error("cannot decode image {path}: {message}")]
+    Image {
+        /// The image file.
+        path: PathBuf,
+        /// The decoder's message.
+        message: String,
+    },
+    /// A render target buffer has the wrong size.
+    #[error("image buffer is {got_w}×{got_h}, the camera is {want_w}×{want_h}")]
+    BufferSize {
+        /// Buffer width.
+        got_w: u32,
+        /// Buffer height.
+        got_h: u32,
+        /// Camera width.
+        want_w: u32,
+        /// Camera height.
+        want_h: u32,
+    },
+    /// A ray map was built with a zero or inconsistent size.
+    #[error("ray map of {width}×{height} is invalid: {reason}")]
+    RayMap {
+        /// Width in pixels.
+        width: u32,
+        /// Height in pixels.
+        height: u32,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// Result alias of this crate.
+pub type Result<T, E = SceneError> = std::result::Result<T, E>;

@@ -1,0 +1,384 @@
+//! The stereo renderer: exact ray–sphere shading through precomputed ray maps.
+
+use image::RgbImage;
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use rand::{Rng, SeedableRng};
+
+use crate::background::{Background, Lighting};
+use crate::error::{Result, SceneError};
+use crate::raymap::RayMap;
+
+/// Pose of a camera in the base frame: `p_base = center + base_from_camera · p_cam`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraPose {
+    /// Optical centre in the base frame (m).
+    pub center: Vector3<f64>,
+    /// Rotation camera → base (camera frame: x = image right, y = image down, z = optical axis).
+    pub base_from_camera: Rotation3<f64>,
+}
+
+impl CameraPose {
+    /// The identity pose (camera frame = base frame), the PTU's pose at θ = 0.
+    pub fn identity() -> Self {
+        Self {
+            center: Vector3::zeros(),
+            base_from_camera: Rotation3::identity(),
+        }
+    }
+}
+
+/// The coloured target: a sphere.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sphere {
+    /// Centre in the base frame (m).
+    pub center: Vector3<f64>,
+    /// Radius (m), > 0.
+    pub radius: f64,
+    /// Surface colour (sRGB 8-bit, treated as linear for shading).
+    pub color: [u8; 3],
+}
+
+/// Sensor effects applied after shading, in this order: Gaussian blur, then additive Gaussian
+/// noise, then rounding and clamping to 8 bits.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Sensor {
+    /// Standard deviation of the additive noise (grey levels, per channel; 0 = none).
+    pub noise_sigma: f64,
+    /// Standard deviation of the Gaussian blur (pixels; 0 = none).
+    pub blur_sigma_px: f64,
+    /// Seed of the noise. Frame `k` of camera `c` uses a stream derived from `(seed, k, c)`,
+    /// so a frame renders identically whatever was rendered before it.
+    pub seed: u64,
+}
+
+/// Which camera of the rig.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Side {
+    /// The left camera (OpenCV's camera 1).
+    Left,
+    /// The right camera: the chain's camera and the reference camera.
+    Right,
+}
+
+/// Renders stereo pairs of a shaded sphere in front of a backdrop.
+///
+/// Geometry: the **right** camera is the chain's camera (its pose is what forward kinematics
+/// gives); the left camera is placed by the stereo calibration (OpenCV convention
+/// `X_right = R·X_left + T`), i.e. its centre is `T` and its rotation `R` in the right frame.
+///
+/// Shading is exact per pixel (ray–sphere intersection, Lambert + ambient); the sphere's edge
+/// is anti-aliased by analytic coverage: a pixel whose ray passes at angle `α` from the sphere's
+/// centre direction, with the sphere's angular radius `ρ` and the pixel's footprint `φ`, is
+/// covered by `clamp(½ − (α − ρ)/φ, 0, 1)`.
+#[derive(Debug, Clone)]
+pub struct StereoRenderer {
+    left: RayMap,
+    right: RayMap,
+    right_from_left: Rotation3<f64>,
+    left_in_right: Vector3<f64>,
+    /// The backdrop.
+    pub background: Background,
+    /// The light.
+    pub lighting: Lighting,
+    /// Sensor effects.
+    pub sensor: Sensor,
+    scratch: Vec<f32>,
+    scratch2: Vec<f32>,
+}
+
+impl StereoRenderer {
+    /// A renderer from both cameras' ray maps and the rig's extrinsics
+    /// (`X_right = right_from_left · X_left + left_in_right`, metres).
+    pub fn new(
+        left: RayMap,
+        right: RayMap,
+        right_from_left: Rotation3<f64>,
+        left_in_right: Vector3<f64>,
+    ) -> Self {
+        Self {
+            left,
+            right,
+            right_from_left,
+            left_in_right,
+            background: Background::default(),
+            lighting: Lighting::default(),
+            sensor: Sensor::default(),
+            scratch: Vec::new(),
+            scratch2: Vec::new(),
+        }
+    }
+
+    /// The ray map of one camera.
+    pub fn ray_map(&self, side: Side) -> &RayMap {
+        match side {
+            Side::Left => &self.left,
+            Side::Right => &self.right,
+        }
+    }
+
+    /// The pose of a camera given the right (chain) camera's pose.
+    ///
+    /// ```
+    /// use nalgebra::{Rotation3, Vector3};
+    /// use sightline_scene::{CameraPose, RayMap, Side, StereoRenderer};
+    /// let pin = |w, h| RayMap::from_fn(w, h, |[u, v]| Some(Vector3::new(u - 1.0, v - 1.0, 100.0))).unwrap();
+    /// let r = StereoRenderer::new(pin(3, 3), pin(3, 3), Rotation3::identity(), Vector3::new(-0.08, 0.0, 0.0));
+    /// let right = CameraPose { center: Vector3::new(0.0, 0.0, 1.0),
+    ///     base_from_camera: Rotation3::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2) };
+    /// let left = r.pose(Side::Left, &right);
+    /// // the left centre is T in the right frame, rotated into the base frame
+    /// assert!((left.center - Vector3::new(0.0, -0.08, 1.0)).norm() < 1e-12);
+    /// ```
+    pub fn pose(&self, side: Side, right: &CameraPose) -> CameraPose {
+        match side {
+            Side::Right => *right,
+            Side::Left => CameraPose {
+                center: right.center + right.base_from_camera * self.left_in_right,
+                base_from_camera: right.base_from_camera * self.right_from_left,
+            },
+        }
+    }
+
+    /// Renders both images of one stereo pair for frame `frame` (used only to seed the noise).
+    /// `target = None` draws the backdrop alone (the target hidden).
+    pub fn render_pair(
+        &mut self,
+        right_pose: &CameraPose,
+        target: Option<&Sphere>,
+        frame: u64,
+        left_img: &mut RgbImage,
+        right_img: &mut RgbImage,
+    ) -> Result<()> {
+        let lp = self.pose(Side::Left, right_pose);
+        self.render(Side::Left, &lp, target, frame, left_img)?;
+        self.render(Side::Right, right_pose, target, frame, right_img)
+    }
+
+    /// Renders one camera's image at `pose` into `img` (which must have the camera's size).
+    pub fn render(
+        &mut self,
+        side: Side,
+        pose: &CameraPose,
+        target: Option<&Sphere>,
+        frame: u64,
+        img: &mut RgbImage,
+    ) -> Result<()> {
+        let map = match side {
+            Side::Left => &self.left,
+            Side::Right => &self.right,
+        };
+        let (w, h) = (map.width(), map.height());
+        if img.width() != w || img.height() != h {
+            return Err(SceneError::BufferSize {
+                got_w: img.width(),
+                got_h: img.height(),
+                want_w: w,
+                want_h: h,
+            });
+        }
+        let n = (w as usize) * (h as usize);
+        let mut buf = std::mem::take(&mut self.scratch);
+        buf.clear();
+        buf.resize(3 * n, 0.0);
+        shade(
+            map,
+            pose,
+            target,
+            &self.background,
+            &self.lighting,
+            &mut buf,
+        );
+        let s = self.sensor;
+        if s.blur_sigma_px > 0.0 {
+            let mut tmp = std::mem::take(&mut self.scratch2);
+            gaussian_blur(&mut buf, &mut tmp, w as usize, h as usize, s.blur_sigma_px);
+            self.scratch2 = tmp;
+        }
+        if s.noise_sigma > 0.0 {
+            let stream = s.seed
+                ^ frame.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                ^ match side {
+                    Side::Left => 0x5151_5151,
+                    Side::Right => 0xA3A3_A3A3_0000,
+                };
+            let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(stream);
+            add_noise(&mut buf, s.noise_sigma as f32, &mut rng);
+        }
+        for (dst, src) in img.as_mut().iter_mut().zip(buf.iter()) {
+            *dst = src.round().clamp(0.0, 255.0) as u8;
+        }
+        self.scratch = buf;
+        Ok(())
+    }
+}
+
+fn shade(
+    map: &RayMap,
+    pose: &CameraPose,
+    target: Option<&Sphere>,
+    bg: &Background,
+    light: &Lighting,
+    out: &mut [f32],
+) {
+    let (rays, footprint, valid) = map.raw();
+    let m: Matrix3<f64> = *pose.base_from_camera.matrix();
+    let mf = [
+        [m[(0, 0)] as f32, m[(0, 1)] as f32, m[(0, 2)] as f32],
+        [m[(1, 0)] as f32, m[(1, 1)] as f32, m[(1, 2)] as f32],
+        [m[(2, 0)] as f32, m[(2, 1)] as f32, m[(2, 2)] as f32],
+    ];
+    let c = pose.center;
+    let cf = [c.x as f32, c.y as f32, c.z as f32];
+    let rb = bg.distance_m as f32;
+    let cc = cf[0] * cf[0] + cf[1] * cf[1] + cf[2] * cf[2] - rb * rb;
+
+    // Target in the camera frame.
+    struct T {
+        c: Vector3<f64>,
+        dir: [f32; 3],
+        ang_r: f32,
+        cos_outer: f32,
+        r2: f64,
+        r: f64,
+        col: [f32; 3],
+        l: Vector3<f64>,
+    }
+    let max_fp = footprint.iter().copied().fold(0.0f32, f32::max);
+    let tgt = target.and_then(|s| {
+        let c_cam = pose.base_from_camera.inverse() * (s.center - c);
+        let d = c_cam.norm();
+        if !(d > s.radius) || !(s.radius > 0.0) {
+            return None;
+        }
+        let ang_r = (s.radius / d).asin();
+        let outer = ang_r + 2.0 * max_fp as f64;
+        let dir = c_cam / d;
+        Some(T {
+            c: c_cam,
+            dir: [dir.x as f32, dir.y as f32, dir.z as f32],
+            ang_r: ang_r as f32,
+            cos_outer: if outer >= std::f64::consts::PI {
+                -1.0
+            } else {
+                outer.cos() as f32
+            },
+            r2: s.radius * s.radius,
+            r: s.radius,
+            col: [s.color[0] as f32, s.color[1] as f32, s.color[2] as f32],
+            l: pose.base_from_camera.inverse() * light.to_light,
+        })
+    });
+
+    for (i, px) in out.chunks_exact_mut(3).enumerate() {
+        if !valid[i] {
+            px.copy_from_slice(&[0.0, 0.0, 0.0]);
+            continue;
+        }
+        let d = rays[i];
+        // backdrop: ray from the camera centre to the backdrop sphere
+        let db = [
+            mf[0][0] * d[0] + mf[0][1] * d[1] + mf[0][2] * d[2],
+            mf[1][0] * d[0] + mf[1][1] * d[1] + mf[1][2] * d[2],
+            mf[2][0] * d[0] + mf[2][1] * d[1] + mf[2][2] * d[2],
+        ];
+        let q = if cc < 0.0 {
+            let b = cf[0] * db[0] + cf[1] * db[1] + cf[2] * db[2];
+            let t = -b + (b * b - cc).max(0.0).sqrt();
+            let q = [cf[0] + t * db[0], cf[1] + t * db[1], cf[2] + t * db[2]];
+            let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt();
+            [q[0] / n, q[1] / n, q[2] / n]
+        } else {
+            db
+        };
+        let mut col = bg.color(q);
+        if let Some(t) = &tgt {
+            let cosang = d[0] * t.dir[0] + d[1] * t.dir[1] + d[2] * t.dir[2];
+            if cosang > t.cos_outer {
+                let cx = d[1] * t.dir[2] - d[2] * t.dir[1];
+                let cy = d[2] * t.dir[0] - d[0] * t.dir[2];
+                let cz = d[0] * t.dir[1] - d[1] * t.dir[0];
+                let ang = (cx * cx + cy * cy + cz * cz).sqrt().atan2(cosang);
+                let fp = footprint[i].max(1e-9);
+                let cov = (0.5 - (ang - t.ang_r) / fp).clamp(0.0, 1.0);
+                if cov > 0.0 {
+                    let dv = Vector3::new(d[0] as f64, d[1] as f64, d[2] as f64);
+                    let tca = dv.dot(&t.c);
+                    let p = dv * tca;
+                    let off = p - t.c;
+                    let o2 = off.norm_squared();
+                    let normal = if o2 < t.r2 {
+                        let hit = dv * (tca - (t.r2 - o2).sqrt());
+                        (hit - t.c) / t.r
+                    } else {
+                        off / o2.sqrt()
+                    };
+                    let s = (light.ambient + light.diffuse * normal.dot(&t.l).max(0.0)) as f32;
+                    for k in 0..3 {
+                        col[k] = cov * (t.col[k] * s).min(255.0) + (1.0 - cov) * col[k];
+                    }
+                }
+            }
+        }
+        px.copy_from_slice(&col);
+    }
+}
+
+fn gaussian_blur(buf: &mut [f32], tmp: &mut Vec<f32>, w: usize, h: usize, sigma: f64) {
+    let r = (3.0 * sigma).ceil() as isize;
+    let mut k: Vec<f32> = (-r..=r)
+        .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp() as f32)
+        .collect();
+    let sum: f32 = k.iter().sum();
+    k.iter_mut().for_each(|x| *x /= sum);
+    tmp.clear();
+    tmp.resize(buf.len(), 0.0);
+    let (wi, hi) = (w as isize, h as isize);
+    // horizontal: buf → tmp (clamped borders)
+    for y in 0..h {
+        let row = &buf[3 * y * w..3 * (y + 1) * w];
+        let orow = &mut tmp[3 * y * w..3 * (y + 1) * w];
+        for x in 0..wi {
+            let mut acc = [0.0f32; 3];
+            for (j, kv) in k.iter().enumerate() {
+                let xx = (x + j as isize - r).clamp(0, wi - 1) as usize;
+                for c in 0..3 {
+                    acc[c] += kv * row[3 * xx + c];
+                }
+            }
+            orow[3 * x as usize..3 * x as usize + 3].copy_from_slice(&acc);
+        }
+    }
+    // vertical: tmp → buf
+    for y in 0..hi {
+        for x in 0..w {
+            let mut acc = [0.0f32; 3];
+            for (j, kv) in k.iter().enumerate() {
+                let yy = (y + j as isize - r).clamp(0, hi - 1) as usize;
+                let i = 3 * (yy * w + x);
+                for c in 0..3 {
+                    acc[c] += kv * tmp[i + c];
+                }
+            }
+            let i = 3 * (y as usize * w + x);
+            buf[i..i + 3].copy_from_slice(&acc);
+        }
+    }
+}
+
+fn add_noise(buf: &mut [f32], sigma: f32, rng: &mut impl Rng) {
+    // Box–Muller: two independent normals per pair of uniforms.
+    let mut it = buf.chunks_exact_mut(2);
+    for pair in &mut it {
+        let u1: f32 = 1.0 - rng.random::<f32>(); // (0, 1]
+        let u2: f32 = rng.random::<f32>();
+        let rad = (-2.0 * u1.ln()).sqrt() * sigma;
+        let (s, c) = (std::f32::consts::TAU * u2).sin_cos();
+        pair[0] += rad * c;
+        pair[1] += rad * s;
+    }
+    for x in it.into_remainder() {
+        let u1: f32 = 1.0 - rng.random::<f32>();
+        let u2: f32 = rng.random::<f32>();
+        *x += (-2.0 * u1.ln()).sqrt() * sigma * (std::f32::consts::TAU * u2).cos();
+    }
+}
