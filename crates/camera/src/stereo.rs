@@ -1,0 +1,269 @@
+//! A calibrated stereo pair in OpenCV's `stereoCalibrate` convention.
+
+use std::path::Path;
+
+use nalgebra::{DMatrix, Matrix3, Vector3};
+
+use crate::{CameraError, CameraModel, FileStorage, Node};
+
+/// Two cameras and the rigid transform between them.
+///
+/// Convention (OpenCV's `stereoCalibrate`): a point with coordinates `X_left` in the left camera
+/// frame has coordinates `X_right = R·X_left + T` in the right camera frame. `T` is in **metres**
+/// in this crate (OpenCV uses whatever unit the board's square size was given in; the files this
+/// project writes use metres). For a usual side-by-side rig with the right camera to the right of
+/// the left one, `T ≈ (−baseline, 0, 0)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StereoRig {
+    /// The left camera (camera 1; `M1`, `D1`).
+    pub left: CameraModel,
+    /// The right camera (camera 2; `M2`, `D2`).
+    pub right: CameraModel,
+    /// `R`: rotation from the left to the right camera frame (orthonormal, det +1).
+    pub rotation: Matrix3<f64>,
+    /// `T`: translation, right frame, metres.
+    pub translation: Vector3<f64>,
+}
+
+impl StereoRig {
+    /// Reads an OpenCV FileStorage (`.yml`, `.yaml` or `.xml`) with `M1, D1, M2, D2, R, T`.
+    ///
+    /// Image size, when present, is taken from `image_width`/`image_height`, `width`/`height`, or
+    /// `imageSize`/`image_size` (`[w, h]`); otherwise it is 0 (unknown). `R` must be 3×3 and a
+    /// rotation (orthonormal to 1e-6, det > 0); a 3×1 (or 1×3) `R` is accepted as a Rodrigues
+    /// vector, as OpenCV does. `T` must be 3×1 or 1×3. Errors name the file and key.
+    pub fn from_file(path: &Path) -> Result<StereoRig, CameraError> {
+        let fs = FileStorage::read(path)?;
+        Self::from_storage(&fs)
+    }
+
+    /// Reads the OpenCV sample layout with intrinsics and extrinsics in two files
+    /// (`intrinsics.yml` with `M1 D1 M2 D2`, `extrinsics.yml` with `R T`).
+    pub fn from_files(intrinsics: &Path, extrinsics: &Path) -> Result<StereoRig, CameraError> {
+        let i = FileStorage::read(intrinsics)?;
+        let e = FileStorage::read(extrinsics)?;
+        let (left, right) = Self::cameras_from_storage(&i)?;
+        let (rotation, translation) = Self::extrinsics_from_storage(&e)?;
+        Ok(StereoRig {
+            left,
+            right,
+            rotation,
+            translation,
+        })
+    }
+
+    /// Builds the rig from an already-parsed FileStorage (see [`from_file`](Self::from_file)).
+    pub fn from_storage(fs: &FileStorage) -> Result<StereoRig, CameraError> {
+        let (left, right) = Self::cameras_from_storage(fs)?;
+        let (rotation, translation) = Self::extrinsics_from_storage(fs)?;
+        Ok(StereoRig {
+            left,
+            right,
+            rotation,
+            translation,
+        })
+    }
+
+    fn cameras_from_storage(fs: &FileStorage) -> Result<(CameraModel, CameraModel), CameraError> {
+        let (w, h) = image_size(fs)?;
+        let cam = |mk: &str, dk: &str| -> Result<CameraModel, CameraError> {
+            let k = fs.matrix_shaped(mk, 3, 3)?;
+            let d = distortion_vector(fs, dk)?;
+            CameraModel::from_opencv(&to_matrix3(&k), &d, w, h, &fs.source, mk, dk)
+        };
+        Ok((cam("M1", "D1")?, cam("M2", "D2")?))
+    }
+
+    fn extrinsics_from_storage(
+        fs: &FileStorage,
+    ) -> Result<(Matrix3<f64>, Vector3<f64>), CameraError> {
+        let r = fs.matrix("R")?;
+        let rotation = match (r.nrows(), r.ncols()) {
+            (3, 3) => to_matrix3(&r),
+            (3, 1) | (1, 3) => rodrigues(&Vector3::new(r[0], r[1], r[2])),
+            (rows, cols) => {
+                return Err(CameraError::WrongShape {
+                    file: fs.source.clone(),
+                    key: "R".into(),
+                    expected: "3x3 (or a 3x1 Rodrigues vector)".into(),
+                    rows,
+                    cols,
+                });
+            }
+        };
+        if let Some(v) = rotation.iter().find(|v| !v.is_finite()) {
+            return Err(CameraError::invalid(
+                &fs.source,
+                "R",
+                format!("non-finite entry {v}"),
+            ));
+        }
+        let ortho = (rotation.transpose() * rotation - Matrix3::identity())
+            .abs()
+            .max();
+        if ortho > 1e-6 || rotation.determinant() <= 0.0 {
+            return Err(CameraError::invalid(
+                &fs.source,
+                "R",
+                format!(
+                    "not a rotation matrix (|RᵀR − I|max = {ortho:.3e}, det = {:.6})",
+                    rotation.determinant()
+                ),
+            ));
+        }
+        let t = fs.matrix("T")?;
+        if t.len() != 3 || (t.nrows() != 1 && t.ncols() != 1) {
+            return Err(CameraError::WrongShape {
+                file: fs.source.clone(),
+                key: "T".into(),
+                expected: "3x1".into(),
+                rows: t.nrows(),
+                cols: t.ncols(),
+            });
+        }
+        let translation = Vector3::new(t[0], t[1], t[2]);
+        if let Some(v) = translation.iter().find(|v| !v.is_finite()) {
+            return Err(CameraError::invalid(
+                &fs.source,
+                "T",
+                format!("non-finite entry {v}"),
+            ));
+        }
+        Ok((rotation, translation))
+    }
+
+    /// The distance between the two camera centres, `|T|` (metres).
+    pub fn baseline(&self) -> f64 {
+        self.translation.norm()
+    }
+
+    /// Maps a point from the left to the right camera frame: `R·p + T`.
+    pub fn left_to_right(&self, p_left: &Vector3<f64>) -> Vector3<f64> {
+        self.rotation * p_left + self.translation
+    }
+
+    /// Maps a point from the right to the left camera frame: `Rᵀ·(p − T)`.
+    pub fn right_to_left(&self, p_right: &Vector3<f64>) -> Vector3<f64> {
+        self.rotation.transpose() * (p_right - self.translation)
+    }
+
+    /// Projects a point given in the **left** camera frame into both images.
+    pub fn project(&self, p_left: &Vector3<f64>) -> (Option<[f64; 2]>, Option<[f64; 2]>) {
+        (
+            self.left.project(p_left),
+            self.right.project(&self.left_to_right(p_left)),
+        )
+    }
+
+    /// The essential matrix `E = [T]ₓ R` (so that `x_rᵀ E x_l = 0` for normalised coordinates).
+    pub fn essential(&self) -> Matrix3<f64> {
+        self.translation.cross_matrix() * self.rotation
+    }
+
+    /// The fundamental matrix `F = K₂⁻ᵀ E K₁⁻¹` for ideal (undistorted) pixels.
+    pub fn fundamental(&self) -> Matrix3<f64> {
+        let k1i = self
+            .left
+            .camera_matrix()
+            .try_inverse()
+            .unwrap_or_else(Matrix3::zeros);
+        let k2i = self
+            .right
+            .camera_matrix()
+            .try_inverse()
+            .unwrap_or_else(Matrix3::zeros);
+        k2i.transpose() * self.essential() * k1i
+    }
+
+    /// The OpenCV FileStorage of this rig: `image_width`, `image_height` (if known), `M1, D1, M2,
+    /// D2, R, T, E, F` (`D` has 5 or 8 coefficients).
+    pub fn to_storage(&self) -> FileStorage {
+        let mut fs = FileStorage::new();
+        if self.left.width > 0 && self.left.height > 0 {
+            fs.set_int("image_width", self.left.width as i64);
+            fs.set_int("image_height", self.left.height as i64);
+        }
+        let dm = |m: &Matrix3<f64>| DMatrix::from_fn(3, 3, |r, c| m[(r, c)]);
+        let dv = |d: Vec<f64>| DMatrix::from_row_slice(1, d.len(), &d);
+        fs.set_matrix("M1", &dm(&self.left.camera_matrix()));
+        fs.set_matrix("D1", &dv(self.left.distortion.to_opencv_vec()));
+        fs.set_matrix("M2", &dm(&self.right.camera_matrix()));
+        fs.set_matrix("D2", &dv(self.right.distortion.to_opencv_vec()));
+        fs.set_matrix("R", &dm(&self.rotation));
+        fs.set_matrix(
+            "T",
+            &DMatrix::from_column_slice(3, 1, self.translation.as_slice()),
+        );
+        fs.set_matrix("E", &dm(&self.essential()));
+        fs.set_matrix("F", &dm(&self.fundamental()));
+        fs
+    }
+
+    /// Writes [`to_storage`](Self::to_storage) atomically; format by extension (`.yml`, `.yaml`,
+    /// `.xml`).
+    pub fn write(&self, path: &Path) -> Result<(), CameraError> {
+        self.to_storage().write(path)
+    }
+}
+
+fn to_matrix3(m: &DMatrix<f64>) -> Matrix3<f64> {
+    Matrix3::from_fn(|r, c| m[(r, c)])
+}
+
+/// Rotation matrix of a Rodrigues (axis·angle) vector, like `cv::Rodrigues`.
+pub fn rodrigues(r: &Vector3<f64>) -> Matrix3<f64> {
+    nalgebra::Rotation3::new(*r).into_inner()
+}
+
+/// The image size keys OpenCV's tools and this project write.
+pub(crate) fn image_size(fs: &FileStorage) -> Result<(u32, u32), CameraError> {
+    let to_u32 = |key: &str, v: i64| -> Result<u32, CameraError> {
+        u32::try_from(v).ok().filter(|v| *v > 0).ok_or_else(|| {
+            CameraError::invalid(
+                &fs.source,
+                key,
+                format!("image size must be positive, got {v}"),
+            )
+        })
+    };
+    for (wk, hk) in [("image_width", "image_height"), ("width", "height")] {
+        if fs.contains(wk) || fs.contains(hk) {
+            return Ok((to_u32(wk, fs.int(wk)?)?, to_u32(hk, fs.int(hk)?)?));
+        }
+    }
+    for key in ["imageSize", "image_size"] {
+        if fs.contains(key) {
+            let v = fs.vector(key)?;
+            if v.len() != 2 {
+                return Err(CameraError::invalid(
+                    &fs.source,
+                    key,
+                    format!("expected [width, height], got {} values", v.len()),
+                ));
+            }
+            return Ok((to_u32(key, v[0] as i64)?, to_u32(key, v[1] as i64)?));
+        }
+    }
+    Ok((0, 0))
+}
+
+/// A distortion vector: a 1×N / N×1 matrix, an empty matrix, or absent key → error.
+pub(crate) fn distortion_vector(fs: &FileStorage, key: &str) -> Result<Vec<f64>, CameraError> {
+    match fs.get(key) {
+        Some(Node::Matrix(m)) if m.rows == 0 || m.cols == 0 => Ok(Vec::new()),
+        Some(Node::Matrix(_)) => {
+            let m = fs.matrix(key)?;
+            if m.nrows() != 1 && m.ncols() != 1 {
+                return Err(CameraError::WrongShape {
+                    file: fs.source.clone(),
+                    key: key.to_string(),
+                    expected: "1xN or Nx1 (N = 4, 5, 8, 12 or 14)".into(),
+                    rows: m.nrows(),
+                    cols: m.ncols(),
+                });
+            }
+            Ok(m.iter().copied().collect())
+        }
+        _ => fs.vector(key),
+    }
+}
