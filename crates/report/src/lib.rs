@@ -1,1 +1,34 @@
-//! sightline-report (work in progress).
+//! # sightline-report: figures, tables and self-contained HTML reports
+//!
+//! Two layers:
+//!
+//! 1. **Generic** (no knowledge of controllers): [`Figure`] / [`Panel`] / [`Series`] /
+//!    [`RefLine`] rendered with plotters to SVG and PNG (embedded DejaVu Sans font, so output is
+//!    identical on every machine); [`Table`] as terminal text, Markdown or HTML; [`Report`], a
+//!    one-page HTML document with inline SVG and no external assets; [`write_atomic`],
+//!    [`OutputDir`] and [`Staged`] so an error never leaves a half-written file.
+//! 2. **The paper's outputs** ([`paper`]): the equivalents of the paper's Fig. 3 and Fig. 4, the
+//!    sliding variable, the pointing error, the sweep figure, the metrics table and the verdict
+//!    on each of the paper's claims, computed from `sightline-sim` traces and metrics.
+//!
+//! Conventions: axis labels carry units in square brackets (`t [s]`, `u [rad/s]`); A, A_d and e
+//! are dimensionless (unit direction vectors and their difference) in the chain's base frame.
+//!
+//! This crate never parses command lines; `sightline paper | simulate | sweep` (in the binary)
+//! call into it.
+
+#![warn(missing_docs)]
+
+mod error;
+mod figure;
+mod font;
+mod html;
+mod output;
+mod table;
+
+pub use error::{ReportError, Result};
+pub use figure::{Color, Figure, LegendPosition, Panel, RefGeometry, RefLine, Series, SeriesKind};
+pub use font::{DEJAVU_SANS, ensure_font};
+pub use html::{Block, Report, Section, escape};
+pub use output::{OutputDir, Staged, write_atomic};
+pub use table::{Table, fmt_num};

@@ -1,0 +1,64 @@
+//! Typed errors of the report crate.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong while rendering figures or writing outputs.
+///
+/// Each variant carries the offending file, figure or panel so the CLI can print one clear line.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ReportError {
+    /// The embedded font could not be registered with plotters (a corrupt build).
+    #[error("the embedded DejaVu Sans font could not be registered with plotters")]
+    Font,
+    /// plotters failed while drawing a figure.
+    #[error("figure `{figure}`: drawing failed: {message}")]
+    Render {
+        /// Title (or placeholder) of the figure being drawn.
+        figure: String,
+        /// The backend's message.
+        message: String,
+    },
+    /// A figure was built inconsistently (e.g. more panels than grid cells, zero size).
+    #[error("figure `{figure}`: {message}")]
+    InvalidFigure {
+        /// Title (or placeholder) of the figure.
+        figure: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// PNG encoding failed.
+    #[error("figure `{figure}`: PNG encoding failed: {message}")]
+    Encode {
+        /// Title (or placeholder) of the figure.
+        figure: String,
+        /// The encoder's message.
+        message: String,
+    },
+    /// A file or directory could not be created, written or renamed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The path that failed.
+        path: PathBuf,
+        /// The operating-system error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A file name given to an output directory is not a plain file name.
+    #[error("output file name `{name}` must be a plain file name (no directories, not empty)")]
+    BadFileName {
+        /// The rejected name.
+        name: String,
+    },
+    /// Serialising a JSON output failed.
+    #[error("{name}: JSON serialisation failed: {message}")]
+    Json {
+        /// The output being serialised.
+        name: String,
+        /// serde_json's message.
+        message: String,
+    },
+}
+
+/// Shorthand result type.
+pub type Result<T, E = ReportError> = std::result::Result<T, E>;
