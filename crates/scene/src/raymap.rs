@@ -103,6 +103,21 @@ impl RayMap {
         })
     }
 
+    /// Builds the map of a calibrated camera: each pixel centre undistorted to its ray with
+    /// [`sightline_camera::CameraModel::pixel_ray`] (OpenCV's `undistortPoints` convention).
+    pub fn from_camera(camera: &sightline_camera::CameraModel) -> Result<Self> {
+        Self::from_fn(camera.width, camera.height, |px| {
+            let r = camera.pixel_ray(px);
+            let r = r.into_inner();
+            // Keep only rays whose reprojection returns to the pixel: outside the distortion
+            // model's monotonic region the inverse is not unique.
+            match camera.project(&r) {
+                Some(p) if (p[0] - px[0]).abs() < 0.05 && (p[1] - px[1]).abs() < 0.05 => Some(r),
+                _ => None,
+            }
+        })
+    }
+
     /// Width in pixels.
     pub fn width(&self) -> u32 {
         self.width

@@ -108,6 +108,16 @@ impl StereoRenderer {
         }
     }
 
+    /// A renderer for a calibrated rig: each camera's ray map from its intrinsics and
+    /// distortion, the extrinsics from the rig (`X_right = R·X_left + T`). `R` is
+    /// re-orthonormalised (nearest rotation) to absorb rounding in calibration files.
+    pub fn from_rig(rig: &sightline_camera::StereoRig) -> Result<Self> {
+        let left = RayMap::from_camera(&rig.left)?;
+        let right = RayMap::from_camera(&rig.right)?;
+        let r = Rotation3::from_matrix_eps(&rig.rotation, 1e-12, 100, Rotation3::identity());
+        Ok(Self::new(left, right, r, rig.translation))
+    }
+
     /// The ray map of one camera.
     pub fn ray_map(&self, side: Side) -> &RayMap {
         match side {
