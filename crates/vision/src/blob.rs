@@ -70,17 +70,14 @@ pub struct Blob {
 }
 
 impl Blob {
-    /// Ball-likeness in [0, ~1]: `min(circularity, 1) · axis_ratio · min(fill / (π/4), 1)`.
-    /// High for filled discs; low for bars, rings, ragged or hollow shapes.
-    pub fn roundness(&self) -> f64 {
-        let fill = (self.fill / std::f64::consts::FRAC_PI_4).min(1.0);
-        self.circularity.min(1.0) * self.axis_ratio * fill
-    }
-
-    /// The score the [`SelectPolicy::Ball`] maximises: `area · roundness()³`.
-    /// (The cube makes shape dominate: a disc beats a bar up to ~10× its area.)
+    /// The score the [`SelectPolicy::Ball`] maximises: `area · min(circularity, 1)³`.
+    ///
+    /// The cube lets shape dominate: a disc (circularity ≈ 0.8–1) beats a bar or a ragged
+    /// patch (≤ 0.4) of up to ~8× its area. Elongation ([`Blob::axis_ratio`]) is deliberately
+    /// not used: balls seen through wide-angle lenses image as ellipses (axis ratio 0.65–0.9 in
+    /// `data/robocup-msl-yellow-ball`).
     pub fn ball_score(&self) -> f64 {
-        self.area as f64 * self.roundness().powi(3)
+        self.area as f64 * self.circularity.min(1.0).powi(3)
     }
 }
 

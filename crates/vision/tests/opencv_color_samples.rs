@@ -1,0 +1,61 @@
+//! Segmentation of real photos against OpenCV.
+//!
+//! Expected values: `fixtures/opencv_color_samples.txt`, written by `scripts/hsv_fixture.py`
+//! with OpenCV 5.1.0 (opencv-python-headless): `cvtColor(BGR2HSV)`, `inRange` per box OR-ed,
+//! `moments(mask, binaryImage=True)` and `connectedComponentsWithStats(mask, 8)` on the lossless
+//! images of `data/opencv-color-samples`.
+
+use sightline_vision::{ColorSpec, Segmenter, SelectPolicy};
+
+const FIXTURE: &str = include_str!("fixtures/opencv_color_samples.txt");
+const DATA: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../data/opencv-color-samples/"
+);
+
+#[test]
+fn counts_moments_and_components_equal_opencv() {
+    let mut cases = 0;
+    let mut images = std::collections::HashSet::new();
+    for line in FIXTURE.lines().filter(|l| l.starts_with("case ")) {
+        let f: Vec<&str> = line.split_whitespace().collect();
+        let img = image::open(format!("{DATA}{}", f[1])).unwrap().to_rgb8();
+        let (w, h) = img.dimensions();
+        let ranges: Vec<&str> = f[2].split('+').collect();
+        let spec = ColorSpec::parse(&ranges, false).unwrap();
+        let mut seg = Segmenter::new(spec);
+        let num = |k: usize| f[k].parse::<f64>().unwrap();
+        let ctx = format!("{} {}", f[1], f[2]);
+
+        let m = seg.moments_rgb(img.as_raw(), w, h).unwrap();
+        assert_eq!(m.count as f64, num(3), "{ctx}: count");
+        assert_eq!(m.m10, num(4), "{ctx}: m10");
+        assert_eq!(m.m01, num(5), "{ctx}: m01");
+        let c = m.centroid().unwrap();
+        assert!(
+            (c[0] - num(6)).abs() < 1e-9 && (c[1] - num(7)).abs() < 1e-9,
+            "{ctx}: centroid"
+        );
+
+        let d = seg
+            .detect_rgb(img.as_raw(), w, h, &SelectPolicy::Largest)
+            .unwrap();
+        assert_eq!(d.moments, m, "{ctx}: detect moments = fused moments");
+        assert_eq!(d.blobs.len() as f64, num(8), "{ctx}: number of components");
+        let b = d.selected.unwrap();
+        assert_eq!(b.area as f64, num(9), "{ctx}: largest area");
+        assert!((b.centroid[0] - num(10)).abs() < 1e-9, "{ctx}: largest cx");
+        assert!((b.centroid[1] - num(11)).abs() < 1e-9, "{ctx}: largest cy");
+        let bb: Vec<u32> = f[12..16].iter().map(|x| x.parse().unwrap()).collect();
+        assert_eq!(b.bbox.to_vec(), bb, "{ctx}: largest bbox");
+        for (k, got) in [b.mu20, b.mu11, b.mu02].into_iter().enumerate() {
+            let want = num(16 + k);
+            assert!((got - want).abs() <= 1e-9 * want.abs().max(1.0), "{ctx}: mu {k}: {got} vs {want}");
+        }
+        // The blob areas partition the mask.
+        assert_eq!(d.blobs.iter().map(|b| b.area as u64).sum::<u64>(), m.count);
+        cases += 1;
+        images.insert(f[1].to_string());
+    }
+    assert!(cases >= 12 && images.len() == 3, "{cases} cases");
+}
