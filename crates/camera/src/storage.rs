@@ -530,12 +530,14 @@ fn yaml_flow_numbers(out: &mut String, indent: usize, values: impl Iterator<Item
     let mut first = true;
     for v in values {
         if !first {
-            out.push_str(", ");
+            out.push(',');
             col += 2;
             if col + v.len() > 72 {
                 out.push('\n');
                 out.push_str(&" ".repeat(indent + 4));
                 col = indent + 4;
+            } else {
+                out.push(' ');
             }
         }
         first = false;

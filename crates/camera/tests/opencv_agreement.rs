@@ -8,28 +8,47 @@ use std::path::Path;
 use nalgebra::Vector3;
 use serde_json::Value;
 use sightline_camera::{
-    CameraModel, Distortion, StereoRig, TriangulateOptions, TriangulationMethod, UndistortMethod, triangulate,
+    CameraModel, Distortion, StereoRig, TriangulateOptions, TriangulationMethod, UndistortMethod,
+    triangulate,
 };
 
 fn fixture() -> Value {
-    let p = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/opencv_camera.json");
+    let p = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/opencv_camera.json"
+    );
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
 fn pairs(v: &Value) -> Vec<[f64; 2]> {
-    v.as_array().unwrap().iter().map(|p| [p[0].as_f64().unwrap(), p[1].as_f64().unwrap()]).collect()
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|p| [p[0].as_f64().unwrap(), p[1].as_f64().unwrap()])
+        .collect()
 }
 
 fn triples(v: &Value) -> Vec<Vector3<f64>> {
     v.as_array()
         .unwrap()
         .iter()
-        .map(|p| Vector3::new(p[0].as_f64().unwrap(), p[1].as_f64().unwrap(), p[2].as_f64().unwrap()))
+        .map(|p| {
+            Vector3::new(
+                p[0].as_f64().unwrap(),
+                p[1].as_f64().unwrap(),
+                p[2].as_f64().unwrap(),
+            )
+        })
         .collect()
 }
 
 fn camera(c: &Value) -> CameraModel {
-    let d: Vec<f64> = c["dist"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let d: Vec<f64> = c["dist"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
     CameraModel {
         fx: c["fx"].as_f64().unwrap(),
         fy: c["fy"].as_f64().unwrap(),
@@ -48,7 +67,12 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
 #[test]
 fn fixture_records_opencv_version() {
     let f = fixture();
-    assert!(f["opencv"].as_str().unwrap().starts_with(|c: char| c.is_ascii_digit()));
+    assert!(
+        f["opencv"]
+            .as_str()
+            .unwrap()
+            .starts_with(|c: char| c.is_ascii_digit())
+    );
 }
 
 // cv2.projectPoints with rvec = tvec = 0, 200 random points per camera, three cameras (plumb bob,
@@ -65,8 +89,15 @@ fn project_matches_opencv_project_points() {
             .zip(&want)
             .map(|(p, w)| dist(cam.project(p).unwrap(), *w))
             .fold(0.0, f64::max);
-        eprintln!("{}: worst projectPoints difference {worst:e} px", case["camera"]["name"]);
-        assert!(worst < 1e-9, "{}: worst projectPoints difference {worst:e} px", case["camera"]["name"]);
+        eprintln!(
+            "{}: worst projectPoints difference {worst:e} px",
+            case["camera"]["name"]
+        );
+        assert!(
+            worst < 1e-9,
+            "{}: worst projectPoints difference {worst:e} px",
+            case["camera"]["name"]
+        );
     }
 }
 
@@ -81,8 +112,15 @@ fn undistort_matches_opencv_default_criteria() {
             .zip(pairs(&case["undistort_default"]))
             .map(|(px, w)| dist(cam.undistort_pixel(*px), w) * cam.fx)
             .fold(0.0, f64::max);
-        eprintln!("{}: worst undistortPoints difference {worst:e} px", case["camera"]["name"]);
-        assert!(worst < 1e-9, "{}: worst undistortPoints difference {worst:e} px", case["camera"]["name"]);
+        eprintln!(
+            "{}: worst undistortPoints difference {worst:e} px",
+            case["camera"]["name"]
+        );
+        assert!(
+            worst < 1e-9,
+            "{}: worst undistortPoints difference {worst:e} px",
+            case["camera"]["name"]
+        );
     }
 }
 
@@ -103,9 +141,20 @@ fn undistort_accurate_is_the_inverse_and_matches_opencv_100_iterations() {
             worst_inv = worst_inv.max(dist(back, *px));
             worst_cv = worst_cv.max(dist(xu, w) * cam.fx);
         }
-        eprintln!("{}: accurate round trip {worst_inv:e} px, vs OpenCV(100 it) {worst_cv:e} px", case["camera"]["name"]);
-        assert!(worst_inv < 1e-9, "{}: accurate undistort round trip {worst_inv:e} px", case["camera"]["name"]);
-        assert!(worst_cv < 1e-9, "{}: accurate vs OpenCV(100 it) {worst_cv:e} px", case["camera"]["name"]);
+        eprintln!(
+            "{}: accurate round trip {worst_inv:e} px, vs OpenCV(100 it) {worst_cv:e} px",
+            case["camera"]["name"]
+        );
+        assert!(
+            worst_inv < 1e-9,
+            "{}: accurate undistort round trip {worst_inv:e} px",
+            case["camera"]["name"]
+        );
+        assert!(
+            worst_cv < 1e-9,
+            "{}: accurate vs OpenCV(100 it) {worst_cv:e} px",
+            case["camera"]["name"]
+        );
     }
 }
 
@@ -114,22 +163,44 @@ fn undistort_accurate_is_the_inverse_and_matches_opencv_100_iterations() {
 fn linear_triangulation_matches_opencv_triangulate_points() {
     let f = fixture();
     let s = &f["stereo"];
-    let rig_path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/rig/opencv_samples_stereo.yml");
+    let rig_path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/rig/opencv_samples_stereo.yml"
+    );
     let rig = StereoRig::from_file(Path::new(rig_path)).unwrap();
-    let opts = TriangulateOptions { method: TriangulationMethod::Linear, ..Default::default() };
+    let opts = TriangulateOptions {
+        method: TriangulationMethod::Linear,
+        ..Default::default()
+    };
     let want = triples(&s["triangulate_points"]);
     let mut worst_rel: f64 = 0.0;
-    for (i, ((pl, pr), w)) in pairs(&s["pixels_left"]).iter().zip(pairs(&s["pixels_right"])).zip(&want).enumerate() {
+    for (i, ((pl, pr), w)) in pairs(&s["pixels_left"])
+        .iter()
+        .zip(pairs(&s["pixels_right"]))
+        .zip(&want)
+        .enumerate()
+    {
         let t = triangulate(&rig, *pl, pr, &opts);
         let rel = (t.point_left - w).norm() / w.norm();
         worst_rel = worst_rel.max(rel);
-        assert!(rel < 1e-9, "point {i}: relative difference {rel:e} ({:?} vs {w:?})", t.point_left);
+        assert!(
+            rel < 1e-9,
+            "point {i}: relative difference {rel:e} ({:?} vs {w:?})",
+            t.point_left
+        );
     }
     eprintln!("triangulatePoints: worst relative difference {worst_rel:e}");
     // Ideal pixels equal undistortPoints(P = K, 100 iterations) to 1e-9 px.
     for (px, w) in pairs(&s["pixels_left"]).iter().zip(pairs(&s["ideal_left"])) {
-        let u = rig.left.ideal_pixel(rig.left.undistort_pixel_with(*px, UndistortMethod::ACCURATE));
-        assert!(dist(u, w) < 1e-9, "ideal pixel differs by {:e} px", dist(u, w));
+        let u = rig.left.ideal_pixel(
+            rig.left
+                .undistort_pixel_with(*px, UndistortMethod::ACCURATE),
+        );
+        assert!(
+            dist(u, w) < 1e-9,
+            "ideal pixel differs by {:e} px",
+            dist(u, w)
+        );
     }
 }
 
@@ -139,16 +210,32 @@ fn linear_triangulation_matches_opencv_triangulate_points() {
 fn refined_triangulation_lowers_reprojection_error() {
     let f = fixture();
     let s = &f["stereo"];
-    let rig_path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/rig/opencv_samples_stereo.yml");
+    let rig_path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/rig/opencv_samples_stereo.yml"
+    );
     let rig = StereoRig::from_file(Path::new(rig_path)).unwrap();
-    let lin = TriangulateOptions { method: TriangulationMethod::Linear, ..Default::default() };
+    let lin = TriangulateOptions {
+        method: TriangulationMethod::Linear,
+        ..Default::default()
+    };
     let refd = TriangulateOptions::default();
     let mut improved = 0;
-    for (pl, pr) in pairs(&s["pixels_left"]).iter().zip(pairs(&s["pixels_right"])) {
+    for (pl, pr) in pairs(&s["pixels_left"])
+        .iter()
+        .zip(pairs(&s["pixels_right"]))
+    {
         let a = triangulate(&rig, *pl, pr, &lin);
         let b = triangulate(&rig, *pl, pr, &refd);
-        let ss = |t: &sightline_camera::Triangulation| t.reprojection_error_px.iter().map(|e| e * e).sum::<f64>();
-        assert!(ss(&b) <= ss(&a) + 1e-12, "refined {} > linear {}", ss(&b), ss(&a));
+        let ss = |t: &sightline_camera::Triangulation| {
+            t.reprojection_error_px.iter().map(|e| e * e).sum::<f64>()
+        };
+        assert!(
+            ss(&b) <= ss(&a) + 1e-12,
+            "refined {} > linear {}",
+            ss(&b),
+            ss(&a)
+        );
         assert!(b.valid, "{:?}", b.reason);
         assert!(a.valid, "{:?}", a.reason);
         if ss(&b) < ss(&a) * (1.0 - 1e-9) {
@@ -156,5 +243,8 @@ fn refined_triangulation_lowers_reprojection_error() {
         }
     }
     // With 0.3 px noise the DLT is not the minimiser, so the refinement must actually move it.
-    assert!(improved > 50, "refinement improved only {improved} of 100 pairs");
+    assert!(
+        improved > 50,
+        "refinement improved only {improved} of 100 pairs"
+    );
 }
