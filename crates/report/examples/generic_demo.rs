@@ -1,7 +1,7 @@
 //! Renders a small two-panel figure to `target/report-demo/` (SVG + PNG), to eyeball the style.
 //!
 //! `cargo run -p sightline-report --example generic_demo`
-use sightline_report::{Figure, Panel, RefLine, Series};
+use sightline_report::{Figure, Panel, RefLine, Series, SweepCell, SweepOutcome, sweep_figure};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let t: Vec<f64> = (0..=45).map(|k| k as f64 * 0.22).collect();
@@ -29,6 +29,36 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     std::fs::create_dir_all(&dir)?;
     fig.write_svg(dir.join("demo.svg"))?;
     fig.write_png(dir.join("demo.png"))?;
+    // A synthetic sweep: the per-axis loop's spectral radius decides the outcome.
+    let mut cells = Vec::new();
+    for ti in 0..6 {
+        let t = 0.1 + 0.3 * ti as f64;
+        for gi in 0..=40 {
+            let g = -3.0 + 0.08 * gi as f64;
+            let (a1, a0) = (-(1.0 + g), g * (1.0 - t));
+            let disc = a1 * a1 - 4.0 * a0;
+            let rho = if disc >= 0.0 {
+                ((-a1).abs() + disc.sqrt()) / 2.0
+            } else {
+                a0.sqrt()
+            };
+            let fe = rho.powi(45);
+            cells.push(SweepCell {
+                g,
+                sample_time: t,
+                outcome: if rho < 0.9 {
+                    SweepOutcome::Converged
+                } else if rho < 1.0 {
+                    SweepOutcome::Bounded
+                } else {
+                    SweepOutcome::Diverged
+                },
+                final_error: fe,
+            });
+        }
+    }
+    let sw = sweep_figure(&cells);
+    sw.write_png(dir.join("sweep.png"))?;
     println!("{}", dir.display());
     Ok(())
 }

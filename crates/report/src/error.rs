@@ -50,6 +50,20 @@ pub enum ReportError {
         /// The rejected name.
         name: String,
     },
+    /// Two runs share one label, so their output files would collide.
+    #[error("two runs are both labelled `{label}`: give the controllers distinct names")]
+    DuplicateLabel {
+        /// The repeated label.
+        label: String,
+    },
+    /// A trace could not be written as CSV.
+    #[error("trace `{label}`: {message}")]
+    Trace {
+        /// The trace's label.
+        label: String,
+        /// What failed.
+        message: String,
+    },
     /// Serialising a JSON output failed.
     #[error("{name}: JSON serialisation failed: {message}")]
     Json {

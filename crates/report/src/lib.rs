@@ -24,6 +24,7 @@ mod figure;
 mod font;
 mod html;
 mod output;
+mod sweep;
 mod table;
 
 pub use error::{ReportError, Result};
@@ -31,4 +32,5 @@ pub use figure::{Color, Figure, LegendPosition, Panel, RefGeometry, RefLine, Ser
 pub use font::{DEJAVU_SANS, ensure_font};
 pub use html::{Block, Report, Section, escape};
 pub use output::{OutputDir, Staged, write_atomic};
+pub use sweep::{SweepCell, SweepOutcome, sweep_figure, theorem1_lower};
 pub use table::{Table, fmt_num};
