@@ -325,7 +325,7 @@ impl Chain {
             let q = p.rotate(p0) + t;
             let r = Rotor::from_unit_axis_angle(&l, th);
             t = r.rotate(&(t - q)) + q;
-            p = r * p;
+            p = renormalize(r * p);
             *l_out = l;
             *q_out = q;
         }
@@ -342,6 +342,15 @@ impl Chain {
         out.base_from_camera = p * self.home;
         Ok(())
     }
+}
+
+/// One Newton step towards |p| = 1 (no square root). Without it the rounding error of the
+/// accumulated rotor roughly triples per joint, because each axis `L_i = P L_{i,0} ~P` inherits
+/// `|P|²` and feeds it into the next rotor.
+#[inline]
+fn renormalize(p: Rotor) -> Rotor {
+    let k = 1.5 - 0.5 * p.norm_squared();
+    Rotor::new(p.scalar * k, p.bivector.scale(k))
 }
 
 fn unit(v: &Vector3<f64>) -> Option<Vector3<f64>> {

@@ -127,9 +127,8 @@ pub fn singular_values(j: &Matrix3xX<f64>) -> Vec<f64> {
 }
 
 fn sorted_singular_values(j: &Matrix3xX<f64>) -> Vec<f64> {
-    let mut sv: Vec<f64> = j.clone().singular_values().iter().copied().collect();
-    sv.sort_by(|a, b| b.total_cmp(a));
-    sv
+    let sv = crate::svd3::svd_3xn(j).sigma;
+    sv.iter().take(j.ncols().min(3)).copied().collect()
 }
 
 /// The n×3 pseudo-inverse of a 3×n Jacobian by `method` (see [`PinvMethod`] and the module
@@ -180,35 +179,28 @@ enum Damping {
 
 fn svd_pinv(j: &Matrix3xX<f64>, damping: Damping) -> OMatrix<f64, Dyn, U3> {
     let n = j.ncols();
-    let svd = j.clone().svd(true, true);
-    let (Some(u), Some(v_t)) = (svd.u.as_ref(), svd.v_t.as_ref()) else {
-        return OMatrix::<f64, Dyn, U3>::zeros(n);
-    };
-    let sv = &svd.singular_values;
-    let smax = sv.iter().copied().fold(0.0, f64::max);
+    let svd = crate::svd3::svd_3xn(j);
+    let smax = svd.sigma[0];
     if smax <= 0.0 {
         return OMatrix::<f64, Dyn, U3>::zeros(n);
     }
     let lambda2 = match damping {
-        Damping::Adaptive => {
-            let mut sorted: Vec<f64> = sv.iter().copied().collect();
-            sorted.sort_by(|a, b| b.total_cmp(a));
-            damping_squared(sorted[n.min(2) - 1])
-        }
+        Damping::Adaptive => damping_squared(svd.sigma[n.min(2) - 1]),
         Damping::Fixed(l2) => l2,
     };
     let tol = SVD_RELATIVE_TOLERANCE * smax;
     let mut out = OMatrix::<f64, Dyn, U3>::zeros(n);
-    for (k, &s) in sv.iter().enumerate() {
+    for k in 0..3 {
+        let s = svd.sigma[k];
         if s <= tol {
             continue;
         }
-        let f = s / (s * s + lambda2);
-        // out += f · v_k u_kᵀ
+        // V diag(σ/(σ²+λ²)) Uᵀ, with σ_k v_k = column k of B.
+        let f = 1.0 / (s * s + lambda2);
         for r in 0..n {
-            let vr = v_t[(k, r)] * f;
+            let br = svd.b[(r, k)] * f;
             for c in 0..3 {
-                out[(r, c)] += vr * u[(c, k)];
+                out[(r, c)] += br * svd.u[(c, k)];
             }
         }
     }
