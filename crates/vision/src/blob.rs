@@ -59,7 +59,8 @@ pub struct Blob {
     /// and background and `straight` counts 2×2 windows split into two straight halves.
     /// A single pixel has 2√2 ≈ 2.83, an s×s square 4s − 4 + 2√2.
     pub perimeter: f64,
-    /// `4π·(area − ½)/perimeter²`: about 1 for a digital disc, π/4 for a square, → 0 for
+    /// `4π·(area − ½)/perimeter²`: ≈ 0.9 for a digital disc of radius ≥ 10 px (the contour of
+    /// a digitised circle is ~5 % longer than the circle), π/4 for a square, → 0 for
     /// thin or ragged shapes (`area − ½` is the area enclosed by that contour for a blob
     /// without holes).
     pub circularity: f64,
@@ -72,7 +73,7 @@ pub struct Blob {
 impl Blob {
     /// The score the [`SelectPolicy::Ball`] maximises: `area · min(circularity, 1)³`.
     ///
-    /// The cube lets shape dominate: a disc (circularity ≈ 0.8–1) beats a bar or a ragged
+    /// The cube lets shape dominate: a disc (circularity ≈ 0.8–0.95) beats a bar or a ragged
     /// patch (≤ 0.4) of up to ~8× its area. Elongation ([`Blob::axis_ratio`]) is deliberately
     /// not used: balls seen through wide-angle lenses image as ellipses (axis ratio 0.65–0.9 in
     /// `data/robocup-msl-yellow-ball`).

@@ -50,7 +50,10 @@ fn counts_moments_and_components_equal_opencv() {
         assert_eq!(b.bbox.to_vec(), bb, "{ctx}: largest bbox");
         for (k, got) in [b.mu20, b.mu11, b.mu02].into_iter().enumerate() {
             let want = num(16 + k);
-            assert!((got - want).abs() <= 1e-9 * want.abs().max(1.0), "{ctx}: mu {k}: {got} vs {want}");
+            assert!(
+                (got - want).abs() <= 1e-9 * want.abs().max(1.0),
+                "{ctx}: mu {k}: {got} vs {want}"
+            );
         }
         // The blob areas partition the mask.
         assert_eq!(d.blobs.iter().map(|b| b.area as u64).sum::<u64>(), m.count);
