@@ -1,1 +1,179 @@
-//! sightline-calib (work in progress).
+//! # sightline-calib: stereo calibration from chessboard images, on par with OpenCV
+//!
+//! The paper's first step ("a calibration process for the SVS is realized", Section 4) without
+//! OpenCV: find a chessboard's inner corners, refine them like `cornerSubPix`, calibrate each
+//! camera (Zhang's method + Levenberg–Marquardt, the model of `calibrateCamera`), calibrate the
+//! pair (`stereoCalibrate`), optionally rectify (`stereoRectify`), and write OpenCV-compatible
+//! and ROS files.
+//!
+//! ## Conventions
+//! * Pixels: `(0, 0)` is the centre of the top-left pixel (OpenCV's convention).
+//! * Board frame: corner `r·W + c` is at `(c·square, r·square, 0)`; see [`detect`] for the corner
+//!   order (identical to OpenCV's `findChessboardCorners`, including the 180° rule).
+//! * Camera frame x right, y down, z forward; distortion (k1, k2, p1, p2, k3) as `projectPoints`.
+//! * Stereo: `X_right = R·X_left + T` (OpenCV's `stereoCalibrate`), T in the square's unit
+//!   (metres in this project); a right camera to the right of the left one has `T ≈ (−b, 0, 0)`.
+//! * RMS values are OpenCV's: `sqrt(Σ‖e‖²/N)` over points (mono) and over both images (stereo).
+//!
+//! ## Example
+//! ```no_run
+//! use sightline_calib::{BoardSize, StereoCalibOptions, calibrate_stereo_files};
+//! let left: Vec<std::path::PathBuf> = (1..=3).map(|i| format!("left{i:02}.jpg").into()).collect();
+//! let right: Vec<std::path::PathBuf> = (1..=3).map(|i| format!("right{i:02}.jpg").into()).collect();
+//! let opts = StereoCalibOptions::new(BoardSize { width: 9, height: 6 }, 0.025);
+//! let result = calibrate_stereo_files(&left, &right, &opts, &|_| {}).unwrap();
+//! println!("baseline {:.4} m, stereo RMS {:.3} px", result.stereo.rig.baseline(), result.stereo.rms);
+//! result.write_files(std::path::Path::new("stereo.yml")).unwrap();
+//! ```
+pub mod detect;
+mod lm;
+pub mod pipeline;
+pub mod stereo;
+pub mod subpix;
+pub mod zhang;
+
+use std::path::PathBuf;
+
+pub use detect::{BoardSize, DetectOptions, find_chessboard};
+pub use lm::Pose;
+pub use pipeline::{
+    Detection, StereoCalibOptions, StereoResult, Summary, ViewReport, board_points,
+    calibrate_stereo_detections, calibrate_stereo_files, detect_file, load_gray,
+};
+pub use stereo::{
+    Rectification, StereoCalibration, StereoIntrinsics, essential_fundamental, stereo_calibrate,
+    stereo_rectify,
+};
+pub use subpix::{SubpixOptions, corner_subpix};
+pub use zhang::{CalibrateOptions, CameraCalibration, View, calibrate_camera, homography};
+
+/// Everything that can go wrong in calibration. Variants name the offending file, view or value.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum CalibError {
+    /// Fewer usable views than the method needs.
+    #[error("need at least {needed} usable views, got {got}{detail}")]
+    TooFewViews {
+        /// Minimum number of views.
+        needed: usize,
+        /// Number available.
+        got: usize,
+        /// Extra explanation (e.g. which views were skipped), may be empty.
+        detail: String,
+    },
+    /// A view has different numbers of board and image points.
+    #[error("view {view}: {object} board points but {image} image points")]
+    PointCountMismatch {
+        /// View index.
+        view: usize,
+        /// Board points.
+        object: usize,
+        /// Image points.
+        image: usize,
+    },
+    /// Left and right lists differ in length.
+    #[error("{left} left images/views but {right} right ones (they must pair up)")]
+    ViewCountMismatch {
+        /// Left count.
+        left: usize,
+        /// Right count.
+        right: usize,
+    },
+    /// A view cannot be used as given.
+    #[error("view {view}: {what}")]
+    Degenerate {
+        /// View index.
+        view: usize,
+        /// What is wrong.
+        what: String,
+    },
+    /// The numerical solution failed.
+    #[error("calibration failed: {what}")]
+    Numerical {
+        /// What failed.
+        what: String,
+    },
+    /// An image could not be read or decoded.
+    #[error("{path}: cannot read image: {message}")]
+    Image {
+        /// The file.
+        path: PathBuf,
+        /// The decoder's message.
+        message: String,
+    },
+    /// Images of one calibration do not all have the same size.
+    #[error("{path}: image is {got_w}x{got_h} but {first} is {want_w}x{want_h}")]
+    ImageSize {
+        /// The offending file.
+        path: PathBuf,
+        /// Its size.
+        got_w: u32,
+        /// Its size.
+        got_h: u32,
+        /// The first image of the set.
+        first: PathBuf,
+        /// The expected size.
+        want_w: u32,
+        /// The expected size.
+        want_h: u32,
+    },
+    /// Bad option value.
+    #[error("invalid option {name} = {value}: {why}")]
+    Option {
+        /// Option name.
+        name: &'static str,
+        /// The value given.
+        value: String,
+        /// Why it is rejected.
+        why: String,
+    },
+    /// Writing an output failed.
+    #[error(transparent)]
+    Camera(#[from] sightline_camera::CameraError),
+}
+
+/// A greyscale image as `f32` grey levels (0–255 for 8-bit input), row-major, pixel `(x, y)` at
+/// `data[y·width + x]`; pixel centres are at integer coordinates (OpenCV's convention).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GrayF32 {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// `width·height` grey levels, row-major.
+    pub data: Vec<f32>,
+}
+
+impl GrayF32 {
+    /// From an 8-bit greyscale image.
+    pub fn from_luma8(img: &image::GrayImage) -> Self {
+        GrayF32 {
+            width: img.width() as usize,
+            height: img.height() as usize,
+            data: img.as_raw().iter().map(|&v| v as f32).collect(),
+        }
+    }
+
+    /// From any decoded image: greyscale is taken as is; colour is converted with OpenCV's
+    /// `COLOR_RGB2GRAY` weights in its fixed-point form (`(4899·R + 9617·G + 1868·B + 8192) >> 14`).
+    pub fn from_dynamic(img: &image::DynamicImage) -> Self {
+        match img {
+            image::DynamicImage::ImageLuma8(g) => Self::from_luma8(g),
+            other => {
+                let rgb = other.to_rgb8();
+                let data = rgb
+                    .pixels()
+                    .map(|p| {
+                        ((4899 * p[0] as u32 + 9617 * p[1] as u32 + 1868 * p[2] as u32 + 8192)
+                            >> 14) as f32
+                    })
+                    .collect();
+                GrayF32 {
+                    width: rgb.width() as usize,
+                    height: rgb.height() as usize,
+                    data,
+                }
+            }
+        }
+    }
+}

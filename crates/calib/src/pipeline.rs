@@ -1,0 +1,553 @@
+//! From image files to a written stereo calibration: detection of every image, both
+//! single-camera calibrations, the stereo calibration, optional rectification, reports, files.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::DMatrix;
+use rayon::prelude::*;
+use serde::Serialize;
+use sightline_camera::{FileStorage, RosCameraInfo};
+
+use crate::{
+    BoardSize, CalibError, CalibrateOptions, CameraCalibration, DetectOptions, GrayF32,
+    Rectification, StereoCalibration, StereoIntrinsics, SubpixOptions, View, calibrate_camera,
+    corner_subpix, find_chessboard, stereo_calibrate, stereo_rectify,
+};
+
+/// The board's corner coordinates in OpenCV's order: corner `r·W + c` at `(c·square, r·square, 0)`.
+///
+/// ```
+/// let p = sightline_calib::board_points(sightline_calib::BoardSize { width: 9, height: 6 }, 0.025);
+/// assert_eq!(p.len(), 54);
+/// assert_eq!(p[10], [0.025, 0.025, 0.0]);
+/// ```
+pub fn board_points(board: BoardSize, square: f64) -> Vec<[f64; 3]> {
+    (0..board.height)
+        .flat_map(|r| (0..board.width).map(move |c| [c as f64 * square, r as f64 * square, 0.0]))
+        .collect()
+}
+
+/// Reads an image file (PNG or JPEG; colour is converted to grey like OpenCV's `cvtColor`).
+pub fn load_gray(path: &Path) -> Result<GrayF32, CalibError> {
+    let img = image::open(path).map_err(|e| CalibError::Image {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    Ok(GrayF32::from_dynamic(&img))
+}
+
+/// The detection outcome for one image.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Detection {
+    /// The image file.
+    pub path: PathBuf,
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// The refined corners in OpenCV's order, or `None` if the board was not found.
+    pub corners: Option<Vec<[f64; 2]>>,
+}
+
+/// Options of the whole stereo calibration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StereoCalibOptions {
+    /// Inner corners of the board.
+    pub board: BoardSize,
+    /// Square side (metres, or any unit: T comes out in it).
+    pub square: f64,
+    /// Detector tuning.
+    pub detect: DetectOptions,
+    /// Sub-pixel refinement (default: 11×11 window, 30 iterations, 0.01 px).
+    pub subpix: SubpixOptions,
+    /// Single-camera options (default: OpenCV's flags 0).
+    pub intrinsics: CalibrateOptions,
+    /// Stereo: intrinsics fixed (default, `CALIB_FIX_INTRINSIC`) or refined.
+    pub stereo: StereoIntrinsics,
+    /// Maximum LM iterations of the stereo step (default 100).
+    pub stereo_iterations: usize,
+    /// Rectify: `None` = no rectification (default); `Some(None)` = OpenCV's alpha −1;
+    /// `Some(Some(a))` = alpha `a` in [0, 1].
+    pub rectify: Option<Option<f64>>,
+    /// Detect images in parallel with rayon (default true).
+    pub parallel: bool,
+}
+
+impl StereoCalibOptions {
+    /// Defaults for a board and square size.
+    pub fn new(board: BoardSize, square: f64) -> Self {
+        StereoCalibOptions {
+            board,
+            square,
+            detect: DetectOptions::default(),
+            subpix: SubpixOptions::default(),
+            intrinsics: CalibrateOptions::default(),
+            stereo: StereoIntrinsics::Fixed,
+            stereo_iterations: 100,
+            rectify: None,
+            parallel: true,
+        }
+    }
+
+    fn validate(&self) -> Result<(), CalibError> {
+        if self.board.width < 2 || self.board.height < 2 {
+            return Err(CalibError::Option {
+                name: "board",
+                value: format!("{}x{}", self.board.width, self.board.height),
+                why: "need at least 2×2 inner corners".into(),
+            });
+        }
+        if !(self.square > 0.0 && self.square.is_finite()) {
+            return Err(CalibError::Option {
+                name: "square",
+                value: self.square.to_string(),
+                why: "must be a positive length".into(),
+            });
+        }
+        if self.subpix.half_window < 1 {
+            return Err(CalibError::Option {
+                name: "subpix window",
+                value: "1".into(),
+                why: "must be at least 3 (half size 1)".into(),
+            });
+        }
+        if let Some(Some(a)) = self.rectify
+            && !(0.0..=1.0).contains(&a)
+        {
+            return Err(CalibError::Option {
+                name: "alpha",
+                value: a.to_string(),
+                why: "must be in [0, 1] (or -1 for OpenCV's default)".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Detects the board in one image file and refines the corners with `opts.subpix`.
+pub fn detect_file(path: &Path, opts: &StereoCalibOptions) -> Result<Detection, CalibError> {
+    let img = load_gray(path)?;
+    let corners = find_chessboard(&img, opts.board, &opts.detect).map(|mut c| {
+        corner_subpix(&img, &mut c, &opts.subpix);
+        c
+    });
+    Ok(Detection {
+        path: path.to_path_buf(),
+        width: img.width as u32,
+        height: img.height as u32,
+        corners,
+    })
+}
+
+/// Per-pair report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ViewReport {
+    /// Left image file.
+    pub left: PathBuf,
+    /// Right image file.
+    pub right: PathBuf,
+    /// Whether the pair was used.
+    pub used: bool,
+    /// Why it was skipped (when not used).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub skipped: Option<String>,
+    /// Left single-camera per-view RMS (px).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub left_rms: Option<f64>,
+    /// Right single-camera per-view RMS (px).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub right_rms: Option<f64>,
+    /// Per-view RMS of both images under the stereo model (px).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stereo_rms: Option<f64>,
+    /// Flagged as standing out: `stereo_rms` above twice the median over the used views.
+    pub outlier: bool,
+}
+
+/// Everything [`calibrate_stereo_files`] computes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StereoResult {
+    /// Board used.
+    pub board: BoardSize,
+    /// Square size.
+    pub square: f64,
+    /// Image size (both cameras).
+    pub image_size: (u32, u32),
+    /// Left camera alone.
+    pub left: CameraCalibration,
+    /// Right camera alone.
+    pub right: CameraCalibration,
+    /// The stereo calibration (its `rig` holds the final cameras).
+    pub stereo: StereoCalibration,
+    /// Rectification, if asked for.
+    pub rectification: Option<Rectification>,
+    /// The alpha used for the rectification (−1 = OpenCV's default).
+    pub alpha: Option<f64>,
+    /// One entry per input pair, in input order.
+    pub views: Vec<ViewReport>,
+    /// Detections of the left images (input order).
+    pub left_detections: Vec<Detection>,
+    /// Detections of the right images (input order).
+    pub right_detections: Vec<Detection>,
+}
+
+/// Detects every image (in parallel if `opts.parallel`), then [`calibrate_stereo_detections`].
+/// `progress` is called once per finished image (from worker threads).
+pub fn calibrate_stereo_files(
+    left: &[PathBuf],
+    right: &[PathBuf],
+    opts: &StereoCalibOptions,
+    progress: &(dyn Fn(&Path) + Sync),
+) -> Result<StereoResult, CalibError> {
+    opts.validate()?;
+    if left.len() != right.len() {
+        return Err(CalibError::ViewCountMismatch {
+            left: left.len(),
+            right: right.len(),
+        });
+    }
+    let all: Vec<&PathBuf> = left.iter().chain(right).collect();
+    let run = |p: &&PathBuf| {
+        let d = detect_file(p, opts);
+        progress(p);
+        d
+    };
+    let dets: Vec<Detection> = if opts.parallel {
+        all.par_iter().map(run).collect::<Result<_, _>>()?
+    } else {
+        all.iter().map(run).collect::<Result<_, _>>()?
+    };
+    let (l, r) = dets.split_at(left.len());
+    calibrate_stereo_detections(l.to_vec(), r.to_vec(), opts)
+}
+
+/// Calibrates from detections (`left[i]` pairs with `right[i]`). Pairs where either image has no
+/// board are skipped and reported. Needs ≥ 3 usable pairs and one image size for all images.
+pub fn calibrate_stereo_detections(
+    left: Vec<Detection>,
+    right: Vec<Detection>,
+    opts: &StereoCalibOptions,
+) -> Result<StereoResult, CalibError> {
+    opts.validate()?;
+    if left.len() != right.len() {
+        return Err(CalibError::ViewCountMismatch {
+            left: left.len(),
+            right: right.len(),
+        });
+    }
+    let first = left.first().ok_or(CalibError::TooFewViews {
+        needed: 3,
+        got: 0,
+        detail: String::new(),
+    })?;
+    let (w, h) = (first.width, first.height);
+    for d in left.iter().chain(&right) {
+        if (d.width, d.height) != (w, h) {
+            return Err(CalibError::ImageSize {
+                path: d.path.clone(),
+                got_w: d.width,
+                got_h: d.height,
+                first: first.path.clone(),
+                want_w: w,
+                want_h: h,
+            });
+        }
+    }
+    let object = board_points(opts.board, opts.square);
+    let mut views: Vec<ViewReport> = Vec::with_capacity(left.len());
+    let (mut lv, mut rv, mut used_idx) = (Vec::new(), Vec::new(), Vec::new());
+    for (i, (l, r)) in left.iter().zip(&right).enumerate() {
+        let skipped = match (&l.corners, &r.corners) {
+            (Some(a), Some(b)) => {
+                lv.push(View {
+                    object: object.clone(),
+                    image: a.clone(),
+                });
+                rv.push(View {
+                    object: object.clone(),
+                    image: b.clone(),
+                });
+                used_idx.push(i);
+                None
+            }
+            (None, Some(_)) => Some("board not found in the left image".to_string()),
+            (Some(_), None) => Some("board not found in the right image".to_string()),
+            (None, None) => Some("board not found in either image".to_string()),
+        };
+        views.push(ViewReport {
+            left: l.path.clone(),
+            right: r.path.clone(),
+            used: skipped.is_none(),
+            skipped,
+            left_rms: None,
+            right_rms: None,
+            stereo_rms: None,
+            outlier: false,
+        });
+    }
+    if lv.len() < 3 {
+        let skipped: Vec<String> = views
+            .iter()
+            .filter(|v| !v.used)
+            .take(5)
+            .map(|v| {
+                format!(
+                    "{}: {}",
+                    v.left.file_name().unwrap_or_default().to_string_lossy(),
+                    v.skipped.as_deref().unwrap_or("")
+                )
+            })
+            .collect();
+        return Err(CalibError::TooFewViews {
+            needed: 3,
+            got: lv.len(),
+            detail: if skipped.is_empty() {
+                String::new()
+            } else {
+                format!(" (skipped: {})", skipped.join("; "))
+            },
+        });
+    }
+    let lc = calibrate_camera(&lv, w, h, &opts.intrinsics)?;
+    let rc = calibrate_camera(&rv, w, h, &opts.intrinsics)?;
+    let st = stereo_calibrate(
+        &lv,
+        &rv,
+        &lc.camera,
+        &rc.camera,
+        opts.stereo,
+        opts.stereo_iterations,
+    )?;
+    let mut srms: Vec<f64> = Vec::with_capacity(used_idx.len());
+    for (k, &i) in used_idx.iter().enumerate() {
+        let [a, b] = st.per_view_rms[k];
+        let s = ((a * a + b * b) / 2.0).sqrt();
+        views[i].left_rms = Some(lc.per_view_rms[k]);
+        views[i].right_rms = Some(rc.per_view_rms[k]);
+        views[i].stereo_rms = Some(s);
+        srms.push(s);
+    }
+    let mut sorted = srms.clone();
+    sorted.sort_by(f64::total_cmp);
+    let med = sorted[sorted.len() / 2];
+    for (k, &i) in used_idx.iter().enumerate() {
+        views[i].outlier = srms[k] > 2.0 * med;
+    }
+    let rectification = match opts.rectify {
+        Some(alpha) => Some(stereo_rectify(&st.rig, alpha)?),
+        None => None,
+    };
+    Ok(StereoResult {
+        board: opts.board,
+        square: opts.square,
+        image_size: (w, h),
+        left: lc,
+        right: rc,
+        stereo: st,
+        rectification,
+        alpha: opts.rectify.map(|a| a.unwrap_or(-1.0)),
+        views,
+        left_detections: left,
+        right_detections: right,
+    })
+}
+
+/// One camera in the JSON summary.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CameraSummary {
+    /// Single-camera RMS reprojection error (px).
+    pub rms: f64,
+    /// K as 3 rows.
+    pub camera_matrix: [[f64; 3]; 3],
+    /// k1, k2, p1, p2, k3.
+    pub dist: Vec<f64>,
+}
+
+/// The stereo part of the JSON summary.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StereoSummary {
+    /// Stereo RMS (px, both images).
+    pub rms: f64,
+    /// R as 3 rows.
+    #[serde(rename = "R")]
+    pub r: [[f64; 3]; 3],
+    /// T (square units, metres).
+    #[serde(rename = "T")]
+    pub t: [f64; 3],
+    /// |T|.
+    pub baseline_m: f64,
+    /// E as 3 rows.
+    #[serde(rename = "E")]
+    pub e: [[f64; 3]; 3],
+    /// F as 3 rows (F[2][2] = 1).
+    #[serde(rename = "F")]
+    pub f: [[f64; 3]; 3],
+}
+
+/// The JSON summary of a calibration (`sightline calibrate --json`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// `[width, height]` inner corners.
+    pub board: [usize; 2],
+    /// Square size.
+    pub square: f64,
+    /// `[width, height]` pixels.
+    pub image_size: [u32; 2],
+    /// Left camera.
+    pub left: CameraSummary,
+    /// Right camera.
+    pub right: CameraSummary,
+    /// Stereo.
+    pub stereo: StereoSummary,
+    /// Number of pairs used.
+    pub views_used: usize,
+    /// Per pair.
+    pub views: Vec<ViewReport>,
+    /// R1, R2, P1, P2, Q (rows) and alpha, when rectified.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rectification: Option<serde_json::Value>,
+}
+
+fn rows3(m: &nalgebra::Matrix3<f64>) -> [[f64; 3]; 3] {
+    [
+        [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
+        [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
+        [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
+    ]
+}
+
+fn rows_dyn<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::RawStorage<f64, R, C>>(
+    m: &nalgebra::Matrix<f64, R, C, S>,
+) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|r| (0..m.ncols()).map(|c| m[(r, c)]).collect())
+        .collect()
+}
+
+fn to_dmatrix<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::RawStorage<f64, R, C>>(
+    m: &nalgebra::Matrix<f64, R, C, S>,
+) -> DMatrix<f64> {
+    DMatrix::from_fn(m.nrows(), m.ncols(), |r, c| m[(r, c)])
+}
+
+impl StereoResult {
+    /// The JSON summary.
+    pub fn summary(&self) -> Summary {
+        let cam =
+            |c: &CameraCalibration, final_cam: &sightline_camera::CameraModel| CameraSummary {
+                rms: c.rms,
+                camera_matrix: rows3(&final_cam.camera_matrix()),
+                dist: final_cam.distortion.to_opencv_vec(),
+            };
+        let rig = &self.stereo.rig;
+        Summary {
+            board: [self.board.width, self.board.height],
+            square: self.square,
+            image_size: [self.image_size.0, self.image_size.1],
+            left: cam(&self.left, &rig.left),
+            right: cam(&self.right, &rig.right),
+            stereo: StereoSummary {
+                rms: self.stereo.rms,
+                r: rows3(&rig.rotation),
+                t: [rig.translation.x, rig.translation.y, rig.translation.z],
+                baseline_m: rig.baseline(),
+                e: rows3(&self.stereo.essential),
+                f: rows3(&self.stereo.fundamental),
+            },
+            views_used: self.views.iter().filter(|v| v.used).count(),
+            views: self.views.clone(),
+            rectification: self.rectification.map(|r| {
+                serde_json::json!({
+                    "alpha": self.alpha.unwrap_or(-1.0),
+                    "R1": rows_dyn(&r.r1), "R2": rows_dyn(&r.r2),
+                    "P1": rows_dyn(&r.p1), "P2": rows_dyn(&r.p2), "Q": rows_dyn(&r.q),
+                })
+            }),
+        }
+    }
+
+    /// The OpenCV FileStorage: `image_width`, `image_height`, `M1 D1 M2 D2 R T E F` (F with
+    /// `F[2][2] = 1`), plus `R1 R2 P1 P2 Q` when rectified. Readable by `cv2.FileStorage` and
+    /// `StereoRig::from_file`.
+    pub fn storage(&self) -> FileStorage {
+        let mut fs = self.stereo.rig.to_storage();
+        fs.set_matrix("E", &to_dmatrix(&self.stereo.essential));
+        fs.set_matrix("F", &to_dmatrix(&self.stereo.fundamental));
+        if let Some(r) = &self.rectification {
+            fs.set_matrix("R1", &to_dmatrix(&r.r1));
+            fs.set_matrix("R2", &to_dmatrix(&r.r2));
+            fs.set_matrix("P1", &to_dmatrix(&r.p1));
+            fs.set_matrix("P2", &to_dmatrix(&r.p2));
+            fs.set_matrix("Q", &to_dmatrix(&r.q));
+        }
+        fs.set_real("rms_stereo", self.stereo.rms);
+        fs.set_real("rms_left", self.left.rms);
+        fs.set_real("rms_right", self.right.rms);
+        fs
+    }
+
+    /// ROS camera_info of both cameras (with R = R1/R2 and P = P1/P2 when rectified, else
+    /// R = I and P = [K | 0]).
+    pub fn ros_camera_infos(&self) -> (RosCameraInfo, RosCameraInfo) {
+        let mut l = RosCameraInfo::from_camera("left", &self.stereo.rig.left);
+        let mut r = RosCameraInfo::from_camera("right", &self.stereo.rig.right);
+        if let Some(rect) = &self.rectification {
+            l.rectification_matrix = rect.r1;
+            l.projection_matrix = rect.p1;
+            r.rectification_matrix = rect.r2;
+            r.projection_matrix = rect.p2;
+        }
+        (l, r)
+    }
+
+    /// The files [`write_files`](Self::write_files) writes for `out`: the stereo file itself,
+    /// `<stem>_left.yaml`, `<stem>_right.yaml` (ROS camera_info) and `<stem>_summary.json`, all
+    /// in `out`'s directory.
+    pub fn output_paths(out: &Path) -> [PathBuf; 4] {
+        let stem = out
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "stereo".into());
+        let dir = out.parent().map(Path::to_path_buf).unwrap_or_default();
+        [
+            out.to_path_buf(),
+            dir.join(format!("{stem}_left.yaml")),
+            dir.join(format!("{stem}_right.yaml")),
+            dir.join(format!("{stem}_summary.json")),
+        ]
+    }
+
+    /// Writes all outputs (each atomically: temp file + rename, so an existing file is only
+    /// replaced by a complete one). Format of `out` by extension (`.yml`/`.yaml`/`.xml`).
+    /// Returns the paths written.
+    pub fn write_files(&self, out: &Path) -> Result<Vec<PathBuf>, CalibError> {
+        let paths = Self::output_paths(out);
+        let fs = self.storage();
+        let text = match out
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
+            Some("yml") | Some("yaml") => fs.to_yaml_string(),
+            Some("xml") => fs.to_xml_string(),
+            _ => {
+                return Err(CalibError::Option {
+                    name: "out",
+                    value: out.display().to_string(),
+                    why: "extension must be .yml, .yaml or .xml".into(),
+                });
+            }
+        };
+        let (l, r) = self.ros_camera_infos();
+        let json =
+            serde_json::to_string_pretty(&self.summary()).map_err(|e| CalibError::Numerical {
+                what: e.to_string(),
+            })?;
+        sightline_camera::write_atomic(&paths[0], text.as_bytes())?;
+        l.write(&paths[1])?;
+        r.write(&paths[2])?;
+        sightline_camera::write_atomic(&paths[3], json.as_bytes())?;
+        Ok(paths.to_vec())
+    }
+}
