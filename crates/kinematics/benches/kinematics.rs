@@ -43,7 +43,9 @@ fn panda_forward_into(b: divan::Bencher) {
         .expect("panda.urdf loads");
     let mut out = Forward::zeros(chain.dof());
     b.bench_local(|| {
-        chain.forward_into(black_box(&PANDA_THETA), &mut out).unwrap();
+        chain
+            .forward_into(black_box(&PANDA_THETA), &mut out)
+            .unwrap();
         black_box(&out.jacobian);
     });
 }
