@@ -3,6 +3,7 @@
 //!    (origin xyz/rpy, axis), with explicit Rx, Ry, Rz matrices (URDF: R = Rz(y) Ry(p) Rx(r));
 //! 2. central finite differences of A and O_c for the Jacobians;
 //! 3. the `k` crate 0.32 (openrr), a peer URDF kinematics library, on the same files.
+#![allow(clippy::approx_constant)] // the URDF files write π/2 and π/4 with these digits
 
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 use proptest::prelude::*;
