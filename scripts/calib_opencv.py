@@ -83,7 +83,12 @@ def main():
             sys.exit(f"cv2.FileStorage could not open {args.check_yaml}")
         for k in fs.root().keys():
             n = fs.getNode(k)
-            print(k, "=", n.mat().tolist() if n.isMap() or n.mat() is not None else n.real())
+            if n.isInt() or n.isReal():
+                print(k, "=", n.real())
+            elif n.isString():
+                print(k, "=", n.string())
+            else:
+                print(k, "=", n.mat().tolist())
         return
 
     cv2.setNumThreads(1)
