@@ -210,10 +210,7 @@ impl Controller for Dismc {
         };
         let v = -(x2 - d_hat + z - e * (t * g) + e * k_gain) / t;
         write_pinv_times(&input.pinv, &v, u);
-        let saturated = match finish_command(u, input.bounds) {
-            Ok(s) => s,
-            Err(err) => return Err(err),
-        };
+        let saturated = finish_command(u, input.bounds)?;
 
         self.diag = Diagnostics {
             s: Some(e + z),
@@ -237,11 +234,11 @@ impl Controller for Dismc {
             self.jac_prev.resize(3 * n, 0.0);
         }
         let mut ju = Vector3::zeros();
-        for j in 0..n {
+        for (j, uj) in u.iter().enumerate() {
             for r in 0..3 {
                 let jv = input.jacobian[(r, j)];
                 self.jac_prev[3 * j + r] = jv;
-                ju[r] += jv * u[j];
+                ju[r] += jv * uj;
             }
         }
         self.ju_prev = ju * t;

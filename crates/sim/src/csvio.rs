@@ -1,0 +1,102 @@
+//! Numeric CSV input with errors that name the file, line, column and value.
+
+use crate::SimError;
+use std::path::Path;
+
+/// Read `path` and return, for every data row, the values of `columns` (by header name, in that
+/// order). Extra columns are ignored; blank lines are skipped; every listed cell must parse as a
+/// finite `f64`.
+pub(crate) fn read_columns(
+    path: &Path,
+    columns: &[&str],
+) -> Result<Vec<(u64, Vec<f64>)>, SimError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
+        path: file.clone(),
+        source,
+    })?;
+    parse_columns(&text, &file, columns)
+}
+
+pub(crate) fn parse_columns(
+    text: &str,
+    file: &str,
+    columns: &[&str],
+) -> Result<Vec<(u64, Vec<f64>)>, SimError> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .flexible(true)
+        .from_reader(text.as_bytes());
+    let headers = rdr
+        .headers()
+        .map_err(|e| SimError::Csv {
+            file: file.to_owned(),
+            message: e.to_string(),
+        })?
+        .clone();
+    let mut idx = Vec::with_capacity(columns.len());
+    for c in columns {
+        match headers.iter().position(|h| h == *c) {
+            Some(i) => idx.push(i),
+            None => {
+                return Err(SimError::CsvMissingColumn {
+                    file: file.to_owned(),
+                    column: (*c).to_owned(),
+                    found: headers.iter().collect::<Vec<_>>().join(","),
+                });
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| SimError::Csv {
+            file: file.to_owned(),
+            message: e.to_string(),
+        })?;
+        let line = rec.position().map(|p| p.line()).unwrap_or(0);
+        if rec.iter().all(|c| c.is_empty()) {
+            continue;
+        }
+        let mut row = Vec::with_capacity(columns.len());
+        for (c, &i) in columns.iter().zip(&idx) {
+            let cell = rec.get(i).unwrap_or("");
+            let v: f64 = cell.parse().map_err(|_| SimError::CsvCell {
+                file: file.to_owned(),
+                line,
+                column: (*c).to_owned(),
+                value: cell.to_owned(),
+                reason: "not a number",
+            })?;
+            if !v.is_finite() {
+                return Err(SimError::CsvCell {
+                    file: file.to_owned(),
+                    line,
+                    column: (*c).to_owned(),
+                    value: cell.to_owned(),
+                    reason: "not finite",
+                });
+            }
+            row.push(v);
+        }
+        out.push((line, row));
+    }
+    Ok(out)
+}
+
+/// Check that a `k` column runs 0, 1, 2, … in order.
+pub(crate) fn check_k_sequence(rows: &[(u64, Vec<f64>)], file: &str) -> Result<(), SimError> {
+    for (i, (line, r)) in rows.iter().enumerate() {
+        if r[0] != i as f64 {
+            return Err(SimError::CsvCell {
+                file: file.to_owned(),
+                line: *line,
+                column: "k".into(),
+                value: r[0].to_string(),
+                reason: "k must run 0, 1, 2, ... without gaps",
+            });
+        }
+    }
+    Ok(())
+}

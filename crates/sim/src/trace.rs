@@ -1,0 +1,156 @@
+//! Traces of a closed-loop run and their CSV form.
+
+use crate::SimError;
+use nalgebra::Vector3;
+use std::io::Write;
+
+/// One sample `k` of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TraceRow {
+    /// Sample index.
+    pub k: usize,
+    /// Time `k·T` (s).
+    pub t: f64,
+    /// Joint angles `θ_k` (rad), base → tip.
+    pub theta: Vec<f64>,
+    /// Plant output `y_k`: `A(θ_k)` for the physical plant, the Euler state `x₂` for the
+    /// paper-literal plant (base frame).
+    pub a: Vector3<f64>,
+    /// Reference `A_{d,k}` (unit, base frame).
+    pub a_d: Vector3<f64>,
+    /// True error `e_k = y_k − A_{d,k}` (without measurement noise or delay).
+    pub e: Vector3<f64>,
+    /// Command `u_k` (rad/s) actually applied; `None` on the last row `k = steps`.
+    pub u: Option<Vec<f64>>,
+    /// Sliding variable `s_k` (DISMC family, SMC), if the law defines one.
+    pub s: Option<Vector3<f64>>,
+    /// Integral state `z_k` (DISMC family).
+    pub z: Option<Vector3<f64>>,
+    /// Pointing error `acos(Â·A_d)` in degrees (`Â = y/‖y‖`, argument clamped to [−1, 1]).
+    pub angle_error_deg: f64,
+    /// Extra cells, one per [`Trace::extra_columns`]; `None` = empty cell.
+    pub extra: Vec<Option<f64>>,
+}
+
+/// A whole run of one controller: rows `k = 0..=steps` (fewer if it diverged).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trace {
+    /// File stem: the controller's `name`, else its kind (e.g. `"dismc"`).
+    pub label: String,
+    /// Controller kind (`dismc`, `pid`, `smc`, `xu-abidi`, `dismc-tangent`).
+    pub kind: String,
+    /// `"physical"` or `"paper-literal"`.
+    pub plant: String,
+    /// Sample time `T` (s).
+    pub sample_time: f64,
+    /// Joint names (base → tip).
+    pub joint_names: Vec<String>,
+    /// Rows k = 0..=steps; the last row has `u = None`. A diverged run stops at the last
+    /// finite sample and every row then has `u = Some`.
+    pub rows: Vec<TraceRow>,
+    /// Names of extra columns appended after the standard ones.
+    pub extra_columns: Vec<String>,
+    /// The run was stopped because it diverged (see [`crate::ClosedLoop`]).
+    pub diverged: bool,
+}
+
+/// Angle between a (not necessarily unit) direction `y` and unit `a_d`, in degrees.
+pub fn angle_error_deg(y: &Vector3<f64>, a_d: &Vector3<f64>) -> f64 {
+    let ny = y.norm();
+    let nd = a_d.norm();
+    if !(ny > 0.0 && nd > 0.0 && ny.is_finite() && nd.is_finite()) {
+        return 0.0;
+    }
+    (y.dot(a_d) / (ny * nd))
+        .clamp(-1.0, 1.0)
+        .acos()
+        .to_degrees()
+}
+
+impl Trace {
+    /// The CSV header: `k,t,theta_1..theta_n,a_x,a_y,a_z,ad_x,ad_y,ad_z,e_x,e_y,e_z,u_1..u_n,
+    /// s_x,s_y,s_z,z_x,z_y,z_z,angle_error_deg`, then the extra columns.
+    pub fn csv_header(&self) -> Vec<String> {
+        let n = self.joint_names.len();
+        let mut h: Vec<String> = vec!["k".into(), "t".into()];
+        h.extend((1..=n).map(|i| format!("theta_{i}")));
+        for p in ["a", "ad", "e"] {
+            h.extend(["x", "y", "z"].iter().map(|c| format!("{p}_{c}")));
+        }
+        h.extend((1..=n).map(|i| format!("u_{i}")));
+        for p in ["s", "z"] {
+            h.extend(["x", "y", "z"].iter().map(|c| format!("{p}_{c}")));
+        }
+        h.push("angle_error_deg".into());
+        h.extend(self.extra_columns.iter().cloned());
+        h
+    }
+
+    /// Write the trace as CSV (header from [`Trace::csv_header`]). Numbers use Rust's shortest
+    /// round-trip formatting; `None` cells are empty; a non-finite value (which the loop never
+    /// produces) is written as an empty cell, so the file never contains NaN or inf.
+    pub fn write_csv<W: std::io::Write>(&self, w: W) -> Result<(), SimError> {
+        let mut out = std::io::BufWriter::new(w);
+        let n = self.joint_names.len();
+        let io = |e: std::io::Error| SimError::Write {
+            what: format!("trace {}", self.label),
+            source: e,
+        };
+        writeln!(out, "{}", self.csv_header().join(",")).map_err(io)?;
+        let mut line = String::with_capacity(512);
+        for row in &self.rows {
+            line.clear();
+            {
+                use std::fmt::Write as _;
+                let _ = write!(line, "{}", row.k);
+            }
+            push_cell(&mut line, Some(row.t));
+            for j in 0..n {
+                push_cell(&mut line, row.theta.get(j).copied());
+            }
+            for v in [row.a, row.a_d, row.e] {
+                for c in v.iter() {
+                    push_cell(&mut line, Some(*c));
+                }
+            }
+            for j in 0..n {
+                push_cell(&mut line, row.u.as_ref().and_then(|u| u.get(j).copied()));
+            }
+            for v in [row.s, row.z] {
+                for c in 0..3 {
+                    push_cell(&mut line, v.map(|v| v[c]));
+                }
+            }
+            push_cell(&mut line, Some(row.angle_error_deg));
+            for i in 0..self.extra_columns.len() {
+                push_cell(&mut line, row.extra.get(i).copied().flatten());
+            }
+            line.push('\n');
+            out.write_all(line.as_bytes()).map_err(io)?;
+        }
+        out.flush().map_err(io)?;
+        Ok(())
+    }
+
+    /// The CSV as a string (see [`Trace::write_csv`]).
+    pub fn to_csv_string(&self) -> String {
+        let mut buf = Vec::new();
+        // Writing into a Vec cannot fail.
+        let _ = self.write_csv(&mut buf);
+        String::from_utf8(buf).unwrap_or_default()
+    }
+}
+
+fn push_num(line: &mut String, v: f64) {
+    use std::fmt::Write;
+    if v.is_finite() {
+        let _ = write!(line, "{v}");
+    }
+}
+
+fn push_cell(line: &mut String, v: Option<f64>) {
+    line.push(',');
+    if let Some(v) = v {
+        push_num(line, v);
+    }
+}
