@@ -143,7 +143,7 @@ impl MiddleburyCalib {
         let cam0 = mat("cam0")?;
         let cam1 = mat("cam1")?;
         for (k, m) in [("cam0", &cam0), ("cam1", &cam1)] {
-            if !(m[(0, 0)] > 0.0) || m[(2, 2)] != 1.0 {
+            if m[(0, 0)] <= 0.0 || m[(2, 2)] != 1.0 {
                 return Err(CameraError::invalid(
                     file,
                     k,
@@ -156,7 +156,7 @@ impl MiddleburyCalib {
             }
         }
         let baseline = scalar("baseline")?;
-        if !(baseline > 0.0) {
+        if baseline <= 0.0 {
             return Err(CameraError::invalid(
                 file,
                 "baseline",

@@ -312,7 +312,7 @@ impl CameraModel {
     /// assert_eq!(cam.project(&Vector3::new(0.0, 0.0, -2.0)), None);
     /// ```
     pub fn project(&self, p_cam: &Vector3<f64>) -> Option<[f64; 2]> {
-        if !(p_cam.z > 0.0) || !p_cam.iter().all(|v| v.is_finite()) {
+        if !p_cam.iter().all(|v| v.is_finite()) || p_cam.z <= 0.0 {
             return None;
         }
         let z = 1.0 / p_cam.z;

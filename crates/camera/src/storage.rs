@@ -1044,10 +1044,10 @@ fn scalar_from_text(t: &str) -> Node {
     if let Ok(i) = t.parse::<i64>() {
         return Node::Int(i);
     }
-    if let Some(r) = parse_xml_real(t) {
-        if t.chars().any(|c| c.is_ascii_digit()) || t.starts_with('.') || t.starts_with("-.") {
-            return Node::Real(r);
-        }
+    if let Some(r) = parse_xml_real(t)
+        && (t.chars().any(|c| c.is_ascii_digit()) || t.starts_with('.') || t.starts_with("-."))
+    {
+        return Node::Real(r);
     }
     Node::Str(t.to_string())
 }
@@ -1062,7 +1062,7 @@ mod tests {
         assert_eq!(fmt_real(1.0), "1.");
         assert_eq!(fmt_real(0.0), "0.");
         assert_eq!(fmt_real(-3.0), "-3.");
-        assert_eq!(fmt_real(534.80326845051309), "5.3480326845051309e+02");
+        assert_eq!(fmt_real(534.803_268_450_513_1), "5.3480326845051309e+02");
         assert_eq!(fmt_real(-2.2902516598725528e-06), "-2.2902516598725528e-06");
         assert_eq!(fmt_real(f64::NAN), ".Nan");
         assert_eq!(fmt_real(f64::NEG_INFINITY), "-.Inf");

@@ -236,13 +236,13 @@ pub fn triangulate(
         || !epipolar.is_finite()
     {
         Some(InvalidReason::NonFinite)
-    } else if !(point.z > opts.min_depth) {
+    } else if point.z <= opts.min_depth {
         Some(InvalidReason::BehindLeft { depth: point.z })
-    } else if !(point_right.z > opts.min_depth) {
+    } else if point_right.z <= opts.min_depth {
         Some(InvalidReason::BehindRight {
             depth: point_right.z,
         })
-    } else if !(epipolar <= opts.max_epipolar_px) {
+    } else if epipolar > opts.max_epipolar_px {
         Some(InvalidReason::Epipolar {
             distance_px: epipolar,
             max_px: opts.max_epipolar_px,
@@ -348,18 +348,18 @@ fn refine(
                 continue;
             };
             let cand = x + step;
-            if let Some((c2, j2, r2)) = cost_and_jac(&cand) {
-                if c2 <= cost {
-                    let small = step.norm() <= 1e-14 * (1.0 + x.norm());
-                    x = cand;
-                    let done = small || cost - c2 <= 1e-30 + 1e-16 * cost;
-                    cost = c2;
-                    j = j2;
-                    r = r2;
-                    lambda = (lambda * 0.1).max(1e-12);
-                    improved = !done;
-                    break;
-                }
+            if let Some((c2, j2, r2)) = cost_and_jac(&cand)
+                && c2 <= cost
+            {
+                let small = step.norm() <= 1e-14 * (1.0 + x.norm());
+                x = cand;
+                let done = small || cost - c2 <= 1e-30 + 1e-16 * cost;
+                cost = c2;
+                j = j2;
+                r = r2;
+                lambda = (lambda * 0.1).max(1e-12);
+                improved = !done;
+                break;
             }
             lambda *= 10.0;
         }

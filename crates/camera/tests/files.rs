@@ -7,6 +7,9 @@
 //! sightline-camera --test files`; `scripts/camera_fixtures.py --check` verifies that cv2 reads
 //! them back bit-exactly).
 
+// Literals are copied verbatim from the files (17 significant digits, as OpenCV writes them).
+#![allow(clippy::excessive_precision)]
+
 use std::path::{Path, PathBuf};
 
 use nalgebra::{DMatrix, Matrix3, Vector3};
