@@ -35,3 +35,19 @@ pub use learn::{LearnParams, SampleRegion, learn_range};
 pub use lut::ColorLut;
 pub use range::{ColorSpec, HsvRange, MAX_RANGES};
 pub use segment::{BlobDetector, Detection, Detector, Morphology, Segmenter, SegmenterOptions};
+
+/// The deterministic benchmark frame: `src` upscaled to `width`×`height` by nearest neighbour
+/// (source pixel `(x·sw/width, y·sh/height)`, integer division), packed RGB. The comparison
+/// script `scripts/segment_compare.py` builds the same frame with numpy indexing.
+pub fn bench_frame(src: &image::RgbImage, width: u32, height: u32) -> Vec<u8> {
+    let (sw, sh) = src.dimensions();
+    let mut out = Vec::with_capacity(width as usize * height as usize * 3);
+    for y in 0..height {
+        let sy = (y as u64 * sh as u64 / height as u64) as u32;
+        for x in 0..width {
+            let sx = (x as u64 * sw as u64 / width as u64) as u32;
+            out.extend_from_slice(&src.get_pixel(sx, sy).0);
+        }
+    }
+    out
+}

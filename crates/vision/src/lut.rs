@@ -5,7 +5,9 @@ use crate::{ColorSpec, rgb_to_hsv};
 /// Number of 64-bit words in a full table (2²⁴ bits = 2 MiB).
 const WORDS: usize = 1 << 18;
 
-/// One bit per RGB colour: bit `i` with `i = (r << 16) | (g << 8) | b` is set when the colour
+/// One bit per RGB colour: bit `i` with `i = r | (g << 8) | (b << 16)` (the little-endian
+/// reading of the packed bytes R, G, B, so RGB pixels index it without shuffling) is set when
+/// the colour
 /// converts (OpenCV-exactly, in the spec's hue encoding) into one of the spec's boxes.
 ///
 /// Building evaluates the HSV conversion once per colour (16.7 M; a few tens of ms in release);
@@ -38,13 +40,13 @@ impl ColorLut {
             .into_boxed_slice()
             .try_into()
             .expect("length is WORDS");
-        for r in 0..256usize {
+        for b in 0..256usize {
             for g in 0..256usize {
-                let base = (r << 10) | (g << 2);
+                let base = (b << 10) | (g << 2);
                 for w in 0..4usize {
                     let mut word = 0u64;
                     for k in 0..64usize {
-                        let b = (w << 6) | k;
+                        let r = (w << 6) | k;
                         let [h, s, v] = rgb_to_hsv(r as u8, g as u8, b as u8, scale);
                         let hit = mh[h as usize] & ms[s as usize] & mv[v as usize] != 0;
                         word |= (hit as u64) << k;
@@ -59,10 +61,10 @@ impl ColorLut {
     /// Whether the RGB colour is inside the spec.
     #[inline(always)]
     pub fn contains(&self, r: u8, g: u8, b: u8) -> bool {
-        self.bit(((r as usize) << 16) | ((g as usize) << 8) | b as usize) != 0
+        self.bit(r as usize | ((g as usize) << 8) | ((b as usize) << 16)) != 0
     }
 
-    /// The bit (0 or 1) of colour index `i = (r << 16) | (g << 8) | b` (`i < 2²⁴`; higher bits
+    /// The bit (0 or 1) of colour index `i = r | (g << 8) | (b << 16)` (`i < 2²⁴`; higher bits
     /// are ignored).
     #[inline(always)]
     pub fn bit(&self, i: usize) -> u64 {

@@ -539,6 +539,10 @@ fn mask_moments(mask: &[u8], w: usize) -> MaskMoments {
 }
 
 /// The hot loop: LUT lookup per pixel, row-wise moment sums, optional mask write.
+///
+/// Pixels are read four at a time (12 bytes as one u64 and one u32); the table index of a
+/// pixel is its three bytes read little-endian (R | G<<8 | B<<16 for RGB input); BGR input
+/// swaps the outer bytes.
 #[inline(always)]
 fn fused<const BGR: bool, const MASK: bool>(
     lut: &[u64; 1 << 18],
@@ -546,6 +550,19 @@ fn fused<const BGR: bool, const MASK: bool>(
     w: usize,
     mask: &mut [u8],
 ) -> (u64, u64, u64) {
+    #[inline(always)]
+    fn index<const BGR: bool>(p: u64) -> usize {
+        let p = p & 0xFF_FFFF;
+        if BGR {
+            (((p & 0xFF) << 16) | (p & 0xFF00) | (p >> 16)) as usize
+        } else {
+            p as usize
+        }
+    }
+    #[inline(always)]
+    fn bit(lut: &[u64; 1 << 18], i: usize) -> u64 {
+        (lut[(i >> 6) & ((1 << 18) - 1)] >> (i & 63)) & 1
+    }
     let (mut count, mut sum_x, mut sum_y) = (0u64, 0u64, 0u64);
     for (y, row) in data.chunks_exact(w * 3).enumerate() {
         let (mut rc, mut rsx) = (0u64, 0u64);
@@ -554,19 +571,37 @@ fn fused<const BGR: bool, const MASK: bool>(
         } else {
             &mut []
         };
-        for (x, px) in row.chunks_exact(3).enumerate() {
-            let (c0, c1, c2) = (px[0] as usize, px[1] as usize, px[2] as usize);
-            let idx = if BGR {
-                (c2 << 16) | (c1 << 8) | c0
-            } else {
-                (c0 << 16) | (c1 << 8) | c2
-            };
-            let bit = (lut[idx >> 6] >> (idx & 63)) & 1;
-            rc += bit;
-            rsx += bit * x as u64;
+        let quads = row.chunks_exact(12);
+        let tail = quads.remainder();
+        let mut x = 0usize;
+        for q in quads {
+            let a = u64::from_le_bytes([q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7]]);
+            let c = u32::from_le_bytes([q[8], q[9], q[10], q[11]]) as u64;
+            let b0 = bit(lut, index::<BGR>(a));
+            let b1 = bit(lut, index::<BGR>(a >> 24));
+            let b2 = bit(lut, index::<BGR>((a >> 48) | (c << 16)));
+            let b3 = bit(lut, index::<BGR>(c >> 8));
+            let n = b0 + b1 + b2 + b3;
+            rc += n;
+            rsx += n * x as u64 + b1 + 2 * b2 + 3 * b3;
             if MASK {
-                mrow[x] = (bit as u8).wrapping_neg();
+                let m = &mut mrow[x..x + 4];
+                m[0] = (b0 as u8).wrapping_neg();
+                m[1] = (b1 as u8).wrapping_neg();
+                m[2] = (b2 as u8).wrapping_neg();
+                m[3] = (b3 as u8).wrapping_neg();
             }
+            x += 4;
+        }
+        for px in tail.chunks_exact(3) {
+            let p = px[0] as u64 | (px[1] as u64) << 8 | (px[2] as u64) << 16;
+            let b = bit(lut, index::<BGR>(p));
+            rc += b;
+            rsx += b * x as u64;
+            if MASK {
+                mrow[x] = (b as u8).wrapping_neg();
+            }
+            x += 1;
         }
         count += rc;
         sum_x += rsx;
