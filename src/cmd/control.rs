@@ -1,19 +1,259 @@
-//! `sightline paper | simulate | sweep` (owner: control/sim).
-use anyhow::bail;
+//! `sightline paper | simulate | sweep`: run scenarios, write traces, metrics, figures, report.
+//!
+//! Glue only: the closed loop is `sightline-sim`, every output is built by `sightline-report`.
+//! All files of a command are rendered in memory first and written atomically at the end, so a
+//! failing run never leaves half-written output.
 
-#[derive(clap::Args)]
-pub struct PaperArgs {}
-#[derive(clap::Args)]
-pub struct SimulateArgs {}
-#[derive(clap::Args)]
-pub struct SweepArgs {}
+use std::path::{Path, PathBuf};
 
-pub fn paper(_a: PaperArgs) -> anyhow::Result<()> {
-    bail!("`paper` is not built yet")
+use anyhow::{Context, bail};
+use sightline_report::paper::{OutputOptions, Run, build_outputs, metrics_table};
+use sightline_report::{Staged, SweepCell, SweepOutcome, sweep_figure};
+use sightline_sim::{PlantKind, Scenario, SweepGrid, write_sweep_csv};
+
+/// `sightline paper`: the paper's experiment (DISMC and PID).
+#[derive(clap::Args)]
+pub struct PaperArgs {
+    /// Output directory (created if missing; existing files of the same name are replaced).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Plant model: `physical` (joints integrated, A = f(θ)) or `paper-literal` (Euler model 9).
+    #[arg(long, default_value = "physical", value_name = "PLANT")]
+    pub plant: String,
 }
-pub fn simulate(_a: SimulateArgs) -> anyhow::Result<()> {
-    bail!("`simulate` is not built yet")
+
+/// `sightline simulate`: any scenario file.
+#[derive(clap::Args)]
+pub struct SimulateArgs {
+    /// Scenario TOML (relative paths inside resolve against its folder).
+    #[arg(value_name = "SCENARIO.toml")]
+    pub scenario: PathBuf,
+    /// Output directory (created if missing).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Override the scenario's plant (`physical` or `paper-literal`).
+    #[arg(long, value_name = "PLANT")]
+    pub plant: Option<String>,
 }
-pub fn sweep(_a: SweepArgs) -> anyhow::Result<()> {
-    bail!("`sweep` is not built yet")
+
+/// `sightline sweep`: a grid over G (and T) against Theorem 1's bounds.
+#[derive(clap::Args)]
+pub struct SweepArgs {
+    /// Output directory (created if missing): `sweep.csv`, `sweep.svg`, `sweep.png`.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Base scenario (default: the paper's); its first DISMC-family controller is swept.
+    #[arg(long, value_name = "SCENARIO.toml")]
+    pub scenario: Option<PathBuf>,
+    /// Smallest G.
+    #[arg(long, default_value_t = -3.0, allow_hyphen_values = true)]
+    pub g_min: f64,
+    /// Largest G.
+    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
+    pub g_max: f64,
+    /// Number of G values (evenly spaced, inclusive).
+    #[arg(long, default_value_t = 71)]
+    pub g_steps: usize,
+    /// Sample times T in seconds, comma-separated (default: the scenario's).
+    #[arg(long, value_delimiter = ',', value_name = "T,...")]
+    pub t_values: Vec<f64>,
+    /// Converged = not diverged and RMS ‖e‖ over the last third ≤ this.
+    #[arg(long, default_value_t = 0.05)]
+    pub tolerance: f64,
+    /// Do not show a progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+fn parse_plant(s: &str) -> anyhow::Result<PlantKind> {
+    s.parse::<PlantKind>()
+        .map_err(|e| anyhow::anyhow!("--plant {s:?}: {e}"))
+}
+
+/// Loads a scenario; the error is one line that names the file (and the key, from sim).
+fn load_scenario(path: &Path) -> anyhow::Result<Scenario> {
+    Scenario::from_file(path).map_err(|e| {
+        let msg = one_line(&e.to_string());
+        let shown = path.display().to_string();
+        if msg.contains(&shown) {
+            anyhow::anyhow!(msg)
+        } else {
+            anyhow::anyhow!("{shown}: {msg}")
+        }
+    })
+}
+
+/// Collapses a multi-line message (e.g. a TOML parser's snippet) into one line.
+fn one_line(s: &str) -> String {
+    s.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.chars().all(|c| c == '|' || c == '^' || c == ' '))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+fn commit(staged: &Staged, out: &Path) -> anyhow::Result<()> {
+    let written = staged
+        .commit(out)
+        .with_context(|| format!("writing outputs to {}", out.display()))?;
+    println!("wrote {} files to {}", written.len(), out.display());
+    Ok(())
+}
+
+fn run_and_write(
+    scenario: &Scenario,
+    title: &str,
+    subtitle: String,
+    out: &Path,
+) -> anyhow::Result<()> {
+    let traces = scenario.run()?;
+    if traces.is_empty() {
+        bail!("the scenario has no [[controller]]");
+    }
+    let runs: Vec<Run> = traces.into_iter().map(Run::new).collect();
+    let opts = OutputOptions {
+        title: title.to_string(),
+        subtitle,
+        scenario_toml: scenario.to_toml_string(),
+    };
+    let staged = build_outputs(&runs, &opts)?;
+    let refs: Vec<&Run> = runs.iter().collect();
+    print!("{}", metrics_table(&refs).to_text());
+    for r in &runs {
+        if r.trace.diverged {
+            println!(
+                "note: `{}` diverged at k = {}",
+                r.trace.label,
+                r.trace.rows.len().saturating_sub(1)
+            );
+        }
+    }
+    commit(&staged, out)
+}
+
+/// `sightline paper --out DIR [--plant physical|paper-literal]`.
+pub fn paper(a: PaperArgs) -> anyhow::Result<()> {
+    let plant = parse_plant(&a.plant)?;
+    let scenario = Scenario::paper().with_plant(plant);
+    run_and_write(
+        &scenario,
+        "DISMC vs PID: the paper's experiment",
+        format!("sightline paper --plant {}", plant.as_str()),
+        &a.out,
+    )
+}
+
+/// `sightline simulate SCENARIO.toml --out DIR`.
+pub fn simulate(a: SimulateArgs) -> anyhow::Result<()> {
+    let mut scenario = load_scenario(&a.scenario)?;
+    if let Some(p) = &a.plant {
+        scenario = scenario.with_plant(parse_plant(p)?);
+    }
+    run_and_write(
+        &scenario,
+        &format!("Scenario {}", a.scenario.display()),
+        format!("sightline simulate {}", a.scenario.display()),
+        &a.out,
+    )
+}
+
+/// `sightline sweep [--g-min --g-max --g-steps --t-values ...] --out DIR`.
+pub fn sweep_cmd(a: SweepArgs) -> anyhow::Result<()> {
+    if !(a.g_min.is_finite() && a.g_max.is_finite()) || a.g_min > a.g_max {
+        bail!(
+            "--g-min {} / --g-max {}: need finite values with g-min ≤ g-max",
+            a.g_min,
+            a.g_max
+        );
+    }
+    if a.g_steps == 0 || a.g_steps > 1_000_000 {
+        bail!("--g-steps {}: need 1..=1000000", a.g_steps);
+    }
+    if let Some(t) = a.t_values.iter().find(|t| !(t.is_finite() && **t > 0.0)) {
+        bail!("--t-values: {t} is not a positive sample time");
+    }
+    if !(a.tolerance.is_finite() && a.tolerance > 0.0) {
+        bail!("--tolerance {}: need a positive number", a.tolerance);
+    }
+    let scenario = match &a.scenario {
+        Some(p) => load_scenario(p)?,
+        None => Scenario::paper(),
+    };
+    let sample_times = if a.t_values.is_empty() {
+        vec![scenario.spec.sample_time]
+    } else {
+        a.t_values.clone()
+    };
+    let grid = SweepGrid {
+        scenario,
+        g: SweepGrid::linspace(a.g_min, a.g_max, a.g_steps),
+        sample_times,
+        tolerance: a.tolerance,
+    };
+    let total = grid.len();
+    let bar = if a.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let b = indicatif::ProgressBar::new(total as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} sweep [{bar:40}] {pos}/{len} points ({per_sec}, eta {eta})",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+        );
+        b
+    };
+    let points = sightline_sim::sweep(&grid, &|_done| bar.inc(1));
+    bar.finish_and_clear();
+    if let Some(p) = points.iter().find_map(|p| p.error.as_ref().map(|e| (p, e))) {
+        bail!(
+            "sweep point G = {}, T = {} could not run: {}",
+            p.0.g,
+            p.0.sample_time,
+            p.1
+        );
+    }
+
+    let mut csv = Vec::new();
+    write_sweep_csv(&points, &mut csv)?;
+    let cells: Vec<SweepCell> = points
+        .iter()
+        .map(|p| SweepCell {
+            g: p.g,
+            sample_time: p.sample_time,
+            outcome: if p.diverged {
+                SweepOutcome::Diverged
+            } else if p.converged {
+                SweepOutcome::Converged
+            } else {
+                SweepOutcome::Bounded
+            },
+            final_error: p.final_error,
+        })
+        .collect();
+    let fig = sweep_figure(&cells);
+    let mut staged = Staged::new();
+    staged.add("sweep.csv", csv)?;
+    staged.add("sweep.svg", fig.to_svg_string()?.into_bytes())?;
+    staged.add("sweep.png", fig.to_png_bytes()?)?;
+
+    let conv = points.iter().filter(|p| p.converged).count();
+    let div = points.iter().filter(|p| p.diverged).count();
+    let inside = points.iter().filter(|p| p.inside_theorem1).count();
+    let agree = points
+        .iter()
+        .filter(|p| p.inside_theorem1 == p.converged)
+        .count();
+    println!(
+        "{total} points: {conv} converged, {div} diverged, {} bounded; {inside} inside Theorem 1; \
+         converged ⇔ inside for {agree} of {total}",
+        total - conv - div
+    );
+    commit(&staged, &a.out)
+}
+
+/// Entry point used by `main.rs` for `sightline sweep`.
+pub fn sweep(a: SweepArgs) -> anyhow::Result<()> {
+    sweep_cmd(a)
 }

@@ -198,8 +198,10 @@ impl RefLine {
 /// Where a panel's legend goes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LegendPosition {
-    /// Upper right corner (default).
+    /// The corner with the fewest data points under it (default).
     #[default]
+    Auto,
+    /// Upper right corner.
     UpperRight,
     /// Upper left corner.
     UpperLeft,
@@ -659,8 +661,13 @@ fn draw_panel<DB: DrawingBackend>(
         }
     }
 
-    let pos = match p.legend {
-        LegendPosition::UpperRight => Some(SeriesLabelPosition::UpperRight),
+    let legend = if p.legend == LegendPosition::Auto {
+        auto_corner(p, (x0, x1), (y0, y1))
+    } else {
+        p.legend
+    };
+    let pos = match legend {
+        LegendPosition::Auto | LegendPosition::UpperRight => Some(SeriesLabelPosition::UpperRight),
         LegendPosition::UpperLeft => Some(SeriesLabelPosition::UpperLeft),
         LegendPosition::LowerRight => Some(SeriesLabelPosition::LowerRight),
         LegendPosition::LowerLeft => Some(SeriesLabelPosition::LowerLeft),
@@ -679,6 +686,47 @@ fn draw_panel<DB: DrawingBackend>(
             .map_err(e)?;
     }
     Ok(())
+}
+
+/// The corner (upper right, upper left, lower right, lower left, in that order of preference)
+/// whose 40 % × 40 % box holds the fewest series points (line segments sampled finely).
+fn auto_corner(p: &Panel, (x0, x1): (f64, f64), (y0, y1): (f64, f64)) -> LegendPosition {
+    let corners = [
+        (LegendPosition::UpperRight, true, true),
+        (LegendPosition::UpperLeft, false, true),
+        (LegendPosition::LowerRight, true, false),
+        (LegendPosition::LowerLeft, false, false),
+    ];
+    let mut counts = [0usize; 4];
+    let (w, h) = (x1 - x0, y1 - y0);
+    let mut add = |x: f64, y: f64| {
+        if !(x.is_finite() && y.is_finite()) {
+            return;
+        }
+        let u = (x - x0) / w;
+        let v = (y - y0) / h;
+        for (i, &(_, right, top)) in corners.iter().enumerate() {
+            let inx = if right { u >= 0.6 } else { u <= 0.4 };
+            let iny = if top { v >= 0.6 } else { v <= 0.4 };
+            if inx && iny && (0.0..=1.0).contains(&u) && (0.0..=1.0).contains(&v) {
+                counts[i] += 1;
+            }
+        }
+    };
+    for s in &p.series {
+        for w2 in s.points.windows(2) {
+            let ((ax, ay), (bx, by)) = (w2[0], w2[1]);
+            for k in 0..8 {
+                let f = k as f64 / 8.0;
+                add(ax + f * (bx - ax), ay + f * (by - ay));
+            }
+        }
+        if let Some(&(x, y)) = s.points.last() {
+            add(x, y);
+        }
+    }
+    let best = (0..4).min_by_key(|&i| (counts[i], i)).unwrap_or(0);
+    corners[best].0
 }
 
 /// Splits `pts` into maximal runs of finite points; points outside the clip box also break runs

@@ -24,6 +24,7 @@ mod figure;
 mod font;
 mod html;
 mod output;
+pub mod paper;
 mod sweep;
 mod table;
 
