@@ -48,6 +48,8 @@ pub struct Chain {
     a0: Vector3<f64>,
     home: Rotor,
     center0: Vector3<f64>,
+    /// The unmodified PTU preset: evaluated with the paper's closed forms.
+    ptu: bool,
 }
 
 /// The result of [`Chain::forward`]: everything in the base frame.
@@ -156,6 +158,7 @@ impl Chain {
             a0: home.rotate(&Vector3::z()),
             home,
             center0,
+            ptu: false,
         };
         for j in joints {
             let axis = unit(&j.axis).ok_or_else(|| KinematicsError::BadAxis {
@@ -184,6 +187,10 @@ impl Chain {
     /// `A(θ) = [s1 s2, −c1 s2, c2]`. Joint names `["pan", "tilt"]`, limits
     /// [`crate::ptu::PAN_LIMITS`] and [`crate::ptu::TILT_LIMITS`].
     ///
+    /// The preset evaluates `A` and `J_A` with the paper's closed forms (so they are the
+    /// correctly rounded products of `sin`/`cos`, identical to [`crate::ptu::evaluate`]);
+    /// a chain built with [`Chain::new`] from the same axes agrees to ~1e-16.
+    ///
     /// ```
     /// use sightline_kinematics::Chain;
     /// let f = Chain::ptu().forward(&[0.4, 1.1]).unwrap();
@@ -205,8 +212,10 @@ impl Chain {
                 limits: crate::ptu::TILT_LIMITS,
             },
         ];
-        Chain::from_parts(joints, Rotor::identity(), Vector3::zeros())
-            .expect("the PTU preset is valid")
+        let mut chain = Chain::from_parts(joints, Rotor::identity(), Vector3::zeros())
+            .expect("the PTU preset is valid");
+        chain.ptu = true;
+        chain
     }
 
     /// Number of joints `n`.
@@ -308,6 +317,22 @@ impl Chain {
         Ok(out)
     }
 
+    fn ptu_forward_into(&self, t1: f64, t2: f64, out: &mut Forward) {
+        let (s1, c1) = t1.sin_cos();
+        let j = crate::ptu::jacobian(t1, t2);
+        out.a = crate::ptu::orientation(t1, t2);
+        out.jacobian.copy_from(&j);
+        out.camera_center = Vector3::zeros();
+        out.center_jacobian.fill(0.0);
+        out.axes[0] = Vector3::z();
+        out.axes[1] = Vector3::new(c1, s1, 0.0);
+        out.points[0] = Vector3::zeros();
+        out.points[1] = Vector3::zeros();
+        // R2 R1 with L2 = R1 e1 ~R1 equals R1(e3) R2(e1) (both home axes).
+        out.base_from_camera = Rotor::from_unit_axis_angle(&Vector3::z(), t1)
+            * Rotor::from_unit_axis_angle(&Vector3::x(), t2);
+    }
+
     /// Forward kinematics into `out`; does not allocate when `out` is already sized for
     /// this chain (e.g. by [`Forward::zeros`]`(chain.dof())` or a previous call).
     /// On error `out` is left unchanged.
@@ -315,6 +340,10 @@ impl Chain {
         self.check_theta(theta)?;
         let n = self.dof();
         out.resize(n);
+        if self.ptu {
+            self.ptu_forward_into(theta[0], theta[1], out);
+            return Ok(());
+        }
         // Accumulated rigid motion x ↦ P x ~P + t of joints 1..i−1.
         let mut p = Rotor::identity();
         let mut t = Vector3::zeros();

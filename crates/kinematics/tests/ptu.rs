@@ -8,7 +8,10 @@ use approx::assert_relative_eq;
 use nalgebra::{Matrix2, Matrix3, Matrix3x2, Matrix3xX, Vector3};
 use proptest::prelude::*;
 use sightline_kinematics::pinv::{MAX_DAMPING, SINGULAR_THRESHOLD};
-use sightline_kinematics::{Chain, PinvMethod, min_singular_value, pseudo_inverse, ptu};
+use sightline_kinematics::{
+    CameraHome, Chain, JointLimits, PinvMethod, RevoluteJoint, min_singular_value, pseudo_inverse,
+    ptu,
+};
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_3, PI};
 
 fn paper_a(t1: f64, t2: f64) -> Vector3<f64> {
@@ -19,6 +22,25 @@ fn paper_a(t1: f64, t2: f64) -> Vector3<f64> {
 fn paper_j(t1: f64, t2: f64) -> Matrix3x2<f64> {
     let (y1, c1, y2, c2) = (t1.sin(), t1.cos(), t2.sin(), t2.cos());
     Matrix3x2::new(y2 * c1, y1 * c2, y1 * y2, -c1 * c2, 0.0, -y2)
+}
+
+/// The same PTU through the generic eqs. (2)–(3) path (the preset uses the closed forms).
+fn generic_ptu() -> Chain {
+    let joint = |name: &str, axis| RevoluteJoint {
+        name: name.into(),
+        axis,
+        point: Vector3::zeros(),
+        limits: JointLimits::unlimited(),
+    };
+    Chain::new(
+        vec![joint("pan", Vector3::z()), joint("tilt", Vector3::x())],
+        CameraHome {
+            optical_axis: Vector3::z(),
+            image_x: Vector3::x(),
+            center: Vector3::zeros(),
+        },
+    )
+    .unwrap()
 }
 
 fn dyn_j(j: &Matrix3x2<f64>) -> Matrix3xX<f64> {
@@ -131,7 +153,15 @@ proptest! {
 
     #[test]
     fn matches_paper_closed_forms(t1 in angle(), t2 in angle()) {
+        // Eqs. (2)-(3) with L10 = e3, L20 = e1, A0 = e3 reproduce the printed A and J_A.
+        let g = generic_ptu().forward(&[t1, t2]).unwrap();
+        prop_assert!((g.a - paper_a(t1, t2)).norm() < 1e-12);
+        prop_assert!((g.jacobian.clone() - dyn_j(&paper_j(t1, t2))).norm() < 1e-12);
+        prop_assert!((g.axes[1] - Vector3::new(t1.cos(), t1.sin(), 0.0)).norm() < 1e-12);
         let f = Chain::ptu().forward(&[t1, t2]).unwrap();
+        prop_assert!((f.a - g.a).norm() < 1e-12);
+        prop_assert!((f.axes[1] - g.axes[1]).norm() < 1e-12);
+        prop_assert!((f.base_from_camera.to_rotation_matrix().matrix() - g.base_from_camera.to_rotation_matrix().matrix()).norm() < 1e-12);
         prop_assert!((f.a - paper_a(t1, t2)).norm() < 1e-12);
         prop_assert!((f.jacobian.clone() - dyn_j(&paper_j(t1, t2))).norm() < 1e-12);
         prop_assert!((f.base_from_camera.rotate(&Vector3::z()) - f.a).norm() < 1e-12);
@@ -150,7 +180,7 @@ proptest! {
     fn jacobian_is_central_difference_of_a(t1 in angle(), t2 in angle()) {
         let h = 1e-6;
         let j = paper_j(t1, t2);
-        let c = Chain::ptu();
+        let c = generic_ptu();
         let fd1 = (c.forward(&[t1 + h, t2]).unwrap().a - c.forward(&[t1 - h, t2]).unwrap().a) / (2.0 * h);
         let fd2 = (c.forward(&[t1, t2 + h]).unwrap().a - c.forward(&[t1, t2 - h]).unwrap().a) / (2.0 * h);
         prop_assert!((fd1 - j.column(0)).norm() < 1e-8);
