@@ -4,15 +4,18 @@ use image::RgbImage;
 use nalgebra::Vector3;
 
 /// The texture painted on the backdrop sphere, addressed by the direction `q` (unit, base frame)
-/// from the base origin to the backdrop point: longitude `atan2(q_y, q_x)` and latitude
-/// `asin(q_z)` (e3 is "up", the PTU's pan axis).
+/// from the base origin to the backdrop point. The photo is addressed by longitude
+/// `atan2(q_y, q_x)` and latitude `asin(q_z)` (e3 is "up", the PTU's pan axis).
 #[derive(Debug, Clone)]
 pub enum Backdrop {
     /// One flat colour.
     Uniform([u8; 3]),
-    /// A checkerboard in longitude/latitude with a seeded per-cell brightness variation.
+    /// A solid (3-D) checkerboard: the backdrop point `q·distance` falls in the lattice cell
+    /// `floor(q·distance / (distance·cell_rad))` (cubes of edge `distance·cell_rad` metres), whose
+    /// parity picks the colour, with a seeded per-cell brightness variation. No trigonometry per
+    /// pixel, and the cells subtend about `cell_rad` seen from the base origin.
     Checker {
-        /// Cell size (radians of longitude and latitude).
+        /// Cell size (radians seen from the base origin).
         cell_rad: f64,
         /// The two cell colours.
         colors: [[u8; 3]; 2],
@@ -76,15 +79,33 @@ impl Default for Lighting {
 }
 
 #[inline]
-fn hash2(a: i64, b: i64, seed: u64) -> f64 {
+fn hash3(a: i64, b: i64, c: i64, seed: u64) -> f64 {
     // SplitMix64 of the cell index: deterministic, platform independent.
     let mut x = seed
         ^ (a as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        ^ (b as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+        ^ (b as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
+        ^ (c as u64).wrapping_mul(0x1656_67B1_9E37_79F9);
     x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     x ^= x >> 31;
     (x >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// The solid checker's colour at unit direction `q` (`inv_cell` = 1 / cell size in radians).
+#[inline(always)]
+pub(crate) fn checker_color(
+    q: [f32; 3],
+    inv_cell: f32,
+    colors: &[[f32; 3]; 2],
+    variation: f32,
+    seed: u64,
+) -> [f32; 3] {
+    let a = (q[0] * inv_cell).floor() as i64;
+    let b = (q[1] * inv_cell).floor() as i64;
+    let c = (q[2] * inv_cell).floor() as i64;
+    let col = colors[((a + b + c) & 1) as usize];
+    let k = 1.0 + variation * (2.0 * hash3(a, b, c, seed) as f32 - 1.0);
+    [col[0] * k, col[1] * k, col[2] * k]
 }
 
 impl Background {
@@ -99,13 +120,8 @@ impl Background {
                 variation,
                 seed,
             } => {
-                let lon = q[1].atan2(q[0]) as f64;
-                let lat = q[2].clamp(-1.0, 1.0).asin() as f64;
-                let a = (lon / cell_rad).floor() as i64;
-                let b = (lat / cell_rad).floor() as i64;
-                let c = colors[((a + b).rem_euclid(2)) as usize];
-                let k = (1.0 + variation * (2.0 * hash2(a, b, *seed) - 1.0)) as f32;
-                [c[0] as f32 * k, c[1] as f32 * k, c[2] as f32 * k]
+                let cols = colors.map(|c| [c[0] as f32, c[1] as f32, c[2] as f32]);
+                checker_color(q, (1.0 / cell_rad) as f32, &cols, *variation as f32, *seed)
             }
             Backdrop::Photo { image, tile_rad } => {
                 let lon = q[1].atan2(q[0]) as f64;

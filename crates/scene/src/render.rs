@@ -2,9 +2,10 @@
 
 use image::RgbImage;
 use nalgebra::{Matrix3, Rotation3, Vector3};
-use rand::{Rng, SeedableRng};
+use rand::{Rng, RngCore, SeedableRng};
+use rayon::prelude::*;
 
-use crate::background::{Background, Lighting};
+use crate::background::{Backdrop, Background, Lighting, checker_color};
 use crate::error::{Result, SceneError};
 use crate::raymap::RayMap;
 
@@ -46,8 +47,10 @@ pub struct Sensor {
     pub noise_sigma: f64,
     /// Standard deviation of the Gaussian blur (pixels; 0 = none).
     pub blur_sigma_px: f64,
-    /// Seed of the noise. Frame `k` of camera `c` uses a stream derived from `(seed, k, c)`,
-    /// so a frame renders identically whatever was rendered before it.
+    /// Seed of the noise. Frame `k` of camera `c`, image row `y` uses a PCG stream derived from
+    /// `(seed, k, c, y)`, so a frame renders identically whatever was rendered before it and
+    /// however many threads render it. Each sample is a value of a fixed table of 2¹⁶
+    /// standard normal numbers (standardised to mean 0, variance 1) picked by 16 random bits.
     pub seed: u64,
 }
 
@@ -211,12 +214,16 @@ impl StereoRenderer {
                     Side::Left => 0x5151_5151,
                     Side::Right => 0xA3A3_A3A3_0000,
                 };
-            let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(stream);
-            add_noise(&mut buf, s.noise_sigma as f32, &mut rng);
+            add_noise(&mut buf, w as usize, s.noise_sigma as f32, stream);
         }
-        for (dst, src) in img.as_mut().iter_mut().zip(buf.iter()) {
-            *dst = src.round().clamp(0.0, 255.0) as u8;
-        }
+        img.as_mut()
+            .par_chunks_mut(4096)
+            .zip(buf.par_chunks(4096))
+            .for_each(|(d, s)| {
+                for (dst, src) in d.iter_mut().zip(s) {
+                    *dst = src.round().clamp(0.0, 255.0) as u8;
+                }
+            });
         self.scratch = buf;
         Ok(())
     }
@@ -230,6 +237,41 @@ fn shade(
     light: &Lighting,
     out: &mut [f32],
 ) {
+    // One monomorphised pixel loop per texture kind (the match is hoisted out of the loop).
+    let d = bg.distance_m;
+    match &bg.backdrop {
+        Backdrop::Uniform(c) => {
+            let c = [c[0] as f32, c[1] as f32, c[2] as f32];
+            shade_with(map, pose, target, d, light, out, |_| c)
+        }
+        Backdrop::Checker {
+            cell_rad,
+            colors,
+            variation,
+            seed,
+        } => {
+            let inv = (1.0 / cell_rad) as f32;
+            let v = *variation as f32;
+            let cols = colors.map(|c| [c[0] as f32, c[1] as f32, c[2] as f32]);
+            let seed = *seed;
+            shade_with(map, pose, target, d, light, out, move |q| {
+                checker_color(q, inv, &cols, v, seed)
+            })
+        }
+        Backdrop::Photo { .. } => shade_with(map, pose, target, d, light, out, |q| bg.color(q)),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn shade_with<F: Fn([f32; 3]) -> [f32; 3] + Sync>(
+    map: &RayMap,
+    pose: &CameraPose,
+    target: Option<&Sphere>,
+    distance_m: f64,
+    light: &Lighting,
+    out: &mut [f32],
+    texture: F,
+) {
     let (rays, footprint, valid) = map.raw();
     let m: Matrix3<f64> = *pose.base_from_camera.matrix();
     let mf = [
@@ -239,7 +281,7 @@ fn shade(
     ];
     let c = pose.center;
     let cf = [c.x as f32, c.y as f32, c.z as f32];
-    let rb = bg.distance_m as f32;
+    let rb = distance_m as f32;
     let cc = cf[0] * cf[0] + cf[1] * cf[1] + cf[2] * cf[2] - rb * rb;
 
     // Target in the camera frame.
@@ -279,58 +321,65 @@ fn shade(
         })
     });
 
-    for (i, px) in out.chunks_exact_mut(3).enumerate() {
-        if !valid[i] {
-            px.copy_from_slice(&[0.0, 0.0, 0.0]);
-            continue;
-        }
-        let d = rays[i];
-        // backdrop: ray from the camera centre to the backdrop sphere
-        let db = [
-            mf[0][0] * d[0] + mf[0][1] * d[1] + mf[0][2] * d[2],
-            mf[1][0] * d[0] + mf[1][1] * d[1] + mf[1][2] * d[2],
-            mf[2][0] * d[0] + mf[2][1] * d[1] + mf[2][2] * d[2],
-        ];
-        let q = if cc < 0.0 {
-            let b = cf[0] * db[0] + cf[1] * db[1] + cf[2] * db[2];
-            let t = -b + (b * b - cc).max(0.0).sqrt();
-            let q = [cf[0] + t * db[0], cf[1] + t * db[1], cf[2] + t * db[2]];
-            let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt();
-            [q[0] / n, q[1] / n, q[2] / n]
-        } else {
-            db
-        };
-        let mut col = bg.color(q);
-        if let Some(t) = &tgt {
-            let cosang = d[0] * t.dir[0] + d[1] * t.dir[1] + d[2] * t.dir[2];
-            if cosang > t.cos_outer {
-                let cx = d[1] * t.dir[2] - d[2] * t.dir[1];
-                let cy = d[2] * t.dir[0] - d[0] * t.dir[2];
-                let cz = d[0] * t.dir[1] - d[1] * t.dir[0];
-                let ang = (cx * cx + cy * cy + cz * cz).sqrt().atan2(cosang);
-                let fp = footprint[i].max(1e-9);
-                let cov = (0.5 - (ang - t.ang_r) / fp).clamp(0.0, 1.0);
-                if cov > 0.0 {
-                    let dv = Vector3::new(d[0] as f64, d[1] as f64, d[2] as f64);
-                    let tca = dv.dot(&t.c);
-                    let p = dv * tca;
-                    let off = p - t.c;
-                    let o2 = off.norm_squared();
-                    let normal = if o2 < t.r2 {
-                        let hit = dv * (tca - (t.r2 - o2).sqrt());
-                        (hit - t.c) / t.r
-                    } else {
-                        off / o2.sqrt()
-                    };
-                    let s = (light.ambient + light.diffuse * normal.dot(&t.l).max(0.0)) as f32;
-                    for k in 0..3 {
-                        col[k] = cov * (t.col[k] * s).min(255.0) + (1.0 - cov) * col[k];
+    let w = map.width() as usize;
+    out.par_chunks_mut(3 * w)
+        .enumerate()
+        .for_each(|(row, line)| {
+            for (x, px) in line.chunks_exact_mut(3).enumerate() {
+                let i = row * w + x;
+                if !valid[i] {
+                    px.copy_from_slice(&[0.0, 0.0, 0.0]);
+                    continue;
+                }
+                let d = rays[i];
+                // backdrop: ray from the camera centre to the backdrop sphere
+                let db = [
+                    mf[0][0] * d[0] + mf[0][1] * d[1] + mf[0][2] * d[2],
+                    mf[1][0] * d[0] + mf[1][1] * d[1] + mf[1][2] * d[2],
+                    mf[2][0] * d[0] + mf[2][1] * d[1] + mf[2][2] * d[2],
+                ];
+                let q = if cc < 0.0 {
+                    let b = cf[0] * db[0] + cf[1] * db[1] + cf[2] * db[2];
+                    let t = -b + (b * b - cc).max(0.0).sqrt();
+                    let q = [cf[0] + t * db[0], cf[1] + t * db[1], cf[2] + t * db[2]];
+                    let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt();
+                    [q[0] / n, q[1] / n, q[2] / n]
+                } else {
+                    db
+                };
+                let mut col = texture(q);
+                if let Some(t) = &tgt {
+                    let cosang = d[0] * t.dir[0] + d[1] * t.dir[1] + d[2] * t.dir[2];
+                    if cosang > t.cos_outer {
+                        let cx = d[1] * t.dir[2] - d[2] * t.dir[1];
+                        let cy = d[2] * t.dir[0] - d[0] * t.dir[2];
+                        let cz = d[0] * t.dir[1] - d[1] * t.dir[0];
+                        let ang = (cx * cx + cy * cy + cz * cz).sqrt().atan2(cosang);
+                        let fp = footprint[i].max(1e-9);
+                        let cov = (0.5 - (ang - t.ang_r) / fp).clamp(0.0, 1.0);
+                        if cov > 0.0 {
+                            let dv = Vector3::new(d[0] as f64, d[1] as f64, d[2] as f64);
+                            let tca = dv.dot(&t.c);
+                            let p = dv * tca;
+                            let off = p - t.c;
+                            let o2 = off.norm_squared();
+                            let normal = if o2 < t.r2 {
+                                let hit = dv * (tca - (t.r2 - o2).sqrt());
+                                (hit - t.c) / t.r
+                            } else {
+                                off / o2.sqrt()
+                            };
+                            let s =
+                                (light.ambient + light.diffuse * normal.dot(&t.l).max(0.0)) as f32;
+                            for k in 0..3 {
+                                col[k] = cov * (t.col[k] * s).min(255.0) + (1.0 - cov) * col[k];
+                            }
+                        }
                     }
                 }
+                px.copy_from_slice(&col);
             }
-        }
-        px.copy_from_slice(&col);
-    }
+        });
 }
 
 fn gaussian_blur(buf: &mut [f32], tmp: &mut Vec<f32>, w: usize, h: usize, sigma: f64) {
@@ -344,51 +393,71 @@ fn gaussian_blur(buf: &mut [f32], tmp: &mut Vec<f32>, w: usize, h: usize, sigma:
     tmp.resize(buf.len(), 0.0);
     let (wi, hi) = (w as isize, h as isize);
     // horizontal: buf → tmp (clamped borders)
-    for y in 0..h {
-        let row = &buf[3 * y * w..3 * (y + 1) * w];
-        let orow = &mut tmp[3 * y * w..3 * (y + 1) * w];
-        for x in 0..wi {
-            let mut acc = [0.0f32; 3];
-            for (j, kv) in k.iter().enumerate() {
-                let xx = (x + j as isize - r).clamp(0, wi - 1) as usize;
-                for c in 0..3 {
-                    acc[c] += kv * row[3 * xx + c];
+    tmp.par_chunks_mut(3 * w)
+        .zip(buf.par_chunks(3 * w))
+        .for_each(|(orow, row)| {
+            for x in 0..wi {
+                let mut acc = [0.0f32; 3];
+                for (j, kv) in k.iter().enumerate() {
+                    let xx = (x + j as isize - r).clamp(0, wi - 1) as usize;
+                    for c in 0..3 {
+                        acc[c] += kv * row[3 * xx + c];
+                    }
                 }
+                orow[3 * x as usize..3 * x as usize + 3].copy_from_slice(&acc);
             }
-            orow[3 * x as usize..3 * x as usize + 3].copy_from_slice(&acc);
-        }
-    }
+        });
     // vertical: tmp → buf
-    for y in 0..hi {
-        for x in 0..w {
-            let mut acc = [0.0f32; 3];
-            for (j, kv) in k.iter().enumerate() {
-                let yy = (y + j as isize - r).clamp(0, hi - 1) as usize;
-                let i = 3 * (yy * w + x);
-                for c in 0..3 {
-                    acc[c] += kv * tmp[i + c];
-                }
+    let tmp = &*tmp;
+    buf.par_chunks_mut(3 * w).enumerate().for_each(|(y, orow)| {
+        let y = y as isize;
+        orow.fill(0.0);
+        for (j, kv) in k.iter().enumerate() {
+            let yy = (y + j as isize - r).clamp(0, hi - 1) as usize;
+            let src = &tmp[3 * yy * w..3 * (yy + 1) * w];
+            for (o, s) in orow.iter_mut().zip(src) {
+                *o += kv * s;
             }
-            let i = 3 * (y as usize * w + x);
-            buf[i..i + 3].copy_from_slice(&acc);
         }
-    }
+    });
 }
 
-fn add_noise(buf: &mut [f32], sigma: f32, rng: &mut impl Rng) {
-    // Box–Muller: two independent normals per pair of uniforms.
-    let mut it = buf.chunks_exact_mut(2);
-    for pair in &mut it {
-        let u1: f32 = 1.0 - rng.random::<f32>(); // (0, 1]
-        let u2: f32 = rng.random::<f32>();
-        let rad = (-2.0 * u1.ln()).sqrt() * sigma;
-        let (s, c) = (std::f32::consts::TAU * u2).sin_cos();
-        pair[0] += rad * c;
-        pair[1] += rad * s;
-    }
-    for x in it.into_remainder() {
-        let u1: f32 = 1.0 - rng.random::<f32>();
-        let u2: f32 = rng.random::<f32>();
-        *x += (-2.0 * u1.ln()).sqrt() * sigma * (std::f32::consts::TAU * u2).cos();
-    }
+/// 2¹⁶ standard normal samples (Box–Muller from a fixed PCG stream, then standardised to
+/// mean 0 and variance 1 exactly), indexed by 16 random bits per noise sample.
+fn normal_table() -> &'static [f32] {
+    static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(0x5EED_0F_5CE4E);
+        let n = 1usize << 16;
+        let mut v = Vec::with_capacity(n);
+        while v.len() < n {
+            let u1: f64 = 1.0 - rng.random::<f64>();
+            let u2: f64 = rng.random::<f64>();
+            let rad = (-2.0 * u1.ln()).sqrt();
+            let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
+            v.push(rad * c);
+            v.push(rad * s);
+        }
+        let mean = v.iter().sum::<f64>() / n as f64;
+        let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64).sqrt();
+        v.iter().map(|x| ((x - mean) / sd) as f32).collect()
+    })
+}
+
+/// Adds N(0, σ²) noise; row `y` uses its own stream derived from `stream` and `y`, so the result
+/// does not depend on the number of threads.
+fn add_noise(buf: &mut [f32], w: usize, sigma: f32, stream: u64) {
+    let table = normal_table();
+    buf.par_chunks_mut(3 * w).enumerate().for_each(|(y, row)| {
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(
+            stream ^ (y as u64 + 1).wrapping_mul(0xD6E8_FEB8_6659_FD93),
+        );
+        for pair in row.chunks_mut(2) {
+            let r = rng.next_u32();
+            pair[0] += sigma * table[(r >> 16) as usize];
+            if let Some(x) = pair.get_mut(1) {
+                *x += sigma * table[(r & 0xFFFF) as usize];
+            }
+        }
+    });
 }

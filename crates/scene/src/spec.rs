@@ -78,7 +78,7 @@ pub enum PathSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum BackgroundSpec {
-    /// Checkerboard in longitude/latitude.
+    /// Solid checkerboard on the backdrop sphere (see [`Backdrop::Checker`]).
     Checker {
         /// Backdrop radius (m).
         #[serde(default = "default_distance")]

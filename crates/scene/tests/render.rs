@@ -309,3 +309,37 @@ fn points_csv_errors_name_the_line() {
     let ok = TargetPath::parse_csv("# comment\nx,y,z,t\n1,2,3,0\n3,2,1,2\n", p).unwrap();
     assert_eq!(ok.at(1.0), Vector3::new(2.0, 2.0, 2.0));
 }
+
+#[test]
+fn rendering_does_not_depend_on_the_thread_count() {
+    // Rows are shaded, blurred and noised in parallel with per-row noise streams: one thread
+    // and four threads give the same bytes.
+    let mut r = coverage_renderer(0.08);
+    r.background = Background::default();
+    r.lighting = Lighting::default();
+    r.sensor = Sensor {
+        noise_sigma: 2.0,
+        blur_sigma_px: 0.8,
+        seed: 9,
+    };
+    let s = Sphere {
+        center: Vector3::new(0.1, 0.1, 2.0),
+        radius: 0.05,
+        color: [220, 60, 20],
+    };
+    let mut render = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let mut img = RgbImage::new(640, 480);
+        pool.install(|| {
+            r.render(Side::Right, &CameraPose::identity(), Some(&s), 3, &mut img)
+                .unwrap()
+        });
+        img
+    };
+    let a = render(1);
+    let b = render(4);
+    assert_eq!(a.as_raw(), b.as_raw());
+}
