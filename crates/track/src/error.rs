@@ -1,0 +1,83 @@
+//! Typed errors of the tracking crate.
+
+use std::path::PathBuf;
+
+/// Everything that can stop a tracking run (a lost target is *not* an error).
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum TrackError {
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// A scene/scenario TOML file is malformed (syntax, unknown key, wrong type).
+    #[error("{path}: {message}")]
+    Toml {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message (names the key and line).
+        message: String,
+    },
+    /// A value is outside its valid range.
+    #[error("{path}: `{key}` = {value}: {reason}")]
+    InvalidValue {
+        /// The file (or `<cli>` for command-line values).
+        path: PathBuf,
+        /// The offending key or option.
+        key: String,
+        /// The value, formatted.
+        value: String,
+        /// What is required.
+        reason: String,
+    },
+    /// The stereo rig file is invalid or unreadable.
+    #[error("rig {path}: {source}")]
+    Rig {
+        /// The rig file.
+        path: PathBuf,
+        /// The calibration reader's error (names the key).
+        source: sightline_camera::CameraError,
+    },
+    /// The two image folders do not pair up.
+    #[error("{left} has {n_left} images but {right} has {n_right}: left/right counts must match")]
+    CountMismatch {
+        /// Left folder.
+        left: PathBuf,
+        /// Right folder.
+        right: PathBuf,
+        /// Images in the left folder.
+        n_left: usize,
+        /// Images in the right folder.
+        n_right: usize,
+    },
+    /// An image folder holds no image.
+    #[error("{path}: no images (.png, .jpg, .jpeg, .bmp) in this folder")]
+    NoImages {
+        /// The folder.
+        path: PathBuf,
+    },
+    /// The scene crate failed (renderer, scene file).
+    #[error(transparent)]
+    Scene(#[from] sightline_scene::SceneError),
+    /// The simulator failed (scenario parts, controller construction, trace output).
+    #[error(transparent)]
+    Sim(#[from] sightline_sim::SimError),
+    /// The colour specification is invalid.
+    #[error("{what}: {source}")]
+    Vision {
+        /// Where the spec came from.
+        what: String,
+        /// The vision crate's error.
+        source: sightline_vision::VisionError,
+    },
+    /// Kinematics failed (joint vector of the wrong size, non-finite angle).
+    #[error(transparent)]
+    Kinematics(#[from] sightline_kinematics::KinematicsError),
+}
+
+/// Result alias of this crate.
+pub type Result<T, E = TrackError> = std::result::Result<T, E>;

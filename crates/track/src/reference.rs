@@ -1,0 +1,202 @@
+//! From measurements to the reference `A_d`: lost-target policies and the measurement delay.
+
+use std::collections::VecDeque;
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+/// What to do while the target is lost (no blob, invalid triangulation, unreadable frame).
+///
+/// In every policy the controller's integral state is frozen while lost (the loop steps with
+/// `StepMode::Hold`, or `StepMode::Stop` for [`LostPolicy::Stop`]) and tracking resumes on the
+/// first valid measurement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(tag = "policy", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum LostPolicy {
+    /// Keep the last measured reference.
+    #[default]
+    Hold,
+    /// Extrapolate the reference at its last per-sample velocity for up to `max_frames`
+    /// frames, then hold.
+    Predict {
+        /// Longest extrapolation (frames).
+        max_frames: usize,
+    },
+    /// Command `u = 0` (the head stops) until the target returns.
+    Stop,
+}
+
+impl std::str::FromStr for LostPolicy {
+    type Err = String;
+    /// `hold`, `stop`, `predict` (5 frames) or `predict:N`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "hold" => Ok(LostPolicy::Hold),
+            "stop" => Ok(LostPolicy::Stop),
+            "predict" => Ok(LostPolicy::Predict { max_frames: 5 }),
+            _ => match s.strip_prefix("predict:").map(str::parse::<usize>) {
+                Some(Ok(n)) => Ok(LostPolicy::Predict { max_frames: n }),
+                _ => Err(format!(
+                    "unknown lost-target policy {s:?} (expected hold, stop, predict or predict:N)"
+                )),
+            },
+        }
+    }
+}
+
+/// How the reference of one step was obtained (written to the trace as `ref_mode`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RefMode {
+    /// A fresh measurement (code 0).
+    Track,
+    /// Lost: the last measurement held (code 1).
+    Hold,
+    /// Lost: extrapolated at constant velocity (code 2).
+    Predict,
+    /// Lost: the head is stopped (code 3).
+    Stop,
+    /// No measurement yet at all: the head is stopped, `A_d = A` (code 4).
+    NoTarget,
+}
+
+impl RefMode {
+    /// The numeric code in the trace's `ref_mode` column.
+    pub fn code(self) -> u8 {
+        match self {
+            RefMode::Track => 0,
+            RefMode::Hold => 1,
+            RefMode::Predict => 2,
+            RefMode::Stop => 3,
+            RefMode::NoTarget => 4,
+        }
+    }
+
+    /// Whether the target counts as lost.
+    pub fn is_lost(self) -> bool {
+        self != RefMode::Track
+    }
+}
+
+/// The reference of one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RefDecision {
+    /// `A_{d,k}` (unit, base frame).
+    pub a_d: Vector3<f64>,
+    /// How it was obtained.
+    pub mode: RefMode,
+    /// Consecutive lost samples so far (0 when tracking).
+    pub lost_frames: usize,
+}
+
+/// Turns per-frame measurements (base-frame unit directions, or `None` when lost) into
+/// references, applying an integer measurement delay and the lost-target policy.
+///
+/// ```
+/// use nalgebra::Vector3;
+/// use sightline_track::{LostPolicy, RefMode, ReferenceTracker};
+/// let mut r = ReferenceTracker::new(LostPolicy::Predict { max_frames: 2 }, 0);
+/// let a = Vector3::z();
+/// let m = |x: f64| Some(Vector3::new(x, 0.0, 1.0).normalize());
+/// assert_eq!(r.update(m(0.00), a).mode, RefMode::Track);
+/// assert_eq!(r.update(m(0.01), a).mode, RefMode::Track);
+/// let p = r.update(None, a);
+/// assert_eq!(p.mode, RefMode::Predict);
+/// assert!(p.a_d.x > m(0.01).unwrap().x); // keeps moving
+/// r.update(None, a);
+/// assert_eq!(r.update(None, a).mode, RefMode::Hold); // after 2 predicted frames
+/// assert_eq!(r.update(m(0.02), a).mode, RefMode::Track);
+/// ```
+#[derive(Debug, Clone)]
+pub struct ReferenceTracker {
+    policy: LostPolicy,
+    delay: usize,
+    queue: VecDeque<Option<Vector3<f64>>>,
+    last: Option<Vector3<f64>>,
+    velocity: Option<Vector3<f64>>,
+    lost_frames: usize,
+}
+
+impl ReferenceTracker {
+    /// A tracker with a policy and a delay of `delay` whole samples (0 = none).
+    pub fn new(policy: LostPolicy, delay: usize) -> Self {
+        Self {
+            policy,
+            delay,
+            queue: VecDeque::with_capacity(delay + 1),
+            last: None,
+            velocity: None,
+            lost_frames: 0,
+        }
+    }
+
+    /// The policy.
+    pub fn policy(&self) -> LostPolicy {
+        self.policy
+    }
+
+    /// Feeds the measurement of the newest frame (`None` = lost) and returns the reference for
+    /// this step. With a delay `D` the step uses the measurement of frame `k − D`; the first `D`
+    /// steps have none. `current_a` (the head's current optical axis) is the reference before
+    /// anything was ever measured, so the error is zero and the head stays.
+    pub fn update(
+        &mut self,
+        measured: Option<Vector3<f64>>,
+        current_a: Vector3<f64>,
+    ) -> RefDecision {
+        let measured = measured.filter(|m| m.iter().all(|c| c.is_finite()) && m.norm() > 0.0);
+        self.queue.push_back(measured.map(|m| m.normalize()));
+        let used = if self.queue.len() > self.delay {
+            self.queue.pop_front().flatten()
+        } else {
+            None
+        };
+        if let Some(m) = used {
+            self.velocity = match (self.last, self.lost_frames) {
+                (Some(l), 0) => Some(m - l),
+                _ => None,
+            };
+            self.last = Some(m);
+            self.lost_frames = 0;
+            return RefDecision {
+                a_d: m,
+                mode: RefMode::Track,
+                lost_frames: 0,
+            };
+        }
+        self.lost_frames += 1;
+        let Some(last) = self.last else {
+            let a = if current_a.norm() > 0.0 && current_a.iter().all(|c| c.is_finite()) {
+                current_a.normalize()
+            } else {
+                Vector3::z()
+            };
+            return RefDecision {
+                a_d: a,
+                mode: RefMode::NoTarget,
+                lost_frames: self.lost_frames,
+            };
+        };
+        let (a_d, mode) = match self.policy {
+            LostPolicy::Hold => (last, RefMode::Hold),
+            LostPolicy::Stop => (last, RefMode::Stop),
+            LostPolicy::Predict { max_frames } => match self.velocity {
+                Some(v) if self.lost_frames <= max_frames => {
+                    let p = last + v * self.lost_frames as f64;
+                    let n = p.norm();
+                    if n > 0.0 && n.is_finite() {
+                        (p / n, RefMode::Predict)
+                    } else {
+                        (last, RefMode::Hold)
+                    }
+                }
+                _ => (last, RefMode::Hold),
+            },
+        };
+        RefDecision {
+            a_d,
+            mode,
+            lost_frames: self.lost_frames,
+        }
+    }
+}

@@ -1,0 +1,309 @@
+//! The vision-in-the-loop run: frames → measurement → reference → controller → plant.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use image::RgbImage;
+use nalgebra::Vector3;
+use serde::Serialize;
+use sightline_scene::CameraPose;
+use sightline_sim::{ClosedLoop, StepMode, Trace};
+
+use crate::clock::{Clock, RealtimeStats};
+use crate::error::Result;
+use crate::measure::{Localizer, LostReason, Measurement};
+use crate::reference::{LostPolicy, RefMode, ReferenceTracker};
+use crate::source::{Acquired, FrameSource, Truth};
+
+/// Where the images are taken from.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum Capture {
+    /// From the head's current pose θ_k (synthetic scenes: the loop is closed through the
+    /// images).
+    #[default]
+    Live,
+    /// From a fixed head pose: recorded sequences captured with the head held at these joint
+    /// angles (the paper's offline mode); the controller and plant run in simulation.
+    Fixed(Vec<f64>),
+}
+
+/// Options of [`run_tracking`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackOptions {
+    /// Control steps N (frames 0..=N are used).
+    pub steps: usize,
+    /// Lost-target policy.
+    pub lost: LostPolicy,
+    /// Measurement delay (whole samples).
+    pub delay: usize,
+    /// Capture pose.
+    pub capture: Capture,
+}
+
+/// Names of the extra trace columns, in order, appended after the simulator's standard ones.
+///
+/// - `found_left`, `found_right`: 1 if a blob was selected in that image, else 0;
+///   `cx_left, cy_left, cx_right, cy_right`: the blob centroids (px), empty if none;
+/// - `valid`: 1 if the triangulation is valid; `vs_x, vs_y, vs_z`: the triangulated point V_s
+///   in the right camera frame (m);
+/// - `meas_x, meas_y, meas_z`: the direction measured from this frame, base frame (before the
+///   delay line and the lost policy; the standard `ad_*` columns hold what the controller used);
+/// - `ref_mode`: 0 track, 1 hold, 2 predict, 3 stop, 4 no target yet; `lost_frames`:
+///   consecutive lost samples; `readable`: 0 if the frame could not be read;
+/// - synthetic scenes only: `true_x, true_y, true_z` the true unit direction from the capturing
+///   right camera to the target; `visible` (0 while occluded); `loc_error_deg` the angle between
+///   the measured and the true direction; `true_error_deg` the angle between the optical axis
+///   A(θ_k) and the true direction (the real pointing error).
+pub const EXTRA_COLUMNS: &[&str] = &[
+    "found_left",
+    "found_right",
+    "cx_left",
+    "cy_left",
+    "cx_right",
+    "cy_right",
+    "valid",
+    "vs_x",
+    "vs_y",
+    "vs_z",
+    "meas_x",
+    "meas_y",
+    "meas_z",
+    "ref_mode",
+    "lost_frames",
+    "readable",
+    "true_x",
+    "true_y",
+    "true_z",
+    "visible",
+    "loc_error_deg",
+    "true_error_deg",
+];
+
+/// What a frame observer sees after each measurement (e.g. to keep images for a montage).
+pub struct FrameEvent<'a> {
+    /// Sample index.
+    pub k: usize,
+    /// The images, if the frame was readable.
+    pub images: Option<(&'a RgbImage, &'a RgbImage)>,
+    /// The measurement.
+    pub measurement: &'a Measurement,
+}
+
+/// Summary of a tracking run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TrackSummary {
+    /// Frames processed.
+    pub frames: usize,
+    /// Frames with a valid measurement.
+    pub measured_frames: usize,
+    /// Samples at which the reference was not a fresh measurement.
+    pub lost_samples: usize,
+    /// Unreadable frames `(k, message)`.
+    pub unreadable: Vec<(usize, String)>,
+    /// Median localisation error (deg) over frames with truth and a measurement.
+    pub loc_error_median_deg: Option<f64>,
+    /// Largest localisation error (deg).
+    pub loc_error_max_deg: Option<f64>,
+    /// Timing of a real-time run.
+    pub realtime: Option<RealtimeStats>,
+    /// The run was stopped early (Ctrl-C).
+    pub interrupted: bool,
+    /// The closed loop diverged.
+    pub diverged: bool,
+}
+
+/// A finished run.
+#[derive(Debug, Clone)]
+pub struct TrackRun {
+    /// The trace (standard columns + [`EXTRA_COLUMNS`]).
+    pub trace: Trace,
+    /// The summary.
+    pub summary: TrackSummary,
+}
+
+fn pose_of(fwd: &sightline_kinematics::Forward) -> CameraPose {
+    CameraPose {
+        center: fwd.camera_center,
+        base_from_camera: fwd.base_from_camera.to_rotation_matrix(),
+    }
+}
+
+fn angle_deg(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    // atan2 form: accurate for small angles (acos loses digits near 1)
+    a.cross(b).norm().atan2(a.dot(b)).to_degrees()
+}
+
+fn b(x: bool) -> Option<f64> {
+    Some(if x { 1.0 } else { 0.0 })
+}
+
+/// Runs the loop for `opts.steps` steps (frames `0..=steps`), or until `stop` is set (then the
+/// trace so far is returned, with `interrupted = true`).
+///
+/// Per step k: (wait for the clock) → pose of the right camera from forward kinematics at θ_k
+/// (or the fixed capture pose) → acquire the pair → segment both, triangulate → V_s rotated to
+/// the base frame with the capture pose's rotor → delay line and lost policy →
+/// [`ClosedLoop::step`] (`StepMode::Hold` while lost, `StepMode::Stop` for the stop policy and
+/// before the first detection) → extra trace columns.
+#[allow(clippy::too_many_arguments)]
+pub fn run_tracking(
+    mut cl: ClosedLoop,
+    source: &mut dyn FrameSource,
+    localizer: &mut Localizer,
+    opts: &TrackOptions,
+    clock: &mut dyn Clock,
+    stop: Option<&AtomicBool>,
+    observer: &mut dyn FnMut(&FrameEvent<'_>),
+) -> Result<TrackRun> {
+    cl.set_extra_columns(EXTRA_COLUMNS.iter().map(|s| s.to_string()).collect());
+    let fixed_pose = match &opts.capture {
+        Capture::Live => None,
+        Capture::Fixed(theta) => Some(pose_of(&cl.chain().forward(theta)?)),
+    };
+    let mut refs = ReferenceTracker::new(opts.lost, opts.delay);
+    let mut summary = TrackSummary {
+        frames: 0,
+        measured_frames: 0,
+        lost_samples: 0,
+        unreadable: Vec::new(),
+        loc_error_median_deg: None,
+        loc_error_max_deg: None,
+        realtime: None,
+        interrupted: false,
+        diverged: false,
+    };
+    let mut loc_errors = Vec::new();
+    let mut last_a_d = cl.forward().a;
+    let mut final_extra: Option<Vec<Option<f64>>> = None;
+    for k in 0..=opts.steps {
+        if stop.is_some_and(|s| s.load(Ordering::SeqCst)) {
+            summary.interrupted = true;
+            break;
+        }
+        clock.wait_for_step(k);
+        let live = pose_of(cl.forward());
+        let pose = fixed_pose.unwrap_or(live);
+        let a_now = cl.forward().a;
+        let (meas, truth) = match source.acquire(k, &pose)? {
+            Acquired::Pair { left, right, truth } => {
+                let m = localizer.measure(left, right);
+                observer(&FrameEvent {
+                    k,
+                    images: Some((left, right)),
+                    measurement: &m,
+                });
+                (m, truth)
+            }
+            Acquired::Unreadable(msg) => {
+                summary.unreadable.push((k, msg.clone()));
+                let m = Measurement::unreadable(msg);
+                observer(&FrameEvent {
+                    k,
+                    images: None,
+                    measurement: &m,
+                });
+                (m, None)
+            }
+        };
+        summary.frames += 1;
+        let meas_base = meas.direction_camera.map(|d| pose.base_from_camera * d);
+        if meas_base.is_some() {
+            summary.measured_frames += 1;
+        }
+        let decision = refs.update(meas_base, a_now);
+        if decision.mode.is_lost() {
+            summary.lost_samples += 1;
+        }
+        let true_dir = truth.map(|t: Truth| {
+            let v = t.target - pose.center;
+            (v / v.norm(), t.visible)
+        });
+        let loc_err = match (meas_base, true_dir) {
+            (Some(m), Some((t, _))) => Some(angle_deg(&m, &t)),
+            _ => None,
+        };
+        if let Some(e) = loc_err {
+            loc_errors.push(e);
+        }
+        let true_err = truth.map(|t| {
+            let v = t.target - live.center;
+            angle_deg(&a_now, &(v / v.norm()))
+        });
+        let tri = meas.triangulation.as_ref().filter(|t| t.valid);
+        let extra = vec![
+            b(meas.left.is_some()),
+            b(meas.right.is_some()),
+            meas.left.map(|b| b.centroid[0]),
+            meas.left.map(|b| b.centroid[1]),
+            meas.right.map(|b| b.centroid[0]),
+            meas.right.map(|b| b.centroid[1]),
+            b(tri.is_some()),
+            tri.map(|t| t.point_right.x),
+            tri.map(|t| t.point_right.y),
+            tri.map(|t| t.point_right.z),
+            meas_base.map(|m| m.x),
+            meas_base.map(|m| m.y),
+            meas_base.map(|m| m.z),
+            Some(decision.mode.code() as f64),
+            Some(decision.lost_frames as f64),
+            b(!matches!(meas.lost, Some(LostReason::Unreadable(_)))),
+            true_dir.map(|(t, _)| t.x),
+            true_dir.map(|(t, _)| t.y),
+            true_dir.map(|(t, _)| t.z),
+            true_dir.map(|(_, v)| if v { 1.0 } else { 0.0 }),
+            loc_err,
+            true_err,
+        ];
+        last_a_d = decision.a_d;
+        if k == opts.steps {
+            final_extra = Some(extra);
+            clock.step_done(k);
+            break;
+        }
+        let mode = match decision.mode {
+            RefMode::Track => StepMode::Track,
+            RefMode::Hold | RefMode::Predict => StepMode::Hold,
+            RefMode::Stop | RefMode::NoTarget => StepMode::Stop,
+        };
+        match cl.step(decision.a_d, mode) {
+            Ok(_) => {}
+            Err(e) => {
+                if cl.is_diverged() {
+                    summary.diverged = true;
+                    break;
+                }
+                return Err(e.into());
+            }
+        }
+        cl.set_row_extra(extra)?;
+        clock.step_done(k);
+        if cl.is_diverged() {
+            summary.diverged = true;
+            break;
+        }
+    }
+    summary.realtime = clock.stats();
+    let mut trace = cl.finish(last_a_d);
+    if let (Some(extra), Some(row)) = (final_extra, trace.rows.last_mut())
+        && row.u.is_none()
+    {
+        row.extra = extra
+            .into_iter()
+            .map(|v| v.filter(|x| x.is_finite()))
+            .collect();
+    }
+    loc_errors.sort_by(f64::total_cmp);
+    if !loc_errors.is_empty() {
+        summary.loc_error_median_deg = Some(median(&loc_errors));
+        summary.loc_error_max_deg = loc_errors.last().copied();
+    }
+    Ok(TrackRun { trace, summary })
+}
+
+fn median(sorted: &[f64]) -> f64 {
+    let n = sorted.len();
+    if n % 2 == 1 {
+        sorted[n / 2]
+    } else {
+        0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
+    }
+}

@@ -1,0 +1,329 @@
+//! Track scene files: a synthetic scene (rendering) plus the scenario (chain, plant, controllers)
+//! plus the vision and lost-target settings. Unknown keys are errors.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use sightline_camera::StereoRig;
+use sightline_kinematics::Chain;
+use sightline_scene::{PathSpec, SceneSpec, StereoRenderer};
+use sightline_sim::{
+    ChainSpec, ClosedLoop, ControllerSpec, Disturbance, DisturbanceSpec, LoopOptions, PlantKind,
+    build_controller,
+};
+use sightline_vision::{ColorSpec, SelectPolicy};
+
+use crate::error::{Result, TrackError};
+use crate::measure::Localizer;
+use crate::reference::LostPolicy;
+use crate::runner::{Capture, TrackOptions};
+use crate::source::SceneSource;
+
+/// The embedded default scene (`data/scenes/demo.toml`): what `sightline demo` runs.
+pub const DEMO_TOML: &str = include_str!("../../../data/scenes/demo.toml");
+
+/// The segmentation settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VisionSpec {
+    /// HSV boxes `"H,S,V:H,S,V"` (OpenCV 8-bit scale, H ∈ [0, 180)); a union.
+    pub ranges: Vec<String>,
+    /// Blob selection: `largest`, `ball` (default) or `nearest:X,Y`.
+    #[serde(default = "default_select")]
+    pub select: String,
+    /// Blobs smaller than this (pixels) are ignored (default 4).
+    #[serde(default = "default_min_area")]
+    pub min_area: u32,
+    /// Largest accepted epipolar distance (px, default 2).
+    #[serde(default = "default_epipolar")]
+    pub max_epipolar_px: f64,
+}
+
+fn default_select() -> String {
+    "ball".into()
+}
+fn default_min_area() -> u32 {
+    4
+}
+fn default_epipolar() -> f64 {
+    2.0
+}
+
+impl VisionSpec {
+    /// The colour spec and selection policy; errors name `what` (file or option).
+    pub fn parse(&self, what: &Path) -> Result<(ColorSpec, SelectPolicy)> {
+        let spec = ColorSpec::parse(&self.ranges, false).map_err(|source| TrackError::Vision {
+            what: format!("{}: `vision.ranges`", what.display()),
+            source,
+        })?;
+        let policy: SelectPolicy =
+            self.select
+                .parse()
+                .map_err(|reason: String| TrackError::InvalidValue {
+                    path: what.to_path_buf(),
+                    key: "vision.select".into(),
+                    value: self.select.clone(),
+                    reason,
+                })?;
+        Ok((spec, policy))
+    }
+}
+
+fn default_theta0() -> Vec<f64> {
+    vec![std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_3]
+}
+fn yes() -> bool {
+    true
+}
+
+/// A track scene file.
+///
+/// ```toml
+/// sample_time = 0.22
+/// steps = 45
+/// theta0 = [1.5707963267948966, 1.0471975511965976]   # default: the paper's θ0
+/// chain = "ptu"
+/// plant = "physical"
+/// disturbance = "none"
+/// delay = 0                      # measurement delay (whole samples)
+/// [[controller]]
+/// kind = "dismc"
+/// g = -0.5
+/// [vision]
+/// ranges = ["0,120,70:15,255,255"]
+/// [lost]
+/// policy = "predict"             # hold | predict | stop
+/// max_frames = 5
+/// [scene]
+/// rig = "../rig/opencv_samples_stereo.yml"
+/// [scene.target]
+/// radius = 0.05
+/// color = [230, 80, 30]
+/// path = { preset = "default" }  # or { points = "p.csv" } or { fixed = [x, y, z] }
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackSceneSpec {
+    /// Optional title.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// Sample time T (s).
+    pub sample_time: f64,
+    /// Control steps N (frames 0..=N).
+    pub steps: usize,
+    /// Initial joint angles (rad).
+    #[serde(default = "default_theta0")]
+    pub theta0: Vec<f64>,
+    /// Kinematic chain (default the PTU).
+    #[serde(default)]
+    pub chain: ChainSpec,
+    /// Plant model (default physical).
+    #[serde(default)]
+    pub plant: PlantKind,
+    /// Disturbance (default none).
+    #[serde(default)]
+    pub disturbance: DisturbanceSpec,
+    /// Vision measurement delay (whole samples).
+    #[serde(default)]
+    pub delay: usize,
+    /// Clamp to the chain's velocity limits (default true).
+    #[serde(default = "yes")]
+    pub velocity_limits: bool,
+    /// Controllers, each run on its own copy of the scene.
+    pub controller: Vec<ControllerSpec>,
+    /// Segmentation settings.
+    pub vision: VisionSpec,
+    /// Lost-target policy (default hold).
+    #[serde(default)]
+    pub lost: LostPolicy,
+    /// The rendered world.
+    pub scene: SceneSpec,
+}
+
+/// A parsed, validated track scene with its resources loaded (rig, backdrop, path).
+#[derive(Debug, Clone)]
+pub struct TrackScene {
+    /// The file content.
+    pub spec: TrackSceneSpec,
+    /// Folder relative paths resolve against.
+    pub base_dir: PathBuf,
+    /// The file name (for messages).
+    pub file: PathBuf,
+    /// The stereo rig.
+    pub rig: StereoRig,
+    /// The chain.
+    pub chain: Chain,
+    /// The resolved disturbance.
+    pub disturbance: Disturbance,
+    /// The resolved target path.
+    pub path: sightline_scene::TargetPath,
+    renderer: StereoRenderer,
+}
+
+impl TrackScene {
+    /// Loads a scene file.
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|source| TrackError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let base = path
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from("."));
+        Self::from_toml(&text, &base, path)
+    }
+
+    /// The embedded demo scene, with paths resolved against the repository's `data/scenes`.
+    pub fn demo() -> Result<Self> {
+        let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/scenes");
+        Self::from_toml(DEMO_TOML, &base, Path::new("data/scenes/demo.toml"))
+    }
+
+    /// Parses scene text; `file` names it in errors, `base_dir` resolves relative paths.
+    pub fn from_toml(text: &str, base_dir: &Path, file: &Path) -> Result<Self> {
+        let spec: TrackSceneSpec = toml::from_str(text).map_err(|e| TrackError::Toml {
+            path: file.to_path_buf(),
+            message: e.to_string().trim_end().to_owned(),
+        })?;
+        Self::from_spec(spec, base_dir, file)
+    }
+
+    /// Validates a spec and loads its resources.
+    pub fn from_spec(spec: TrackSceneSpec, base_dir: &Path, file: &Path) -> Result<Self> {
+        let bad = |key: &str, value: String, reason: &str| TrackError::InvalidValue {
+            path: file.to_path_buf(),
+            key: key.into(),
+            value,
+            reason: reason.into(),
+        };
+        if !(spec.sample_time.is_finite() && spec.sample_time > 0.0) {
+            return Err(bad(
+                "sample_time",
+                spec.sample_time.to_string(),
+                "must be finite and > 0 (s)",
+            ));
+        }
+        if spec.steps == 0 {
+            return Err(bad("steps", "0".into(), "must be ≥ 1"));
+        }
+        if spec.controller.is_empty() {
+            return Err(bad(
+                "controller",
+                "[]".into(),
+                "at least one [[controller]] is needed",
+            ));
+        }
+        if !(spec.vision.max_epipolar_px > 0.0) {
+            return Err(bad(
+                "vision.max_epipolar_px",
+                spec.vision.max_epipolar_px.to_string(),
+                "must be > 0",
+            ));
+        }
+        spec.vision.parse(file)?;
+        for c in &spec.controller {
+            build_controller(c, spec.sample_time)?;
+        }
+        spec.scene.validate(file)?;
+        let chain = spec.chain.build(base_dir)?;
+        if spec.theta0.len() != chain.dof() {
+            return Err(bad(
+                "theta0",
+                format!("{:?}", spec.theta0),
+                &format!("needs {} joint angles for this chain", chain.dof()),
+            ));
+        }
+        chain.check_limits(&spec.theta0)?;
+        let disturbance = Disturbance::load(&spec.disturbance, base_dir)?;
+        let rig_path = SceneSpec::resolve_path(base_dir, &spec.scene.rig);
+        let rig = StereoRig::from_file(&rig_path).map_err(|source| TrackError::Rig {
+            path: rig_path.clone(),
+            source,
+        })?;
+        let path = match &spec.scene.target.path {
+            PathSpec::Preset(name) => {
+                let p = sightline_sim::TargetPath::from_name(name)?;
+                // sample the preset finely (1 ms); linear interpolation error < 1e-7 m
+                let t_end = spec.sample_time * (spec.steps as f64 + 1.0);
+                let n = (t_end / 1e-3).ceil() as usize + 1;
+                sightline_scene::TargetPath::Points(
+                    (0..=n)
+                        .map(|i| (i as f64 * 1e-3, p.point(i as f64 * 1e-3)))
+                        .collect(),
+                )
+            }
+            _ => spec
+                .scene
+                .path(base_dir)?
+                .unwrap_or(sightline_scene::TargetPath::Fixed(nalgebra::Vector3::z())),
+        };
+        let mut renderer = StereoRenderer::from_rig(&rig)?;
+        renderer.background = spec.scene.background(base_dir)?;
+        renderer.lighting = spec.scene.lighting();
+        renderer.sensor = spec.scene.sensor();
+        Ok(Self {
+            spec,
+            base_dir: base_dir.to_path_buf(),
+            file: file.to_path_buf(),
+            rig,
+            chain,
+            disturbance,
+            path,
+            renderer,
+        })
+    }
+
+    /// A fresh frame source for one run.
+    pub fn source(&self) -> SceneSource {
+        SceneSource::new(
+            self.renderer.clone(),
+            self.path.clone(),
+            self.spec.scene.target.radius,
+            self.spec.scene.target.color,
+            self.spec
+                .scene
+                .occlusions
+                .iter()
+                .map(|o| (o.from, o.to))
+                .collect(),
+            self.spec.sample_time,
+        )
+    }
+
+    /// A fresh localiser.
+    pub fn localizer(&self) -> Result<Localizer> {
+        let (spec, policy) = self.spec.vision.parse(&self.file)?;
+        let mut l = Localizer::new(self.rig.clone(), spec, policy, self.spec.vision.min_area)?;
+        l.options.max_epipolar_px = self.spec.vision.max_epipolar_px;
+        Ok(l)
+    }
+
+    /// The closed loop of controller `i`.
+    pub fn closed_loop(&self, i: usize) -> Result<ClosedLoop> {
+        let c = &self.spec.controller[i];
+        let ctrl = build_controller(c, self.spec.sample_time)?;
+        let mut opts = LoopOptions::new(self.spec.sample_time, self.spec.theta0.clone());
+        opts.disturbance = self.disturbance.clone();
+        opts.label = c.label();
+        opts.velocity_limits = self.spec.velocity_limits;
+        opts.max_velocity = c.max_velocity();
+        Ok(ClosedLoop::new(
+            self.chain.clone(),
+            self.spec.plant,
+            ctrl,
+            opts,
+        )?)
+    }
+
+    /// The run options.
+    pub fn options(&self) -> TrackOptions {
+        TrackOptions {
+            steps: self.spec.steps,
+            lost: self.spec.lost,
+            delay: self.spec.delay,
+            capture: Capture::Live,
+        }
+    }
+}
