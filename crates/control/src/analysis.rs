@@ -19,13 +19,34 @@ pub fn theorem1_bounds(sample_time: f64) -> Option<(f64, f64)> {
     }
 }
 
+/// The exact stability interval of the nominal per-axis loop with `K = (T−1)G` (Jury):
+/// `(max(2/(T−2), −1/(T−1) if T > 1), 0)`. It equals Theorem 1's interval for `T ≤ 4/3`; for
+/// `4/3 < T < 2` Theorem 1 also admits `2/(T−2) < G ≤ −1/(T−1)`, where `|G(1−T)| ≥ 1` puts a
+/// complex pair on or outside the unit circle. `None` when `T ≥ 2` or `T` is invalid.
+///
+/// ```
+/// let (lo, _) = sightline_control::stability_bounds(1.5).unwrap();
+/// assert_eq!(lo, -2.0); // Theorem 1 would say 2/(1.5−2) = −4.
+/// let (lo, _) = sightline_control::stability_bounds(0.22).unwrap();
+/// assert_eq!(lo, 2.0 / (0.22 - 2.0));
+/// ```
+pub fn stability_bounds(sample_time: f64) -> Option<(f64, f64)> {
+    let (lo, hi) = theorem1_bounds(sample_time)?;
+    if sample_time > 1.0 {
+        Some((lo.max(-1.0 / (sample_time - 1.0)), hi))
+    } else {
+        Some((lo, hi))
+    }
+}
+
 /// Theorem 1's `K = (T − 1) G` (eq. 20).
 pub fn theorem1_default_k(g: f64, sample_time: f64) -> f64 {
     (sample_time - 1.0) * g
 }
 
 /// `Ok` iff `2/(T−2) < G < 0` and `0 < T < 2`; otherwise [`ControlError::GainOutsideTheorem1`]
-/// naming the bound.
+/// naming the bound. (See [`stability_bounds`]: for `T > 4/3` this is not sufficient; [`crate::Dismc`]
+/// checks both.)
 pub fn check_theorem1(g: f64, sample_time: f64) -> Result<(), ControlError> {
     match theorem1_bounds(sample_time) {
         Some((lo, hi)) if g > lo && g < hi => Ok(()),

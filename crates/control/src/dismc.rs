@@ -2,7 +2,7 @@
 
 use crate::{
     ControlError, Controller, ControllerKind, Diagnostics, StepInput, check_param, check_theorem1,
-    fail, finish_command, theorem1_default_k, validate, write_pinv_times,
+    fail, finish_command, stability_bounds, theorem1_default_k, validate, write_pinv_times,
 };
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -122,6 +122,15 @@ impl Dismc {
             return Ok(());
         }
         check_theorem1(params.g, t)?;
+        if let Some((lo, _)) = stability_bounds(t)
+            && params.g <= lo
+        {
+            return Err(ControlError::GainUnstable {
+                g: params.g,
+                sample_time: t,
+                lower: lo,
+            });
+        }
         if let Some(k) = params.k {
             let expected = theorem1_default_k(params.g, t);
             if (k - expected).abs() > 1e-12 * expected.abs().max(1.0) {

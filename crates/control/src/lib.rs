@@ -16,7 +16,10 @@
 //!   the control law is read as the error `e_k` ([`Reading::Error`], the default; the only reading
 //!   under which eq. 17 follows); [`Reading::LiteralOutput`] reproduces the literal `x₂ = y`.
 //! - Theorem 1 (`2/(T−2) < G < 0`, `T < 2`, `K = (T−1)G`) is enforced as
-//!   [`ControlError::GainOutsideTheorem1`] unless `allow_unproven_gains` is set.
+//!   [`ControlError::GainOutsideTheorem1`] unless `allow_unproven_gains` is set. Jury's test on
+//!   the nominal loop shows the printed bound is exact only for `T ≤ 4/3`; for `4/3 < T < 2`
+//!   stability also needs `G > −1/(T−1)`, enforced as [`ControlError::GainUnstable`]
+//!   (see [`stability_bounds`]).
 //! - PID (Section 4) uses the paper's printed gain placement by default
 //!   (see [`PidPlacement`]); history at `k = 0` is zero unless [`PidParams::bumpless`].
 //!
@@ -61,7 +64,9 @@ mod dismc;
 mod pid;
 mod smc;
 
-pub use analysis::{PerAxisLoop, check_theorem1, jury_stable, theorem1_bounds, theorem1_default_k};
+pub use analysis::{
+    PerAxisLoop, check_theorem1, jury_stable, stability_bounds, theorem1_bounds, theorem1_default_k,
+};
 pub use dismc::{Dismc, DismcParams, DismcVariant, Reading};
 pub use pid::{Pid, PidParams, PidPlacement};
 pub use smc::{Smc, SmcParams};
@@ -211,6 +216,21 @@ pub enum ControlError {
         /// The sample time (s).
         sample_time: f64,
         /// The lower bound `2/(T−2)` (−inf when `T ≥ 2`).
+        lower: f64,
+    },
+    /// `G` satisfies Theorem 1's inequality but the nominal loop is unstable: for
+    /// `4/3 < T < 2` the printed bound is not sufficient, Jury also needs `G > −1/(T−1)`.
+    #[error(
+        "DISMC gain g = {g} at T = {sample_time} s satisfies Theorem 1's 2/(T-2) < g < 0 but the \
+         nominal loop is unstable: for T > 4/3 Jury's test also needs g > -1/(T-1) = {lower}; \
+         set allow_unproven_gains = true to run it anyway"
+    )]
+    GainUnstable {
+        /// The gain given.
+        g: f64,
+        /// The sample time (s).
+        sample_time: f64,
+        /// `−1/(T−1)`.
         lower: f64,
     },
     /// `K` differs from Theorem 1's `K = (T−1)G`.
