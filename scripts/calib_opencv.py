@@ -66,7 +66,7 @@ def pipeline(lefts, rights):
         rms, K, D, rvecs, tvecs, _, _, per_view = cv2.calibrateCameraExtended(objs, pts, size, None, None, flags=0)
         out[name] = dict(rms=rms, K=K, D=D, rvecs=rvecs, tvecs=tvecs, per_view=per_view.ravel())
     rms, K1, D1, K2, D2, R, T, E, F = cv2.stereoCalibrate(
-        objs, cl, cr, out["left"]["K"], out["left"]["D"], out["right"]["K"], out["right"]["D"], size,
+        objs, cl, cr, out["left"]["K"].copy(), out["left"]["D"].copy(), out["right"]["K"].copy(), out["right"]["D"].copy(), size,
         flags=cv2.CALIB_FIX_INTRINSIC, criteria=(cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-5))
     out["stereo"] = dict(rms=rms, R=R, T=T, E=E, F=F)
     return out, cl, cr, size
@@ -119,6 +119,22 @@ def main():
         out["left"]["K"], out["left"]["D"], out["right"]["K"], out["right"]["D"], size,
         out["stereo"]["R"], out["stereo"]["T"], flags=cv2.CALIB_ZERO_DISPARITY, alpha=0)
     fixture["rectify_alpha_0"] = dict(R1=R1.tolist(), R2=R2.tolist(), P1=P1.tolist(), P2=P2.tolist(), Q=Q.tolist())
+    # Option variants on the same corners (calibrateCamera flags; stereo with joint refinement).
+    obj = object_points()
+    objs = [obj] * len(cl)
+    variants = {}
+    for name, flags in (("fix_aspect_ratio", cv2.CALIB_FIX_ASPECT_RATIO),
+                        ("zero_tangent_fix_k3", cv2.CALIB_ZERO_TANGENT_DIST | cv2.CALIB_FIX_K3)):
+        for side, pts in (("left", cl), ("right", cr)):
+            K0 = np.eye(3)  # FIX_ASPECT_RATIO takes fx/fy = 1 from this input matrix
+            rms, K, D, _, _ = cv2.calibrateCamera(objs, pts, size, K0, None, flags=flags)
+            variants[f"{name}_{side}"] = dict(flags=int(flags), rms=rms, camera_matrix=K.tolist(), dist=D.ravel().tolist())
+    rms, K1, D1, K2, D2, R, T, E, F = cv2.stereoCalibrate(
+        objs, cl, cr, out["left"]["K"].copy(), out["left"]["D"].copy(), out["right"]["K"].copy(), out["right"]["D"].copy(), size,
+        flags=cv2.CALIB_USE_INTRINSIC_GUESS, criteria=(cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-5))
+    variants["stereo_joint"] = dict(flags=int(cv2.CALIB_USE_INTRINSIC_GUESS), rms=rms, M1=K1.tolist(), D1=D1.ravel().tolist(),
+                                    M2=K2.tolist(), D2=D2.ravel().tolist(), R=R.tolist(), T=T.ravel().tolist())
+    fixture["variants"] = variants
     os.makedirs(os.path.dirname(FIXTURE), exist_ok=True)
     with open(FIXTURE, "w") as f:
         json.dump(fixture, f, indent=1)

@@ -304,6 +304,7 @@ fn grow(cands: &[Cand], seed: usize, max_dim: usize) -> Option<Grid> {
             let mut new = Vec::with_capacity(n);
             let mut ok = true;
             let mut local_used = used.clone();
+            #[allow(clippy::needless_range_loop)] // k indexes rows or columns depending on `dir`
             for k in 0..n {
                 let (a, b) = match dir {
                     0 => (g[k][cols - 1], g[k][cols - 2]),

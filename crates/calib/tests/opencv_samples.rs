@@ -351,3 +351,131 @@ fn written_files_read_back() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+fn views_from_detections(
+    r: &StereoResult,
+) -> (Vec<sightline_calib::View>, Vec<sightline_calib::View>) {
+    let object = sightline_calib::board_points(
+        BoardSize {
+            width: 9,
+            height: 6,
+        },
+        0.025,
+    );
+    let mk = |d: &sightline_calib::Detection| sightline_calib::View {
+        object: object.clone(),
+        image: d.corners.clone().expect("corners"),
+    };
+    (
+        r.left_detections.iter().map(mk).collect(),
+        r.right_detections.iter().map(mk).collect(),
+    )
+}
+
+#[test]
+fn calibration_options_match_opencv_flags() {
+    // calibrateCamera with CALIB_FIX_ASPECT_RATIO (input K = I, so fx = fy) and with
+    // CALIB_ZERO_TANGENT_DIST | CALIB_FIX_K3, on OpenCV's corners (fixture "variants"): same
+    // tolerances as the default calibration (RMS 1 %, fx/fy 0.5 %, cx/cy 2 px).
+    use sightline_calib::{CalibrateOptions, calibrate_camera};
+    let r = result();
+    let (lv, rv) = views_from_detections(r);
+    let variants = &fixture()["variants"];
+    let cases = [
+        (
+            "fix_aspect_ratio",
+            CalibrateOptions {
+                fix_aspect_ratio: Some(1.0),
+                ..Default::default()
+            },
+        ),
+        (
+            "zero_tangent_fix_k3",
+            CalibrateOptions {
+                zero_tangential: true,
+                fix_k3: true,
+                ..Default::default()
+            },
+        ),
+    ];
+    for (name, opts) in cases {
+        for (side, views) in [("left", &lv), ("right", &rv)] {
+            let cv = &variants[format!("{name}_{side}")];
+            let ours = calibrate_camera(views, 640, 480, &opts).expect("calibrate");
+            let k = mat3(&cv["camera_matrix"]);
+            let rms = cv["rms"].as_f64().expect("rms");
+            assert!(
+                rel(ours.rms, rms) < 0.01,
+                "{name} {side}: rms {} vs {rms}",
+                ours.rms
+            );
+            assert!(
+                rel(ours.camera.fx, k[(0, 0)]) < 0.005,
+                "{name} {side}: fx {} vs {}",
+                ours.camera.fx,
+                k[(0, 0)]
+            );
+            assert!(
+                rel(ours.camera.fy, k[(1, 1)]) < 0.005,
+                "{name} {side}: fy {} vs {}",
+                ours.camera.fy,
+                k[(1, 1)]
+            );
+            assert!(
+                (ours.camera.cx - k[(0, 2)]).abs() < 2.0
+                    && (ours.camera.cy - k[(1, 2)]).abs() < 2.0,
+                "{name} {side}: principal point"
+            );
+            let d = &ours.camera.distortion;
+            if opts.fix_aspect_ratio.is_some() {
+                assert_eq!(ours.camera.fx, ours.camera.fy);
+            } else {
+                assert_eq!((d.p1, d.p2, d.k3), (0.0, 0.0, 0.0));
+            }
+        }
+    }
+}
+
+#[test]
+fn joint_stereo_refinement_matches_opencv() {
+    // stereoCalibrate with CALIB_USE_INTRINSIC_GUESS (all intrinsics refined jointly, fixture
+    // "variants.stereo_joint"): RMS within 2 %, baseline within 0.5 %, fx within 0.5 %.
+    use sightline_calib::{StereoIntrinsics, stereo_calibrate};
+    let r = result();
+    let (lv, rv) = views_from_detections(r);
+    let cv = &fixture()["variants"]["stereo_joint"];
+    let ours = stereo_calibrate(
+        &lv,
+        &rv,
+        &r.left.camera,
+        &r.right.camera,
+        StereoIntrinsics::Refine(Default::default()),
+        100,
+    )
+    .expect("stereo");
+    let rms = cv["rms"].as_f64().expect("rms");
+    assert!(rel(ours.rms, rms) < 0.02, "rms {} vs {rms}", ours.rms);
+    assert!(
+        ours.rms <= r.stereo.rms,
+        "joint refinement cannot be worse than fixed intrinsics"
+    );
+    let t = &cv["T"];
+    let b = Vector3::new(
+        t[0].as_f64().expect("t"),
+        t[1].as_f64().expect("t"),
+        t[2].as_f64().expect("t"),
+    )
+    .norm();
+    assert!(
+        rel(ours.rig.baseline(), b) < 0.005,
+        "baseline {} vs {b}",
+        ours.rig.baseline()
+    );
+    let m1 = mat3(&cv["M1"]);
+    assert!(
+        rel(ours.rig.left.fx, m1[(0, 0)]) < 0.005,
+        "fx {} vs {}",
+        ours.rig.left.fx,
+        m1[(0, 0)]
+    );
+}
