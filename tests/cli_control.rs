@@ -1,0 +1,552 @@
+//! End-to-end tests of `sightline paper`, `sightline simulate` and `sightline sweep`: the
+//! binary is run into a fresh temporary directory and its files are checked.
+//!
+//! Expected values come from the issue text (issue 3: file names, the exact trace header, the
+//! metrics keys, "no NaN or inf in any output", "a bad scenario fails with a message naming
+//! the key, nothing half-written") and from Theorem 1 of the paper (2/(T−2) < G < 0).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+const BIN: &str = env!("CARGO_BIN_EXE_sightline");
+const HEADER: &str = "k,t,theta_1,theta_2,a_x,a_y,a_z,ad_x,ad_y,ad_z,e_x,e_y,e_z,u_1,u_2";
+const METRIC_KEYS: [&str; 13] = [
+    "ts2_s",
+    "ts5_s",
+    "overshoot_pct",
+    "peak_ratio",
+    "rms_last_third",
+    "iae",
+    "ise",
+    "max_abs_u",
+    "tv_u",
+    "du_sign_changes",
+    "angle_rms_last_third_deg",
+    "angle_ts_5deg_s",
+    "diverged",
+];
+const FIGURES: [&str; 4] = [
+    "fig3_orientation",
+    "fig4_errors_controls",
+    "fig_sliding",
+    "fig_angle_error",
+];
+
+static COUNTER: AtomicUsize = AtomicUsize::new(0);
+
+/// A fresh, empty temporary directory (removed when dropped).
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new(tag: &str) -> Self {
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let p = std::env::temp_dir().join(format!(
+            "sightline-cli-control-{tag}-{}-{n}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&p);
+        std::fs::create_dir_all(&p).unwrap();
+        TempDir(p)
+    }
+    fn path(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn run(args: &[&str]) -> Output {
+    Command::new(BIN)
+        .args(args)
+        .output()
+        .expect("run sightline")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn files(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = match std::fs::read_dir(dir) {
+        Ok(rd) => rd
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect(),
+        Err(_) => Vec::new(),
+    };
+    v.sort();
+    v
+}
+
+/// No text output may contain NaN or inf (issue 3, "Bad input").
+fn assert_no_nan_inf(dir: &Path) {
+    for f in files(dir) {
+        if f.ends_with(".csv") || f.ends_with(".json") {
+            let text = std::fs::read_to_string(dir.join(&f)).unwrap();
+            let lower = text.to_lowercase();
+            assert!(!lower.contains("nan"), "{f} contains NaN");
+            assert!(!lower.contains("inf"), "{f} contains inf");
+        }
+    }
+}
+
+/// Checks a trace CSV: exact header prefix, rows k = 0..=steps (unless diverged), numeric
+/// cells, u empty on the last row only.
+fn check_trace(path: &Path, steps: usize, dof: usize) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap();
+    assert!(
+        header.starts_with(HEADER),
+        "{}: header {header}",
+        path.display()
+    );
+    let cols: Vec<&str> = header.split(',').collect();
+    let u1 = cols.iter().position(|c| *c == "u_1").unwrap();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), steps + 1, "{}", path.display());
+    for (k, r) in rows.iter().enumerate() {
+        assert_eq!(r.len(), cols.len(), "{} row {k}", path.display());
+        assert_eq!(r[0], k.to_string());
+        for c in &r[1..u1] {
+            c.parse::<f64>()
+                .unwrap_or_else(|_| panic!("{} row {k}: bad cell {c:?}", path.display()));
+        }
+        let u_cells = &r[u1..u1 + dof];
+        if k == steps {
+            assert!(u_cells.iter().all(|c| c.is_empty()), "u on last row");
+        } else {
+            assert!(
+                u_cells.iter().all(|c| c.parse::<f64>().is_ok()),
+                "u at k={k}"
+            );
+        }
+    }
+}
+
+fn metrics(dir: &Path) -> serde_json::Map<String, serde_json::Value> {
+    let text = std::fs::read_to_string(dir.join("metrics.json")).unwrap();
+    match serde_json::from_str::<serde_json::Value>(&text).unwrap() {
+        serde_json::Value::Object(m) => m,
+        other => panic!("metrics.json is not an object: {other}"),
+    }
+}
+
+fn check_metrics_keys(m: &serde_json::Value) {
+    let obj = m.as_object().unwrap();
+    let mut keys: Vec<&str> = obj.keys().map(String::as_str).collect();
+    keys.sort();
+    let mut want = METRIC_KEYS.to_vec();
+    want.sort();
+    assert_eq!(keys, want);
+    for k in [
+        "overshoot_pct",
+        "peak_ratio",
+        "iae",
+        "ise",
+        "max_abs_u",
+        "tv_u",
+    ] {
+        assert!(obj[k].as_f64().unwrap().is_finite(), "{k}");
+    }
+    assert!(obj["du_sign_changes"].is_u64());
+    assert!(obj["diverged"].is_boolean());
+}
+
+// The paper's experiment: every file of the issue's Outputs section, exact trace header, 46
+// rows (steps = 45, Section 4 of the paper), metrics keyed like the traces, figures as SVG and
+// PNG, a self-contained report, and a metrics table on the terminal.
+#[test]
+fn paper_writes_all_outputs() {
+    let tmp = TempDir::new("paper");
+    let out = tmp.path().join("out/nested"); // created if missing
+    let o = run(&["paper", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut want: Vec<String> = vec![
+        "metrics.json".into(),
+        "report.html".into(),
+        "trace_dismc.csv".into(),
+        "trace_pid.csv".into(),
+    ];
+    for f in FIGURES {
+        want.push(format!("{f}.svg"));
+        want.push(format!("{f}.png"));
+    }
+    want.sort();
+    assert_eq!(files(&out), want);
+    check_trace(&out.join("trace_dismc.csv"), 45, 2);
+    check_trace(&out.join("trace_pid.csv"), 45, 2);
+    let m = metrics(&out);
+    assert_eq!(m.keys().collect::<Vec<_>>(), vec!["dismc", "pid"]);
+    m.values().for_each(check_metrics_keys);
+    assert_no_nan_inf(&out);
+    for f in FIGURES {
+        let svg = std::fs::read_to_string(out.join(format!("{f}.svg"))).unwrap();
+        assert!(svg.contains("<svg") && svg.contains("t [s]"), "{f}.svg");
+        let png = std::fs::read(out.join(format!("{f}.png"))).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{f}.png");
+    }
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert_eq!(html.matches("<svg").count(), FIGURES.len());
+    for needle in [
+        "The paper&#39;s claims in this run",
+        "smoother convergence",
+        "no chattering",
+        "K = (T − 1) G",
+        "sample_time = 0.22",
+    ] {
+        assert!(html.contains(needle), "report.html lacks {needle}");
+    }
+    assert!(!html.contains("src=\"http") && !html.contains("<script"));
+    let text = stdout(&o);
+    assert!(text.lines().next().unwrap().starts_with("metric"), "{text}");
+    assert!(text.contains("tv_u") && text.contains("dismc") && text.contains("pid"));
+}
+
+// The paper-literal plant (Euler model 9) runs too and never writes NaN/inf (its x₂ leaves the
+// sphere and may diverge; divergence must be reported, not written as NaN).
+#[test]
+fn paper_literal_plant() {
+    let tmp = TempDir::new("literal");
+    let out = tmp.path().join("o");
+    let o = run(&[
+        "paper",
+        "--plant",
+        "paper-literal",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_no_nan_inf(&out);
+    let m = metrics(&out);
+    m.values().for_each(check_metrics_keys);
+    let header = std::fs::read_to_string(out.join("trace_dismc.csv")).unwrap();
+    assert!(header.starts_with(HEADER));
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("paper-literal"));
+}
+
+// A bad --plant value is one line naming the value; nothing is written.
+#[test]
+fn paper_bad_plant() {
+    let tmp = TempDir::new("badplant");
+    let out = tmp.path().join("o");
+    let o = run(&["paper", "--plant", "wobbly", "--out", out.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("wobbly"), "{e}");
+    assert_eq!(e.trim_end().lines().count(), 1, "{e}");
+    assert!(!out.exists());
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const ALL_CONTROLLERS: &str = r#"
+sample_time = 0.22
+steps = 30
+theta0 = [1.5707963267948966, 1.0471975511965976]
+chain = "ptu"
+plant = "physical"
+disturbance = "none"
+[reference]
+directions = "ref.csv"
+[[controller]]
+kind = "dismc"
+g = -0.5
+[[controller]]
+kind = "pid"
+[[controller]]
+kind = "smc"
+name = "classic"
+[[controller]]
+kind = "xu-abidi"
+[[controller]]
+kind = "dismc-tangent"
+name = "tangent"
+"#;
+
+/// A reference CSV (k, ad_x, ad_y, ad_z) for k = 0..=n: a slow turn about z (closed form).
+fn reference_csv(n: usize) -> String {
+    let mut s = String::from("k,ad_x,ad_y,ad_z\n");
+    for k in 0..=n {
+        let phi = 0.02 * k as f64;
+        let (c, sn) = (0.8 * phi.cos(), 0.8 * phi.sin());
+        s.push_str(&format!("{k},{c},{sn},0.6\n"));
+    }
+    s
+}
+
+// Every controller kind of the issue, `name` used for the trace file when given, relative CSV
+// path resolved against the scenario's folder, claims including the classic SMC comparison.
+#[test]
+fn simulate_all_controllers() {
+    let tmp = TempDir::new("all");
+    write(tmp.path(), "ref.csv", &reference_csv(30));
+    let sc = write(tmp.path(), "all.toml", ALL_CONTROLLERS);
+    let out = tmp.path().join("out");
+    // Run from another working directory: the CSV must resolve against the file's folder.
+    let o = Command::new(BIN)
+        .current_dir(std::env::temp_dir())
+        .args([
+            "simulate",
+            sc.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    for label in ["dismc", "pid", "classic", "xu-abidi", "tangent"] {
+        check_trace(&out.join(format!("trace_{label}.csv")), 30, 2);
+    }
+    let m = metrics(&out);
+    assert_eq!(m.len(), 5);
+    // Keys appear in the file in scenario order.
+    let text = std::fs::read_to_string(out.join("metrics.json")).unwrap();
+    let pos: Vec<usize> = ["dismc", "pid", "classic", "xu-abidi", "tangent"]
+        .iter()
+        .map(|l| text.find(&format!("\"{l}\": {{")).unwrap())
+        .collect();
+    assert!(pos.windows(2).all(|w| w[0] < w[1]), "{pos:?}");
+    m.values().for_each(check_metrics_keys);
+    assert_no_nan_inf(&out);
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("no chattering (vs classic SMC)"));
+    for f in FIGURES {
+        assert!(out.join(format!("{f}.svg")).exists(), "{f}");
+    }
+}
+
+// Unknown key: fails, one line naming the key and the file, and an existing output directory
+// keeps its content (nothing half-written).
+#[test]
+fn simulate_unknown_key_fails_cleanly() {
+    let tmp = TempDir::new("unknown");
+    write(tmp.path(), "ref.csv", &reference_csv(30));
+    let bad = ALL_CONTROLLERS.replace("g = -0.5", "g = -0.5\ngain_typo = 3");
+    let sc = write(tmp.path(), "bad.toml", &bad);
+    let out = tmp.path().join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("metrics.json"), "old").unwrap();
+    let o = run(&[
+        "simulate",
+        sc.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("gain_typo"), "{e}");
+    assert!(e.contains("bad.toml"), "{e}");
+    assert_eq!(e.trim_end().lines().count(), 1, "{e}");
+    assert_eq!(files(&out), vec!["metrics.json".to_string()]);
+    assert_eq!(
+        std::fs::read_to_string(out.join("metrics.json")).unwrap(),
+        "old"
+    );
+}
+
+// A missing required key (steps) is named.
+#[test]
+fn simulate_missing_key_named() {
+    let tmp = TempDir::new("missing");
+    write(tmp.path(), "ref.csv", &reference_csv(30));
+    let sc = write(
+        tmp.path(),
+        "m.toml",
+        &ALL_CONTROLLERS.replace("steps = 30\n", ""),
+    );
+    let out = tmp.path().join("out");
+    let o = run(&[
+        "simulate",
+        sc.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("steps"), "{e}");
+    assert!(!out.exists());
+}
+
+// Theorem 1: G = −1.5 is outside 2/(T−2) = −1.1236 < G < 0 at T = 0.22: a typed error naming
+// the bound, unless allow_unproven_gains.
+#[test]
+fn simulate_gain_outside_theorem1() {
+    let tmp = TempDir::new("gain");
+    write(tmp.path(), "ref.csv", &reference_csv(30));
+    let sc = write(
+        tmp.path(),
+        "g.toml",
+        &ALL_CONTROLLERS.replace("g = -0.5", "g = -1.5"),
+    );
+    let out = tmp.path().join("out");
+    let o = run(&[
+        "simulate",
+        sc.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("-1.5"), "{e}");
+    assert!(e.contains("1.12"), "bound not named: {e}");
+    assert!(!out.exists());
+
+    let ok = write(
+        tmp.path(),
+        "g2.toml",
+        &ALL_CONTROLLERS.replace("g = -0.5", "g = -1.5\nallow_unproven_gains = true"),
+    );
+    let o = run(&[
+        "simulate",
+        ok.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_no_nan_inf(&out);
+}
+
+// A reference CSV with a missing column or a non-numeric cell, or shorter than the run, is
+// named with the file (and line/column or sizes).
+#[test]
+fn simulate_bad_reference_csv() {
+    let tmp = TempDir::new("csv");
+    let sc = write(tmp.path(), "s.toml", ALL_CONTROLLERS);
+    let out = tmp.path().join("out");
+
+    write(tmp.path(), "ref.csv", "k,ad_x,ad_y\n0,1,0\n");
+    let o = run(&[
+        "simulate",
+        sc.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("ref.csv") && e.contains("ad_z"), "{e}");
+
+    let mut text = reference_csv(30);
+    text = text.replacen("\n3,", "\n3,abc", 1);
+    write(tmp.path(), "ref.csv", &text);
+    let o = run(&[
+        "simulate",
+        sc.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("ref.csv") && e.contains("line"), "{e}");
+
+    write(tmp.path(), "ref.csv", &reference_csv(10));
+    let o = run(&[
+        "simulate",
+        sc.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("ref.csv"), "{e}");
+    assert!(!out.exists());
+}
+
+// A missing scenario file is one line naming it.
+#[test]
+fn simulate_missing_file() {
+    let tmp = TempDir::new("nofile");
+    let p = tmp.path().join("nope.toml");
+    let out = tmp.path().join("out");
+    let o = run(&[
+        "simulate",
+        p.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("nope.toml"), "{e}");
+    assert_eq!(e.trim_end().lines().count(), 1, "{e}");
+}
+
+// A small sweep: CSV with the documented header and one row per (G, T), the figure in SVG and
+// PNG; the inside_theorem1 column matches 2/(T−2) < G < 0 computed here.
+#[test]
+fn sweep_small_grid() {
+    let tmp = TempDir::new("sweep");
+    let out = tmp.path().join("sw");
+    let o = run(&[
+        "sweep",
+        "--g-min",
+        "-2",
+        "--g-max",
+        "0.5",
+        "--g-steps",
+        "6",
+        "--t-values",
+        "0.1,0.22",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(files(&out), vec!["sweep.csv", "sweep.png", "sweep.svg"]);
+    let text = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(&header[..3], &["g", "sample_time", "inside_theorem1"]);
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 12);
+    for r in &rows {
+        let g: f64 = r[0].parse().unwrap();
+        let t: f64 = r[1].parse().unwrap();
+        let inside = g > 2.0 / (t - 2.0) && g < 0.0;
+        assert_eq!(r[2], inside.to_string(), "G = {g}, T = {t}");
+    }
+    assert_no_nan_inf(&out);
+    let svg = std::fs::read_to_string(out.join("sweep.svg")).unwrap();
+    assert!(svg.contains("Theorem 1"));
+    assert!(stdout(&o).contains("12 points"));
+}
+
+// Bad sweep ranges are one-line errors naming the flag.
+#[test]
+fn sweep_bad_range() {
+    let tmp = TempDir::new("sweepbad");
+    let out = tmp.path().join("sw");
+    let o = run(&[
+        "sweep",
+        "--g-min",
+        "1",
+        "--g-max",
+        "-1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--g-min"), "{}", stderr(&o));
+    let o = run(&[
+        "sweep",
+        "--t-values",
+        "0,0.2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--t-values"), "{}", stderr(&o));
+    assert!(!out.exists());
+}
