@@ -1,9 +1,224 @@
 //! `sightline locate` (owner: camera/triangulation).
-use anyhow::bail;
+//!
+//! Glue only: read the stereo calibration and both images, segment each image with
+//! `sightline_vision::Segmenter`, triangulate the two selected blob centroids with
+//! `sightline_camera::triangulate`, print JSON or text. A missing target is a normal result
+//! (`valid: false` with a `reason`, exit 0); unreadable images, mismatched sizes and bad
+//! calibration files are errors (one line, non-zero exit).
+use std::path::PathBuf;
 
-#[derive(clap::Args)]
-pub struct Args {}
+use anyhow::{Context, bail};
+use sightline_camera::{
+    Frame, StereoRig, TriangulateOptions, Triangulation, TriangulationMethod, triangulate,
+};
+use sightline_vision::{Blob, SelectPolicy};
 
-pub fn run(_a: Args) -> anyhow::Result<()> {
-    bail!("`locate` is not built yet")
+use crate::cmd::vision::{RangeArgs, read_rgb_image};
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Left camera image (PNG or JPEG).
+    #[arg(long, value_name = "L")]
+    pub left: PathBuf,
+    /// Right camera image (PNG or JPEG), same size as the left one.
+    #[arg(long, value_name = "R")]
+    pub right: PathBuf,
+    /// Stereo calibration: OpenCV FileStorage (.yml/.yaml/.xml) with M1 D1 M2 D2 R T
+    /// (X_right = R·X_left + T, metres), as written by `sightline calibrate` or stereoCalibrate.
+    #[arg(long, value_name = "STEREO.yml")]
+    pub calib: PathBuf,
+    #[command(flatten)]
+    pub range: RangeArgs,
+    /// Blob selection in each image: `largest`, `ball` (area x circularity^3) or `nearest:X,Y`.
+    #[arg(long, default_value = "ball", value_parser = parse_policy)]
+    pub select: SelectPolicy,
+    /// Triangulation: `refined` (DLT + Gauss-Newton on the pixel reprojection error) or
+    /// `linear` (DLT only, like cv::triangulatePoints).
+    #[arg(long, default_value = "refined", value_parser = parse_method)]
+    pub method: TriangulationMethod,
+    /// Largest accepted epipolar distance between the two centroids, in pixels.
+    #[arg(long, default_value_t = 2.0, value_name = "PX")]
+    pub max_epipolar: f64,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn parse_policy(s: &str) -> Result<SelectPolicy, String> {
+    s.parse()
+}
+
+fn parse_method(s: &str) -> Result<TriangulationMethod, String> {
+    match s {
+        "refined" => Ok(TriangulationMethod::Refined),
+        "linear" => Ok(TriangulationMethod::Linear),
+        other => Err(format!(
+            "unknown method {other:?} (expected refined or linear)"
+        )),
+    }
+}
+
+/// A blob as `sightline hsv` prints it.
+#[derive(serde::Serialize)]
+struct BlobJson {
+    area: u32,
+    centroid: [f64; 2],
+    bbox: [u32; 4],
+    circularity: f64,
+}
+
+impl From<&Blob> for BlobJson {
+    fn from(b: &Blob) -> Self {
+        BlobJson {
+            area: b.area,
+            centroid: b.centroid,
+            bbox: b.bbox,
+            circularity: b.circularity,
+        }
+    }
+}
+
+/// The `--json` output, keys in this order; `null` where there is no value (no target, or a
+/// non-finite point); `reason` only when not valid.
+#[derive(serde::Serialize)]
+struct LocateJson {
+    left: Option<BlobJson>,
+    right: Option<BlobJson>,
+    point_left: Option<[f64; 3]>,
+    point_right: Option<[f64; 3]>,
+    direction_right: Option<[f64; 3]>,
+    direction_left: Option<[f64; 3]>,
+    reprojection_error_px: Option<[f64; 2]>,
+    epipolar_distance_px: Option<f64>,
+    valid: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    reason: Option<String>,
+}
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    if !(a.max_epipolar.is_finite() && a.max_epipolar > 0.0) {
+        bail!(
+            "--max-epipolar must be a positive number of pixels, got {}",
+            a.max_epipolar
+        );
+    }
+    let rig = StereoRig::from_file(&a.calib).context("--calib")?;
+    let mut segmenter = a.range.segmenter()?;
+    let left = read_rgb_image(&a.left)?;
+    let right = read_rgb_image(&a.right)?;
+    if left.dimensions() != right.dimensions() {
+        bail!(
+            "image sizes differ: left {} is {}x{}, right {} is {}x{}",
+            a.left.display(),
+            left.width(),
+            left.height(),
+            a.right.display(),
+            right.width(),
+            right.height()
+        );
+    }
+    for (side, cam, img, path) in [
+        ("left", &rig.left, &left, &a.left),
+        ("right", &rig.right, &right, &a.right),
+    ] {
+        if cam.width > 0 && (cam.width, cam.height) != img.dimensions() {
+            bail!(
+                "{side} image {} is {}x{} but the calibration {} is for {}x{}",
+                path.display(),
+                img.width(),
+                img.height(),
+                a.calib.display(),
+                cam.width,
+                cam.height
+            );
+        }
+    }
+    let mut detect = |img: &image::RgbImage| -> anyhow::Result<Option<Blob>> {
+        let (w, h) = img.dimensions();
+        Ok(segmenter
+            .detect_rgb(img.as_raw(), w, h, &a.select)?
+            .selected)
+    };
+    let bl = detect(&left)?;
+    let br = detect(&right)?;
+
+    let opts = TriangulateOptions {
+        method: a.method,
+        max_epipolar_px: a.max_epipolar,
+        ..Default::default()
+    };
+    let (tri, reason): (Option<Triangulation>, Option<String>) = match (&bl, &br) {
+        (Some(l), Some(r)) => {
+            let t = triangulate(&rig, l.centroid, r.centroid, &opts);
+            let reason = t.reason.map(|r| r.to_string());
+            (Some(t), reason)
+        }
+        (None, None) => (None, Some("no target in either image".into())),
+        (None, Some(_)) => (None, Some("no target in the left image".into())),
+        (Some(_), None) => (None, Some("no target in the right image".into())),
+    };
+    let valid = tri.as_ref().is_some_and(|t| t.valid);
+    let finite = |v: &nalgebra::Vector3<f64>| v.iter().all(|c| c.is_finite());
+
+    if a.json {
+        let t = tri.as_ref();
+        let fin3 = |v: nalgebra::Vector3<f64>| finite(&v).then(|| [v.x, v.y, v.z]);
+        let out = LocateJson {
+            left: bl.as_ref().map(BlobJson::from),
+            right: br.as_ref().map(BlobJson::from),
+            point_left: t.and_then(|t| fin3(t.point_left)),
+            point_right: t.and_then(|t| fin3(t.point_right)),
+            direction_right: t
+                .and_then(|t| t.direction(Frame::Right))
+                .map(|d| [d.x, d.y, d.z]),
+            direction_left: t
+                .and_then(|t| t.direction(Frame::Left))
+                .map(|d| [d.x, d.y, d.z]),
+            reprojection_error_px: t
+                .map(|t| t.reprojection_error_px)
+                .filter(|e| e.iter().all(|v| v.is_finite())),
+            epipolar_distance_px: t.map(|t| t.epipolar_distance_px).filter(|v| v.is_finite()),
+            valid,
+            reason,
+        };
+        println!("{}", serde_json::to_string(&out)?);
+        return Ok(());
+    }
+
+    let show_blob = |side: &str, b: &Option<Blob>| match b {
+        Some(b) => println!(
+            "{side:<5} blob: centroid ({:.3}, {:.3}) px, area {} px, bbox {:?}, circularity {:.3}",
+            b.centroid[0], b.centroid[1], b.area, b.bbox, b.circularity
+        ),
+        None => println!("{side:<5} blob: none"),
+    };
+    show_blob("left", &bl);
+    show_blob("right", &br);
+    if let Some(t) = &tri {
+        let p = t.point_left;
+        let q = t.point_right;
+        println!(
+            "point (left frame):  ({:.4}, {:.4}, {:.4}) m",
+            p.x, p.y, p.z
+        );
+        println!(
+            "point (right frame): ({:.4}, {:.4}, {:.4}) m  = V_s, |V_s| = {:.4} m",
+            q.x,
+            q.y,
+            q.z,
+            q.norm()
+        );
+        if let Some(d) = t.direction(Frame::Right) {
+            println!("direction V_s/|V_s|: ({:.5}, {:.5}, {:.5})", d.x, d.y, d.z);
+        }
+        println!(
+            "reprojection error:  left {:.3} px, right {:.3} px; epipolar distance {:.3} px",
+            t.reprojection_error_px[0], t.reprojection_error_px[1], t.epipolar_distance_px
+        );
+    }
+    match &reason {
+        None => println!("valid"),
+        Some(r) => println!("not valid: {r}"),
+    }
+    Ok(())
 }

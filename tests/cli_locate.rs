@@ -1,0 +1,362 @@
+//! `sightline locate` end to end, on stereo pairs rendered here: a filled disc drawn at the
+//! projections (through the demo rig `data/rig/opencv_samples_stereo.yml`, OpenCV's sample stereo
+//! calibration) of a known 3-D point. Expected values come from that point (closed form: the rig's
+//! `X_right = R·X_left + T`), to within the digitisation of the disc.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use nalgebra::Vector3;
+use sightline_camera::StereoRig;
+
+const BIN: &str = env!("CARGO_BIN_EXE_sightline");
+const RIG: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/data/rig/opencv_samples_stereo.yml"
+);
+/// Yellow: (R, G, B) = (255, 200, 0) is OpenCV H 24, S 255, V 255.
+const YELLOW: &str = "20,100,100:35,255,255";
+const BALL_RGB: [u8; 3] = [255, 200, 0];
+const BACKGROUND: [u8; 3] = [40, 60, 90];
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let o = Command::new(BIN).args(args).output().unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8(o.stdout).unwrap(),
+        String::from_utf8(o.stderr).unwrap(),
+    )
+}
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "sightline-cli-locate-{name}-{}",
+        std::process::id()
+    ));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn rig() -> StereoRig {
+    StereoRig::from_file(Path::new(RIG)).unwrap()
+}
+
+/// A `w`×`h` image with a filled disc of radius `r` px centred at `c` (pixel centres inside).
+fn disc_image(w: u32, h: u32, c: Option<[f64; 2]>, r: f64) -> image::RgbImage {
+    image::RgbImage::from_fn(w, h, |x, y| {
+        let inside =
+            c.is_some_and(|c| (x as f64 - c[0]).powi(2) + (y as f64 - c[1]).powi(2) <= r * r);
+        image::Rgb(if inside { BALL_RGB } else { BACKGROUND })
+    })
+}
+
+/// Renders the pair for a ball of radius `radius_m` at `p_left` (left frame, metres); the right
+/// disc can be shifted by `right_shift` px (to fake mismatched blobs).
+fn render_pair(
+    dir: &Path,
+    p_left: Vector3<f64>,
+    radius_m: f64,
+    right_shift: [f64; 2],
+) -> (String, String) {
+    let rig = rig();
+    let (l, r) = rig.project(&p_left);
+    let (l, r) = (l.unwrap(), r.unwrap());
+    let rl = rig.left.fx * radius_m / p_left.z;
+    let rr = rig.right.fx * radius_m / rig.left_to_right(&p_left).z;
+    let lp = dir.join("left.png");
+    let rp = dir.join("right.png");
+    disc_image(640, 480, Some(l), rl).save(&lp).unwrap();
+    disc_image(
+        640,
+        480,
+        Some([r[0] + right_shift[0], r[1] + right_shift[1]]),
+        rr,
+    )
+    .save(&rp)
+    .unwrap();
+    (lp.display().to_string(), rp.display().to_string())
+}
+
+fn json(out: &str) -> serde_json::Value {
+    serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("{e}: {out}"))
+}
+
+fn v3(v: &serde_json::Value) -> Vector3<f64> {
+    Vector3::new(
+        v[0].as_f64().unwrap(),
+        v[1].as_f64().unwrap(),
+        v[2].as_f64().unwrap(),
+    )
+}
+
+#[test]
+fn locates_a_rendered_ball_to_a_few_millimetres() {
+    let dir = tmpdir("ok");
+    let rig = rig();
+    for p in [
+        Vector3::new(0.04, -0.02, 0.9),
+        Vector3::new(-0.15, 0.08, 1.3),
+        Vector3::new(0.2, 0.1, 0.6),
+    ] {
+        let (l, r) = render_pair(&dir, p, 0.04, [0.0, 0.0]);
+        let (code, out, err) = run(&[
+            "locate", "--left", &l, "--right", &r, "--calib", RIG, "--range", YELLOW, "--json",
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let v = json(&out);
+        assert_eq!(v["valid"], true, "{out}");
+        assert!(v.get("reason").is_none(), "{out}");
+        let pl = v3(&v["point_left"]);
+        let pr = v3(&v["point_right"]);
+        eprintln!("{p:?}: error {:.3} mm", (pl - p).norm() * 1e3);
+        assert!(
+            (pl - p).norm() < 3e-3,
+            "left-frame point {pl:?} vs {p:?}: {} mm",
+            (pl - p).norm() * 1e3
+        );
+        let want_r = rig.rotation * p + rig.translation;
+        assert!(
+            (pr - want_r).norm() < 3e-3,
+            "right-frame point {pr:?} vs {want_r:?}"
+        );
+        let d = v3(&v["direction_right"]);
+        assert!((d.norm() - 1.0).abs() < 1e-12);
+        assert!((d - want_r.normalize()).norm() < 2e-3, "{d:?}");
+        let e = &v["reprojection_error_px"];
+        assert!(
+            e[0].as_f64().unwrap() < 0.2 && e[1].as_f64().unwrap() < 0.2,
+            "{e}"
+        );
+        assert!(v["epipolar_distance_px"].as_f64().unwrap() < 0.3);
+        assert!(
+            v["left"]["area"].as_u64().unwrap() > 100 && v["right"]["area"].as_u64().unwrap() > 100
+        );
+    }
+    // Key order of the documented format.
+    let (l, r) = render_pair(&dir, Vector3::new(0.04, -0.02, 0.9), 0.03, [0.0, 0.0]);
+    let (_, out, _) = run(&[
+        "locate", "--left", &l, "--right", &r, "--calib", RIG, "--range", YELLOW, "--json",
+    ]);
+    assert!(out.starts_with(r#"{"left":{"area":"#), "{out}");
+    let order = [
+        "\"right\":",
+        "\"point_left\":",
+        "\"point_right\":",
+        "\"direction_right\":",
+        "\"reprojection_error_px\":",
+        "\"valid\":true",
+    ];
+    let pos: Vec<usize> = order
+        .iter()
+        .map(|k| out.find(k).unwrap_or_else(|| panic!("{k} in {out}")))
+        .collect();
+    assert!(pos.windows(2).all(|w| w[0] < w[1]), "{out}");
+    // Text mode prints the same verdict.
+    let (code, text, _) = run(&[
+        "locate", "--left", &l, "--right", &r, "--calib", RIG, "--range", YELLOW,
+    ]);
+    assert_eq!(code, 0);
+    assert!(
+        text.contains("point (right frame)") && text.trim_end().ends_with("valid"),
+        "{text}"
+    );
+}
+
+#[test]
+fn no_target_is_a_normal_result() {
+    let dir = tmpdir("none");
+    let rig = rig();
+    let p = Vector3::new(0.04, -0.02, 0.9);
+    let (l, _) = rig.project(&p);
+    let lp = dir.join("l.png");
+    let rp = dir.join("r.png");
+    let empty = dir.join("e.png");
+    disc_image(640, 480, l, 20.0).save(&lp).unwrap();
+    disc_image(640, 480, None, 0.0).save(&rp).unwrap();
+    disc_image(640, 480, None, 0.0).save(&empty).unwrap();
+    let s = |p: &Path| p.display().to_string();
+    let (code, out, err) = run(&[
+        "locate",
+        "--left",
+        &s(&empty),
+        "--right",
+        &s(&rp),
+        "--calib",
+        RIG,
+        "--range",
+        YELLOW,
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v = json(&out);
+    assert_eq!(v["valid"], false);
+    assert_eq!(v["left"], serde_json::Value::Null);
+    assert_eq!(v["right"], serde_json::Value::Null);
+    assert_eq!(v["point_left"], serde_json::Value::Null);
+    assert_eq!(v["reason"], "no target in either image");
+    let (code, out, _) = run(&[
+        "locate",
+        "--left",
+        &s(&lp),
+        "--right",
+        &s(&rp),
+        "--calib",
+        RIG,
+        "--range",
+        YELLOW,
+        "--json",
+    ]);
+    assert_eq!(code, 0);
+    let v = json(&out);
+    assert_eq!(v["valid"], false);
+    assert!(v["left"].is_object());
+    assert_eq!(v["reason"], "no target in the right image");
+}
+
+#[test]
+fn mismatched_blobs_fail_the_epipolar_check() {
+    let dir = tmpdir("epi");
+    // 25 px vertical shift in the right image: far off the (nearly horizontal) epipolar line.
+    let (l, r) = render_pair(&dir, Vector3::new(0.04, -0.02, 0.9), 0.03, [0.0, 25.0]);
+    let (code, out, err) = run(&[
+        "locate", "--left", &l, "--right", &r, "--calib", RIG, "--range", YELLOW, "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v = json(&out);
+    assert_eq!(v["valid"], false);
+    assert!(
+        v["reason"].as_str().unwrap().contains("epipolar distance"),
+        "{out}"
+    );
+    let d = v["epipolar_distance_px"].as_f64().unwrap();
+    assert!((d - 25.0).abs() < 1.5, "{d}");
+    // A looser threshold accepts it.
+    let (_, out, _) = run(&[
+        "locate",
+        "--left",
+        &l,
+        "--right",
+        &r,
+        "--calib",
+        RIG,
+        "--range",
+        YELLOW,
+        "--max-epipolar",
+        "30",
+        "--json",
+    ]);
+    assert_eq!(json(&out)["valid"], true, "{out}");
+}
+
+fn assert_one_line_error(args: &[&str], needles: &[&str]) {
+    let (code, out, err) = run(args);
+    assert_ne!(code, 0, "should fail: {out}");
+    assert!(out.is_empty(), "nothing on stdout: {out}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for n in needles {
+        assert!(err.contains(n), "{err:?} should contain {n:?}");
+    }
+}
+
+#[test]
+fn bad_input_gives_one_clear_line() {
+    let dir = tmpdir("bad");
+    let (l, r) = render_pair(&dir, Vector3::new(0.04, -0.02, 0.9), 0.03, [0.0, 0.0]);
+    // Mismatched image sizes.
+    let small = dir.join("small.png");
+    disc_image(320, 240, None, 0.0).save(&small).unwrap();
+    let small = small.display().to_string();
+    assert_one_line_error(
+        &[
+            "locate", "--left", &l, "--right", &small, "--calib", RIG, "--range", YELLOW,
+        ],
+        &["image sizes differ", "small.png", "320x240"],
+    );
+    // Both images a different size from the calibration.
+    assert_one_line_error(
+        &[
+            "locate", "--left", &small, "--right", &small, "--calib", RIG, "--range", YELLOW,
+        ],
+        &["small.png", "320x240", "calibration", "640x480"],
+    );
+    // Truncated, missing and zero-byte images.
+    let bytes = std::fs::read(&l).unwrap();
+    let trunc = dir.join("trunc.png");
+    std::fs::write(&trunc, &bytes[..bytes.len() / 3]).unwrap();
+    let zero = dir.join("zero.png");
+    std::fs::write(&zero, b"").unwrap();
+    for (bad, name) in [
+        (trunc.display().to_string(), "trunc.png"),
+        (zero.display().to_string(), "zero.png"),
+        (dir.join("nope.png").display().to_string(), "nope.png"),
+    ] {
+        assert_one_line_error(
+            &[
+                "locate", "--left", &l, "--right", &bad, "--calib", RIG, "--range", YELLOW,
+            ],
+            &[name],
+        );
+    }
+    // Calibration files: a missing field, a wrong shape, not a calibration at all.
+    let rig_text = std::fs::read_to_string(RIG).unwrap();
+    let no_t = dir.join("no_t.yml");
+    let cut = rig_text.find("T: !!opencv-matrix").unwrap();
+    let end = rig_text.find("E: !!opencv-matrix").unwrap();
+    std::fs::write(&no_t, format!("{}{}", &rig_text[..cut], &rig_text[end..])).unwrap();
+    assert_one_line_error(
+        &[
+            "locate",
+            "--left",
+            &l,
+            "--right",
+            &r,
+            "--calib",
+            &no_t.display().to_string(),
+            "--range",
+            YELLOW,
+        ],
+        &["no_t.yml", "missing key `T`"],
+    );
+    let bad_m = dir.join("bad_m.yml");
+    std::fs::write(
+        &bad_m,
+        rig_text.replacen("rows: 3\n   cols: 3", "rows: 1\n   cols: 9", 1),
+    )
+    .unwrap();
+    assert_one_line_error(
+        &[
+            "locate",
+            "--left",
+            &l,
+            "--right",
+            &r,
+            "--calib",
+            &bad_m.display().to_string(),
+            "--range",
+            YELLOW,
+        ],
+        &["bad_m.yml", "`M1`", "expected 3x3", "got 1x9"],
+    );
+    assert_one_line_error(
+        &[
+            "locate", "--left", &l, "--right", &r, "--calib", &l, "--range", YELLOW,
+        ],
+        &["left.png"],
+    );
+    // A malformed range.
+    assert_one_line_error(
+        &[
+            "locate",
+            "--left",
+            &l,
+            "--right",
+            &r,
+            "--calib",
+            RIG,
+            "--range",
+            "20,100:35,255,255",
+        ],
+        &["20,100:35,255,255"],
+    );
+}
