@@ -187,20 +187,44 @@ def check():
 
 
 def timing():
+    """Per-point cost of OpenCV's undistortPoints / projectPoints / triangulatePoints, single thread,
+    batched (1000 points per call, like the Rust benches) so the Python call overhead is amortised."""
     cv2.setNumThreads(1)
     rng = np.random.default_rng(1)
-    k, d, w, h = read_camera(os.path.join(ROOT, "data", "opencv-stereo-chessboard", "left_intrinsics.yml"),
-                             "camera_matrix", "distortion_coefficients")
-    px = np.stack([rng.uniform(0, w, 1), rng.uniform(0, h, 1)], axis=1).reshape(-1, 1, 2)
-    pts = np.array([[0.1, -0.05, 1.2]])
-    for name, fn in [("undistortPoints (1 point)", lambda: cv2.undistortPoints(px, k, d)),
-                     ("projectPoints (1 point)", lambda: cv2.projectPoints(pts, np.zeros(3), np.zeros(3), k, d))]:
-        n = 20000
+    path = os.path.join(ROOT, "data", "rig", "opencv_samples_stereo.yml")
+    fs = cv2.FileStorage(path, cv2.FILE_STORAGE_READ)
+    k1, d1, k2, d2 = (fs.getNode(n).mat() for n in ("M1", "D1", "M2", "D2"))
+    r, t = fs.getNode("R").mat(), fs.getNode("T").mat()
+    fs.release()
+    n = 1000
+    z = rng.uniform(0.5, 3.0, n)
+    pts = np.stack([rng.uniform(-0.4, 0.4, n) * z, rng.uniform(-0.3, 0.3, n) * z, z], axis=1).reshape(-1, 1, 3)
+    px, _ = cv2.projectPoints(pts, np.zeros(3), np.zeros(3), k1, d1)
+    rvec, _ = cv2.Rodrigues(r)
+    pxr, _ = cv2.projectPoints(pts, rvec, t, k2, d2)
+    crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
+    p1 = k1 @ np.hstack([np.eye(3), np.zeros((3, 1))])
+    p2 = k2 @ np.hstack([r, t.reshape(3, 1)])
+
+    def tri():
+        ul = cv2.undistortPoints(px, k1, d1, None, None, k1)
+        ur = cv2.undistortPoints(pxr, k2, d2, None, None, k2)
+        return cv2.triangulatePoints(p1, p2, ul.reshape(-1, 2).T, ur.reshape(-1, 2).T)
+
+    cases = [
+        ("projectPoints", lambda: cv2.projectPoints(pts, np.zeros(3), np.zeros(3), k1, d1)),
+        ("undistortPoints (default, 5 iterations)", lambda: cv2.undistortPoints(px, k1, d1)),
+        ("undistortPoints (COUNT|EPS 100, 1e-12)", lambda: cv2.undistortPoints(px, k1, d1, None, None, None, crit)),
+        ("undistortPoints x2 + triangulatePoints", tri),
+    ]
+    for name, fn in cases:
+        reps = 200
+        fn()
         t0 = time.perf_counter()
-        for _ in range(n):
+        for _ in range(reps):
             fn()
-        dt = (time.perf_counter() - t0) / n
-        print(f"{name}: {dt * 1e9:.0f} ns per call (incl. Python overhead), OpenCV {cv2.__version__}")
+        dt = (time.perf_counter() - t0) / reps / n
+        print(f"{name}: {dt * 1e9:.1f} ns per point (batches of {n}), OpenCV {cv2.__version__}")
 
 
 if __name__ == "__main__":
