@@ -57,9 +57,10 @@ pub struct SweepArgs {
     /// Sample times T in seconds, comma-separated (default: the scenario's).
     #[arg(long, value_delimiter = ',', value_name = "T,...")]
     pub t_values: Vec<f64>,
-    /// Converged = not diverged and RMS ‖e‖ over the last third ≤ this.
-    #[arg(long, default_value_t = 0.05)]
-    pub tolerance: f64,
+    /// Convergence tolerance passed to the sweep (default: `SweepGrid::paper_default()`'s;
+    /// see `sightline_sim::SweepPoint::converged` for its meaning).
+    #[arg(long)]
+    pub tolerance: Option<f64>,
     /// Do not show a progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -85,11 +86,18 @@ fn load_scenario(path: &Path) -> anyhow::Result<Scenario> {
 
 /// Collapses a multi-line message (e.g. a TOML parser's snippet) into one line.
 fn one_line(s: &str) -> String {
+    let is_snippet = |l: &str| {
+        // TOML's source excerpt: "7 | [[controller]]", "  |", "  ^^^".
+        let rest = l
+            .trim_start_matches(|c: char| c.is_ascii_digit())
+            .trim_start();
+        rest.starts_with('|') || l.chars().all(|c| c == '^' || c == ' ')
+    };
     s.lines()
         .map(str::trim)
-        .filter(|l| !l.is_empty() && !l.chars().all(|c| c == '|' || c == '^' || c == ' '))
+        .filter(|l| !l.is_empty() && !is_snippet(l))
         .collect::<Vec<_>>()
-        .join(" ")
+        .join(": ")
 }
 
 fn commit(staged: &Staged, out: &Path) -> anyhow::Result<()> {
@@ -172,8 +180,11 @@ pub fn sweep_cmd(a: SweepArgs) -> anyhow::Result<()> {
     if let Some(t) = a.t_values.iter().find(|t| !(t.is_finite() && **t > 0.0)) {
         bail!("--t-values: {t} is not a positive sample time");
     }
-    if !(a.tolerance.is_finite() && a.tolerance > 0.0) {
-        bail!("--tolerance {}: need a positive number", a.tolerance);
+    let tolerance = a
+        .tolerance
+        .unwrap_or_else(|| SweepGrid::paper_default().tolerance);
+    if !(tolerance.is_finite() && tolerance > 0.0) {
+        bail!("--tolerance {tolerance}: need a positive number");
     }
     let scenario = match &a.scenario {
         Some(p) => load_scenario(p)?,
@@ -188,7 +199,7 @@ pub fn sweep_cmd(a: SweepArgs) -> anyhow::Result<()> {
         scenario,
         g: SweepGrid::linspace(a.g_min, a.g_max, a.g_steps),
         sample_times,
-        tolerance: a.tolerance,
+        tolerance,
     };
     let total = grid.len();
     let bar = if a.quiet {
@@ -229,7 +240,7 @@ pub fn sweep_cmd(a: SweepArgs) -> anyhow::Result<()> {
             } else {
                 SweepOutcome::Bounded
             },
-            final_error: p.final_error,
+            residual: p.rms_last_third,
         })
         .collect();
     let fig = sweep_figure(&cells);

@@ -53,7 +53,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 } else {
                     SweepOutcome::Diverged
                 },
-                final_error: fe,
+                residual: fe,
             });
         }
     }

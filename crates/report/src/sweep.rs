@@ -24,8 +24,9 @@ pub struct SweepCell {
     pub sample_time: f64,
     /// Outcome.
     pub outcome: SweepOutcome,
-    /// Final ‖e‖ (dimensionless); plotted as log10, values ≤ 1e-16 are drawn at −16.
-    pub final_error: f64,
+    /// The residual error measure plotted against G (dimensionless; `sightline sweep` uses the
+    /// RMS of ‖e‖ over the last third of the run); drawn as log10, values ≤ 1e-16 at −16.
+    pub residual: f64,
 }
 
 /// Theorem 1's lower bound 2/(T−2) (for 0 < T < 2), else `None`.
@@ -47,7 +48,7 @@ fn distinct_ts(cells: &[SweepCell]) -> Vec<f64> {
 
 /// Two panels: left, the (G, T) plane with each grid point marked converged / bounded /
 /// diverged and Theorem 1's bound curve G = 2/(T−2) and G = 0 dashed; right, log10 of the
-/// final error against G for each T (at most 8 T values are drawn, evenly picked), with each
+/// residual error against G for each T (at most 8 T values are drawn, evenly picked), with each
 /// T's lower bound as a dashed vertical line of the same colour.
 ///
 /// ```
@@ -60,7 +61,7 @@ fn distinct_ts(cells: &[SweepCell]) -> Vec<f64> {
 ///             g,
 ///             sample_time: 0.22,
 ///             outcome: if inside { SweepOutcome::Converged } else { SweepOutcome::Diverged },
-///             final_error: if inside { 1e-6 } else { 10.0 },
+///             residual: if inside { 1e-6 } else { 10.0 },
 ///         }
 ///     })
 ///     .collect();
@@ -129,9 +130,9 @@ pub fn sweep_figure(cells: &[SweepCell]) -> Figure {
         left = left.x_range(lo - m, hi + m);
     }
 
-    let mut right = Panel::new("Final error against G")
+    let mut right = Panel::new("Residual error against G")
         .x_label("G [-]")
-        .y_label("log10 final ‖e‖ [-]")
+        .y_label("log10 RMS ‖e‖, last third [-]")
         .legend(LegendPosition::UpperLeft)
         .ref_line(RefLine::vertical("", 0.0).color(Color::BLACK));
     if let Some((lo, hi)) = left.x_range {
@@ -147,7 +148,7 @@ pub fn sweep_figure(cells: &[SweepCell]) -> Figure {
         let mut pts: Vec<(f64, f64)> = cells
             .iter()
             .filter(|cell| cell.sample_time == t)
-            .map(|cell| (cell.g, cell.final_error.max(1e-16).log10()))
+            .map(|cell| (cell.g, cell.residual.max(1e-16).log10()))
             .collect();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         right = right.series(
@@ -198,7 +199,7 @@ mod tests {
                     } else {
                         SweepOutcome::Diverged
                     },
-                    final_error: if g > lo && g < 0.0 { 1e-9 } else { 0.0 },
+                    residual: if g > lo && g < 0.0 { 1e-9 } else { 0.0 },
                 });
             }
         }
