@@ -63,11 +63,13 @@ pub struct Bivector {
 
 impl Bivector {
     /// A bivector from its components on `e23, e31, e12`.
+    #[inline]
     pub const fn new(e23: f64, e31: f64, e12: f64) -> Self {
         Self { e23, e31, e12 }
     }
 
     /// The zero bivector.
+    #[inline]
     pub const fn zero() -> Self {
         Self::new(0.0, 0.0, 0.0)
     }
@@ -80,11 +82,13 @@ impl Bivector {
     /// let b = Bivector::dual_of(&Vector::new(1.0, 2.0, 3.0));
     /// assert_eq!(b, Bivector::new(1.0, 2.0, 3.0));
     /// ```
+    #[inline]
     pub fn dual_of(v: &Vector) -> Self {
         Self::new(v.x, v.y, v.z)
     }
 
     /// The vector `v` with `I v = self` (inverse of [`Bivector::dual_of`]; equals `−I·self`).
+    #[inline]
     pub fn dual_vector(&self) -> Vector {
         Vector::new(self.e23, self.e31, self.e12)
     }
@@ -96,21 +100,25 @@ impl Bivector {
     /// let b = Bivector::wedge(&Vector::x(), &Vector::y());
     /// assert_eq!(b, Bivector::new(0.0, 0.0, 1.0)); // e1 ∧ e2 = e12
     /// ```
+    #[inline]
     pub fn wedge(a: &Vector, b: &Vector) -> Self {
         Self::dual_of(&a.cross(b))
     }
 
     /// Magnitude `|B| = sqrt(−B²)` (non-negative).
+    #[inline]
     pub fn norm(&self) -> f64 {
         self.dual_vector().norm()
     }
 
     /// `B·B` as a scalar: for bivectors of G3, `B² = −|B|²` (a pure scalar).
+    #[inline]
     pub fn square(&self) -> f64 {
         -self.dual_vector().norm_squared()
     }
 
     /// Scales all components by `k`.
+    #[inline]
     pub fn scale(&self, k: f64) -> Self {
         Self::new(self.e23 * k, self.e31 * k, self.e12 * k)
     }
@@ -127,6 +135,7 @@ impl Bivector {
     /// assert!((r.scalar - q.scalar).abs() < 1e-15);
     /// assert!((r.bivector.e12 - q.bivector.e12).abs() < 1e-15);
     /// ```
+    #[inline]
     pub fn exp(&self) -> Rotor {
         let m = self.norm();
         let (s, c) = m.sin_cos();
@@ -140,6 +149,7 @@ impl Bivector {
 
 impl Add for Bivector {
     type Output = Bivector;
+    #[inline]
     fn add(self, o: Bivector) -> Bivector {
         Bivector::new(self.e23 + o.e23, self.e31 + o.e31, self.e12 + o.e12)
     }
@@ -147,6 +157,7 @@ impl Add for Bivector {
 
 impl Sub for Bivector {
     type Output = Bivector;
+    #[inline]
     fn sub(self, o: Bivector) -> Bivector {
         Bivector::new(self.e23 - o.e23, self.e31 - o.e31, self.e12 - o.e12)
     }
@@ -154,6 +165,7 @@ impl Sub for Bivector {
 
 impl Neg for Bivector {
     type Output = Bivector;
+    #[inline]
     fn neg(self) -> Bivector {
         Bivector::new(-self.e23, -self.e31, -self.e12)
     }
@@ -176,6 +188,7 @@ pub struct Rotor {
 }
 
 impl Default for Rotor {
+    #[inline]
     fn default() -> Self {
         Self::identity()
     }
@@ -183,11 +196,13 @@ impl Default for Rotor {
 
 impl Rotor {
     /// A rotor from its scalar and bivector parts (not normalised).
+    #[inline]
     pub const fn new(scalar: f64, bivector: Bivector) -> Self {
         Self { scalar, bivector }
     }
 
     /// The identity rotation `1`.
+    #[inline]
     pub const fn identity() -> Rotor {
         Rotor::new(1.0, Bivector::zero())
     }
@@ -208,6 +223,7 @@ impl Rotor {
     /// let v = Vector3::new(0.3, 0.1, -2.0);
     /// assert!((r.rotate(&v) - q * v).norm() < 1e-14);
     /// ```
+    #[inline]
     pub fn from_axis_angle(axis: &Vector, angle: f64) -> Rotor {
         Self::try_from_axis_angle(axis, angle).unwrap_or_else(|_| Rotor::identity())
     }
@@ -219,6 +235,7 @@ impl Rotor {
     /// use sightline_ga::{GaError, Rotor};
     /// assert!(matches!(Rotor::try_from_axis_angle(&Vector3::zeros(), 1.0), Err(GaError::BadAxis { .. })));
     /// ```
+    #[inline]
     pub fn try_from_axis_angle(axis: &Vector, angle: f64) -> Result<Rotor, GaError> {
         let n = axis.norm();
         if !(n.is_finite() && n > 0.0 && axis.iter().all(|c| c.is_finite())) {
@@ -244,21 +261,25 @@ impl Rotor {
     }
 
     /// The reverse `~R` (bivector part negated). For a unit rotor it is the inverse rotation.
+    #[inline]
     pub fn reverse(&self) -> Rotor {
         Rotor::new(self.scalar, -self.bivector)
     }
 
     /// `|R|² = R ~R = scalar² + |bivector|²`.
+    #[inline]
     pub fn norm_squared(&self) -> f64 {
         self.scalar * self.scalar + self.bivector.dual_vector().norm_squared()
     }
 
     /// `|R|`.
+    #[inline]
     pub fn norm(&self) -> f64 {
         self.norm_squared().sqrt()
     }
 
     /// `R / |R|`; the zero rotor (or a non-finite one) maps to the identity.
+    #[inline]
     pub fn normalize(&self) -> Rotor {
         let n = self.norm();
         if n.is_finite() && n > 0.0 {
@@ -287,6 +308,25 @@ impl Rotor {
         v * (w * w - x.norm_squared()) + x * (2.0 * x.dot(v)) + x.cross(v) * (2.0 * w)
     }
 
+    /// The sandwich `R v ~R` for a rotor that is **unit** (not checked): the same rotation
+    /// as [`Rotor::rotate`] with fewer operations (`t = 2 x × v`, `v + w t + x × t`, with
+    /// `w + x` the equivalent quaternion). For a non-unit rotor the result is not scaled by
+    /// `|R|²` but is off by a term of order `|R|² − 1`.
+    ///
+    /// ```
+    /// use nalgebra::Vector3;
+    /// use sightline_ga::Rotor;
+    /// let r = Rotor::from_axis_angle(&Vector3::new(0.2, 1.0, -0.4), 2.1);
+    /// let v = Vector3::new(1.0, 2.0, 3.0);
+    /// assert!((r.rotate_unit(&v) - r.rotate(&v)).norm() < 1e-14);
+    /// ```
+    #[inline]
+    pub fn rotate_unit(&self, v: &Vector) -> Vector {
+        let x = Vector::new(-self.bivector.e23, -self.bivector.e31, -self.bivector.e12);
+        let t = x.cross(v) * 2.0;
+        v + t * self.scalar + x.cross(&t)
+    }
+
     /// The principal logarithm of a unit rotor: the bivector `B` with `exp(B) = R` and
     /// `|B| ≤ π/2` (rotation angle in `[0, π]`; `R` is first brought to `scalar ≥ 0`,
     /// since `R` and `−R` are the same rotation). The rotor is normalised first.
@@ -300,6 +340,7 @@ impl Rotor {
     /// assert!((back.scalar - r.scalar).abs() < 1e-15);
     /// assert!((back.bivector - r.bivector).norm() < 1e-15);
     /// ```
+    #[inline]
     pub fn log(&self) -> Bivector {
         let n = self.norm();
         if !(n.is_finite() && n > 0.0) {
@@ -319,11 +360,13 @@ impl Rotor {
     }
 
     /// Rotation angle in `[0, π]` (rad) of a (normalised) rotor.
+    #[inline]
     pub fn angle(&self) -> f64 {
         2.0 * self.log().norm()
     }
 
     /// The rotation matrix of the normalised rotor: `M v == R v ~R` for unit `R`.
+    #[inline]
     pub fn to_rotation_matrix(&self) -> Rotation3<f64> {
         let r = self.normalize();
         let w = r.scalar;
@@ -343,6 +386,7 @@ impl Rotor {
     }
 
     /// The unit quaternion of the normalised rotor (`w = scalar`, `(i, j, k) = −(e23, e31, e12)`).
+    #[inline]
     pub fn to_unit_quaternion(&self) -> UnitQuaternion<f64> {
         let r = self.normalize();
         UnitQuaternion::new_unchecked(Quaternion::new(
@@ -355,11 +399,13 @@ impl Rotor {
 
     /// The rotor of a rotation matrix (via nalgebra's quaternion extraction); the sign is
     /// nalgebra's choice (either sign is the same rotation).
+    #[inline]
     pub fn from_rotation_matrix(m: &Rotation3<f64>) -> Rotor {
         Self::from_unit_quaternion(&UnitQuaternion::from_rotation_matrix(m))
     }
 
     /// The rotor of a unit quaternion (inverse of [`Rotor::to_unit_quaternion`]).
+    #[inline]
     pub fn from_unit_quaternion(q: &UnitQuaternion<f64>) -> Rotor {
         let q = q.quaternion();
         Rotor::new(q.w, Bivector::new(-q.i, -q.j, -q.k))
@@ -373,6 +419,7 @@ impl Rotor {
     /// let r = Rotor::vector_product(&Vector::new(1.0, 2.0, 0.0), &Vector::new(0.0, 1.0, 1.0));
     /// assert_eq!(r.scalar, 2.0);
     /// ```
+    #[inline]
     pub fn vector_product(a: &Vector, b: &Vector) -> Rotor {
         Rotor::new(a.dot(b), Bivector::wedge(a, b))
     }
@@ -387,6 +434,7 @@ impl Rotor {
     /// let v = r.rotate(&Vector::z());
     /// assert!((v - Vector::new(1.0, 0.0, 1.0).normalize()).norm() < 1e-15);
     /// ```
+    #[inline]
     pub fn rotation_between(from: &Vector, to: &Vector) -> Option<Rotor> {
         let (na, nb) = (from.norm(), to.norm());
         if !(na.is_finite() && nb.is_finite() && na > 0.0 && nb > 0.0) {
@@ -409,6 +457,7 @@ impl Rotor {
     }
 
     /// `true` if all components are finite.
+    #[inline]
     pub fn is_finite(&self) -> bool {
         self.scalar.is_finite()
             && self.bivector.e23.is_finite()
@@ -432,18 +481,21 @@ impl Mul for Rotor {
 
 impl Neg for Rotor {
     type Output = Rotor;
+    #[inline]
     fn neg(self) -> Rotor {
         Rotor::new(-self.scalar, -self.bivector)
     }
 }
 
 impl From<UnitQuaternion<f64>> for Rotor {
+    #[inline]
     fn from(q: UnitQuaternion<f64>) -> Self {
         Rotor::from_unit_quaternion(&q)
     }
 }
 
 impl From<Rotor> for UnitQuaternion<f64> {
+    #[inline]
     fn from(r: Rotor) -> Self {
         r.to_unit_quaternion()
     }

@@ -350,21 +350,28 @@ impl Chain {
         let joints = self.axes0.iter().zip(&self.points0).zip(theta);
         let outs = out.axes.iter_mut().zip(out.points.iter_mut());
         for (((l0, p0), &th), (l_out, q_out)) in joints.zip(outs) {
-            let l = p.rotate(l0);
-            let q = p.rotate(p0) + t;
+            // P is unit to ~1 ulp (renormalised every step), so the unit sandwich is exact
+            // to rounding.
+            let l = p.rotate_unit(l0);
+            let u = p.rotate_unit(p0);
+            let q = u + t;
             let r = Rotor::from_unit_axis_angle(&l, th);
-            t = r.rotate(&(t - q)) + q;
+            // Turn the accumulated motion about the line (q, l): t ↦ R (t − q) + q = q − R u.
+            t = q - r.rotate_unit(&u);
             p = renormalize(r * p);
             *l_out = l;
             *q_out = q;
         }
-        let a = p.rotate(&self.a0);
-        let oc = p.rotate(&self.center0) + t;
-        for i in 0..n {
-            let l = out.axes[i];
-            out.jacobian.set_column(i, &l.cross(&a));
-            out.center_jacobian
-                .set_column(i, &l.cross(&(oc - out.points[i])));
+        let a = p.rotate_unit(&self.a0);
+        let oc = p.rotate_unit(&self.center0) + t;
+        let cols = out
+            .jacobian
+            .as_mut_slice()
+            .chunks_exact_mut(3)
+            .zip(out.center_jacobian.as_mut_slice().chunks_exact_mut(3));
+        for ((ja, jc), (l, q)) in cols.zip(out.axes.iter().zip(&out.points)) {
+            ja.copy_from_slice(l.cross(&a).as_slice());
+            jc.copy_from_slice(l.cross(&(oc - q)).as_slice());
         }
         out.a = a;
         out.camera_center = oc;
