@@ -61,7 +61,7 @@ fn verdict_of(claims: &[sightline_report::paper::Claim], name: &str) -> Verdict 
 fn claims_on_synthetic_runs() {
     let n = 10;
     let e_smooth: Vec<f64> = (0..=n).map(|k| 0.5f64.powi(k)).collect();
-    let u_smooth: Vec<f64> = (0..n).map(|k| 0.5f64.powi(k as i32)).collect();
+    let u_smooth: Vec<f64> = (0..n).map(|k| 0.5f64.powi(k)).collect();
     let mut e_osc: Vec<f64> = (0..=n).map(|k| (-0.8f64).powi(k)).collect();
     e_osc[1] = -1.2;
     let u_osc: Vec<f64> = (0..n)
@@ -207,10 +207,7 @@ fn paper_scenario_outputs() {
 
     let html = String::from_utf8(staged.get("report.html").unwrap().to_vec()).unwrap();
     assert!(!html.contains("<script") && !html.contains("src=\"http"));
-    assert!(html.contains(&format!(
-        "{}",
-        sightline_report::fmt_num(Some(d.metrics.tv_u))
-    )));
+    assert!(html.contains(&sightline_report::fmt_num(Some(d.metrics.tv_u))));
     let table = metrics_table(&refs).to_text();
     assert_eq!(table.lines().count(), 2 + 13);
 }
