@@ -38,6 +38,14 @@ static HDIV180: [i32; 256] = table(180, 6);
 /// `round((256 << 12) / (6 d))`, OpenCV's `hdiv_table256`.
 static HDIV256: [i32; 256] = table(256, 6);
 
+/// `(sdiv, hdiv, hue range)` of a scale (for the table builder).
+pub(crate) fn hsv_tables(scale: HueScale) -> (&'static [i32; 256], &'static [i32; 256], i32) {
+    match scale {
+        HueScale::Half => (&SDIV, &HDIV180, 180),
+        HueScale::Full => (&SDIV, &HDIV256, 256),
+    }
+}
+
 /// Which 8-bit hue encoding to produce.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum HueScale {

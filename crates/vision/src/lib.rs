@@ -16,9 +16,9 @@
 //!    the buffers have grown to the frame size.
 //!
 //! # Conventions
-//! Images are packed, row-major, 3 bytes per pixel, RGB unless [`SegmenterOptions::order`] says
-//! BGR. Pixel coordinates: x right, y down, the centre of the top-left pixel is (0, 0) (as
-//! OpenCV's moments). Masks are one byte per pixel, 0 or 255.
+//! Images are packed, row-major, 3 bytes per pixel, RGB (the `_rgb` methods) or BGR (the
+//! `_bgr` methods, OpenCV's order). Pixel coordinates: x right, y down, the centre of the
+//! top-left pixel is (0, 0) (as OpenCV's moments). Masks are one byte per pixel, 0 or 255.
 
 mod blob;
 mod error;

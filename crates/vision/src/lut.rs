@@ -1,6 +1,7 @@
 //! A 2²⁴-bit lookup table: one bit per 8-bit RGB colour, "inside the [`ColorSpec`]".
 
-use crate::{ColorSpec, rgb_to_hsv};
+use crate::hsv::hsv_tables;
+use crate::{ColorSpec, HueScale};
 
 /// Number of 64-bit words in a full table (2²⁴ bits = 2 MiB).
 const WORDS: usize = 1 << 18;
@@ -10,7 +11,8 @@ const WORDS: usize = 1 << 18;
 /// the colour
 /// converts (OpenCV-exactly, in the spec's hue encoding) into one of the spec's boxes.
 ///
-/// Building evaluates the HSV conversion once per colour (16.7 M; a few tens of ms in release);
+/// Building evaluates the HSV conversion once per colour (16.7 M colours, ≈ 3 ns each in
+/// release, split over up to 8 threads: ≈ 50 ms on one core, ≈ 30 ms on two);
 /// a lookup is then a shift and a mask, which is what makes the per-frame pass fast.
 ///
 /// ```
@@ -34,27 +36,28 @@ impl ColorLut {
     /// Builds the table for `spec` (boxes beyond [`crate::MAX_RANGES`] are ignored; validate the
     /// spec first with [`ColorSpec::validate`]).
     pub fn new(spec: &ColorSpec) -> Self {
-        let [mh, ms, mv] = spec.channel_masks();
+        let masks = spec.channel_masks();
         let scale = spec.scale();
         let mut bits: Box<[u64; WORDS]> = vec![0u64; WORDS]
             .into_boxed_slice()
             .try_into()
             .expect("length is WORDS");
-        for b in 0..256usize {
-            for g in 0..256usize {
-                let base = (b << 10) | (g << 2);
-                for w in 0..4usize {
-                    let mut word = 0u64;
-                    for k in 0..64usize {
-                        let r = (w << 6) | k;
-                        let [h, s, v] = rgb_to_hsv(r as u8, g as u8, b as u8, scale);
-                        let hit = mh[h as usize] & ms[s as usize] & mv[v as usize] != 0;
-                        word |= (hit as u64) << k;
+        // One plane of 1024 words per blue value; planes are split over the available cores.
+        let threads = std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+            .clamp(1, 8);
+        let planes_per_thread = 256usize.div_ceil(threads);
+        std::thread::scope(|sc| {
+            for (t, chunk) in bits.chunks_mut(planes_per_thread * 1024).enumerate() {
+                let masks = &masks;
+                sc.spawn(move || {
+                    for (k, plane) in chunk.chunks_exact_mut(1024).enumerate() {
+                        fill_plane(t * planes_per_thread + k, masks, scale, plane);
                     }
-                    bits[base | w] = word;
-                }
+                });
             }
-        }
+        });
         ColorLut { bits }
     }
 
@@ -78,5 +81,37 @@ impl ColorLut {
 
     pub(crate) fn words(&self) -> &[u64; WORDS] {
         &self.bits
+    }
+}
+
+/// Fills the 1024 words of blue value `b`: word `(g << 2) | w` holds reds `64w..64w+63`.
+/// The same fixed-point arithmetic as [`crate::rgb_to_hsv`], written branch-free.
+fn fill_plane(b: usize, masks: &[[u64; 256]; 3], scale: HueScale, plane: &mut [u64]) {
+    let (sdiv, hdiv, hr) = hsv_tables(scale);
+    let [mh, ms, mv] = masks;
+    let b = b as i32;
+    for g in 0..256i32 {
+        let (m, n) = (g.max(b), g.min(b));
+        for w in 0..4i32 {
+            let mut word = 0u64;
+            for k in 0..64i32 {
+                let r = (w << 6) | k;
+                let v = r.max(m);
+                let diff = v - r.min(n);
+                let s = (diff * sdiv[v as usize] + (1 << 11)) >> 12;
+                let hp = if v == r {
+                    g - b
+                } else if v == g {
+                    b - r + 2 * diff
+                } else {
+                    r - g + 4 * diff
+                };
+                let h = (hp * hdiv[diff as usize] + (1 << 11)) >> 12;
+                let h = h + ((h >> 31) & hr);
+                let hit = mh[(h & 255) as usize] & ms[(s & 255) as usize] & mv[v as usize] != 0;
+                word |= (hit as u64) << k;
+            }
+            plane[((g as usize) << 2) | w as usize] = word;
+        }
     }
 }
