@@ -360,3 +360,44 @@ fn bad_input_gives_one_clear_line() {
         &["20,100:35,255,255"],
     );
 }
+
+// Real rectified pair: the yellow patch at the top of Middlebury's Motorcycle (quarter size),
+// with a rig built from its calib.txt. Expected depth from the ground-truth disparity: numpy 2.4.6
+// + OpenCV 5.1.0 (inRange 20,120,100:35,255,255, largest 8-connected component of the left image,
+// 414 of its 419 pixels have GT) give a median GT disparity of 19.049133 px, i.e.
+// Z = 193.001·994.978/(19.049133 + 31.086) = 3830.3 mm.
+#[test]
+fn locates_the_yellow_patch_in_middlebury_motorcycle() {
+    let dir = tmpdir("mb");
+    let mb = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/data/middlebury2014-motorcycle-quarter"
+    );
+    let calib = sightline_camera::MiddleburyCalib::read(&Path::new(mb).join("calib.txt")).unwrap();
+    let rig_path = dir.join("motorcycle_rig.yml");
+    calib.stereo_rig().write(&rig_path).unwrap();
+    let l = format!("{mb}/motorcycle_left.png");
+    let r = format!("{mb}/motorcycle_right.png");
+    let (code, out, err) = run(&[
+        "locate",
+        "--left",
+        &l,
+        "--right",
+        &r,
+        "--calib",
+        &rig_path.display().to_string(),
+        "--range",
+        "20,120,100:35,255,255",
+        "--select",
+        "largest",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v = json(&out);
+    assert_eq!(v["valid"], true, "{out}");
+    // The left blob is the component OpenCV finds; the centroids lie on (almost) the same row.
+    assert_eq!(v["left"]["area"], 419);
+    let z_mm = v["point_left"][2].as_f64().unwrap() * 1000.0;
+    assert!((z_mm - 3830.3).abs() < 20.0, "Z = {z_mm} mm");
+    assert!(v["epipolar_distance_px"].as_f64().unwrap() < 0.1);
+}
