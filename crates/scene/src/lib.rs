@@ -33,7 +33,7 @@ mod spec;
 
 pub use background::{Backdrop, Background, Lighting};
 pub use error::{Result, SceneError};
-pub use path::TargetPath;
+pub use path::{PathFn, TargetPath};
 pub use raymap::RayMap;
 pub use render::{CameraPose, Sensor, Side, Sphere, StereoRenderer};
 pub use spec::{

@@ -6,14 +6,48 @@ use nalgebra::Vector3;
 
 use crate::error::{Result, SceneError};
 
+/// A path as a function of time (e.g. a simulator preset), `t ↦ p(t)` in metres.
+pub type PathFn = std::sync::Arc<dyn Fn(f64) -> Vector3<f64> + Send + Sync>;
+
 /// A target trajectory in the base frame.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Clone)]
 pub enum TargetPath {
     /// A target that does not move.
     Fixed(Vector3<f64>),
     /// Samples `(t, p)` with strictly increasing t, interpolated linearly; held constant
     /// before the first and after the last sample.
     Points(Vec<(f64, Vector3<f64>)>),
+    /// Any function of time (named for messages).
+    Function {
+        /// A name for messages (e.g. the preset's).
+        name: String,
+        /// The function.
+        f: PathFn,
+    },
+}
+
+impl std::fmt::Debug for TargetPath {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            TargetPath::Fixed(p) => f.debug_tuple("Fixed").field(p).finish(),
+            TargetPath::Points(v) => write!(f, "Points({} samples)", v.len()),
+            TargetPath::Function { name, .. } => write!(f, "Function({name})"),
+        }
+    }
+}
+
+impl PartialEq for TargetPath {
+    /// Functions compare equal only to the same function object.
+    fn eq(&self, other: &Self) -> bool {
+        match (self, other) {
+            (TargetPath::Fixed(a), TargetPath::Fixed(b)) => a == b,
+            (TargetPath::Points(a), TargetPath::Points(b)) => a == b,
+            (TargetPath::Function { f: a, .. }, TargetPath::Function { f: b, .. }) => {
+                std::sync::Arc::ptr_eq(a, b)
+            }
+            _ => false,
+        }
+    }
 }
 
 impl TargetPath {
@@ -30,6 +64,7 @@ impl TargetPath {
     pub fn at(&self, t: f64) -> Vector3<f64> {
         match self {
             TargetPath::Fixed(p) => *p,
+            TargetPath::Function { f, .. } => f(t),
             TargetPath::Points(pts) => {
                 let Some(first) = pts.first() else {
                     return Vector3::zeros();

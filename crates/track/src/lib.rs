@@ -18,4 +18,8 @@ pub use runner::{
     Capture, EXTRA_COLUMNS, FrameEvent, TrackOptions, TrackRun, TrackSummary, run_tracking,
 };
 mod scenario;
-pub use scenario::{DEMO_TOML, TrackScene, TrackSceneSpec, VisionSpec};
+pub use scenario::{
+    DEMO_TOML, SequenceScenario, TrackScene, TrackSceneSpec, VisionSpec, controller_from_name,
+};
+mod montage;
+pub use montage::{Tile, montage};

@@ -245,14 +245,10 @@ impl TrackScene {
         let path = match &spec.scene.target.path {
             PathSpec::Preset(name) => {
                 let p = sightline_sim::TargetPath::from_name(name)?;
-                // sample the preset finely (1 ms); linear interpolation error < 1e-7 m
-                let t_end = spec.sample_time * (spec.steps as f64 + 1.0);
-                let n = (t_end / 1e-3).ceil() as usize + 1;
-                sightline_scene::TargetPath::Points(
-                    (0..=n)
-                        .map(|i| (i as f64 * 1e-3, p.point(i as f64 * 1e-3)))
-                        .collect(),
-                )
+                sightline_scene::TargetPath::Function {
+                    name: p.name().to_string(),
+                    f: std::sync::Arc::new(move |t| p.point(t)),
+                }
             }
             _ => spec
                 .scene
@@ -324,6 +320,184 @@ impl TrackScene {
             lost: self.spec.lost,
             delay: self.spec.delay,
             capture: Capture::Live,
+        }
+    }
+}
+
+/// The paper's default controllers by name, with the paper's gains: `dismc` (G = −0.5),
+/// `pid` (Kp = 15, Ki = 0.5, Kd = 1, the paper's placement), `smc`, `xu-abidi`,
+/// `dismc-tangent` (G = −0.5); defaults of `sightline-sim` for everything else.
+///
+/// ```
+/// let c = sightline_track::controller_from_name("pid").unwrap();
+/// assert_eq!(c.kind(), "pid");
+/// assert!(sightline_track::controller_from_name("lqr").is_err());
+/// ```
+pub fn controller_from_name(name: &str) -> Result<ControllerSpec> {
+    let body = match name {
+        "dismc" | "xu-abidi" | "dismc-tangent" => format!("kind = \"{name}\"\ng = -0.5\n"),
+        "pid" => "kind = \"pid\"\nkp = 15.0\nki = 0.5\nkd = 1.0\n".to_string(),
+        "smc" => "kind = \"smc\"\n".to_string(),
+        other => {
+            return Err(TrackError::InvalidValue {
+                path: PathBuf::from("<cli>"),
+                key: "--controller".into(),
+                value: other.into(),
+                reason: "expected dismc, pid, smc, xu-abidi or dismc-tangent".into(),
+            });
+        }
+    };
+    toml::from_str(&body).map_err(|e| TrackError::Toml {
+        path: PathBuf::from("<controller>"),
+        message: e.to_string(),
+    })
+}
+
+/// The paper's offline mode: folders of left/right images (paired by sorted name) taken with
+/// the head held at `capture_theta`; the controller and plant run in simulation from `theta0`.
+#[derive(Debug, Clone)]
+pub struct SequenceScenario {
+    /// Left image folder.
+    pub left_dir: PathBuf,
+    /// Right image folder.
+    pub right_dir: PathBuf,
+    /// The stereo rig.
+    pub rig: StereoRig,
+    /// The colour ranges (`H,S,V:H,S,V`).
+    pub ranges: Vec<String>,
+    /// Blob selection.
+    pub select: SelectPolicy,
+    /// Sample time T (s).
+    pub sample_time: f64,
+    /// Initial joint angles of the simulated head.
+    pub theta0: Vec<f64>,
+    /// Head pose the images were captured at (default `theta0`).
+    pub capture_theta: Vec<f64>,
+    /// Controllers.
+    pub controllers: Vec<ControllerSpec>,
+    /// Lost-target policy.
+    pub lost: LostPolicy,
+    /// Measurement delay.
+    pub delay: usize,
+    /// Plant.
+    pub plant: PlantKind,
+    /// Disturbance.
+    pub disturbance: Disturbance,
+    /// Number of pairs (frames 0..n, steps n − 1).
+    pub pairs: usize,
+}
+
+impl SequenceScenario {
+    /// Checks the folders (they must exist, hold images and pair up) and loads the rig.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        left_dir: &Path,
+        right_dir: &Path,
+        calib: &Path,
+        ranges: Vec<String>,
+        sample_time: f64,
+        theta0: Option<Vec<f64>>,
+        capture_theta: Option<Vec<f64>>,
+        controllers: Vec<ControllerSpec>,
+    ) -> Result<Self> {
+        let cli = PathBuf::from("<cli>");
+        if !(sample_time.is_finite() && sample_time > 0.0) {
+            return Err(TrackError::InvalidValue {
+                path: cli,
+                key: "--sample-time".into(),
+                value: sample_time.to_string(),
+                reason: "must be finite and > 0 (s)".into(),
+            });
+        }
+        let rig = StereoRig::from_file(calib).map_err(|source| TrackError::Rig {
+            path: calib.to_path_buf(),
+            source,
+        })?;
+        ColorSpec::parse(&ranges, false).map_err(|source| TrackError::Vision {
+            what: "--range".into(),
+            source,
+        })?;
+        let chain = Chain::ptu();
+        let theta0 = theta0.unwrap_or_else(default_theta0);
+        for (key, th) in [
+            ("--theta0", &theta0),
+            ("--capture-theta", capture_theta.as_ref().unwrap_or(&theta0)),
+        ] {
+            if th.len() != chain.dof() {
+                return Err(TrackError::InvalidValue {
+                    path: cli.clone(),
+                    key: key.into(),
+                    value: format!("{th:?}"),
+                    reason: format!("needs {} joint angles (pan, tilt)", chain.dof()),
+                });
+            }
+            chain.check_limits(th)?;
+        }
+        for c in &controllers {
+            build_controller(c, sample_time)?;
+        }
+        let src = crate::source::DirSource::new(left_dir, right_dir, None)?;
+        let pairs = crate::source::FrameSource::len(&src).unwrap_or(0);
+        if pairs < 2 {
+            return Err(TrackError::InvalidValue {
+                path: left_dir.to_path_buf(),
+                key: "images".into(),
+                value: pairs.to_string(),
+                reason: "need at least 2 stereo pairs".into(),
+            });
+        }
+        Ok(Self {
+            left_dir: left_dir.to_path_buf(),
+            right_dir: right_dir.to_path_buf(),
+            capture_theta: capture_theta.unwrap_or_else(|| theta0.clone()),
+            theta0,
+            rig,
+            ranges,
+            select: SelectPolicy::Ball,
+            sample_time,
+            controllers,
+            lost: LostPolicy::Hold,
+            delay: 0,
+            plant: PlantKind::Physical,
+            disturbance: Disturbance::None,
+            pairs,
+        })
+    }
+
+    /// A fresh frame source (image sizes checked against the rig's).
+    pub fn source(&self) -> Result<crate::source::DirSource> {
+        let size = (self.rig.right.width > 0 && self.rig.right.height > 0)
+            .then_some((self.rig.right.width, self.rig.right.height));
+        crate::source::DirSource::new(&self.left_dir, &self.right_dir, size)
+    }
+
+    /// A fresh localiser.
+    pub fn localizer(&self) -> Result<Localizer> {
+        let spec = ColorSpec::parse(&self.ranges, false).map_err(|source| TrackError::Vision {
+            what: "--range".into(),
+            source,
+        })?;
+        Localizer::new(self.rig.clone(), spec, self.select, 4)
+    }
+
+    /// The closed loop of controller `i` (the PTU).
+    pub fn closed_loop(&self, i: usize) -> Result<ClosedLoop> {
+        let c = &self.controllers[i];
+        let ctrl = build_controller(c, self.sample_time)?;
+        let mut opts = LoopOptions::new(self.sample_time, self.theta0.clone());
+        opts.disturbance = self.disturbance.clone();
+        opts.label = c.label();
+        opts.max_velocity = c.max_velocity();
+        Ok(ClosedLoop::new(Chain::ptu(), self.plant, ctrl, opts)?)
+    }
+
+    /// Run options: one step per pair, frames captured at `capture_theta`.
+    pub fn options(&self) -> TrackOptions {
+        TrackOptions {
+            steps: self.pairs - 1,
+            lost: self.lost,
+            delay: self.delay,
+            capture: Capture::Fixed(self.capture_theta.clone()),
         }
     }
 }
