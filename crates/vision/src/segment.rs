@@ -94,6 +94,7 @@ pub struct Segmenter {
     options: SegmenterOptions,
     mask: Vec<u8>,
     tmp: Vec<u8>,
+    counts: Vec<u32>,
     mask_dims: (u32, u32),
     runs: Vec<Run>,
     parent: Vec<u32>,
@@ -130,6 +131,7 @@ impl Segmenter {
             options,
             mask: Vec::new(),
             tmp: Vec::new(),
+            counts: Vec::new(),
             mask_dims: (0, 0),
             runs: Vec::new(),
             parent: Vec::new(),
@@ -242,12 +244,36 @@ impl Segmenter {
         };
         let m = self.options.morphology;
         if m.open > 0 {
-            erode(&mut self.mask, &mut self.tmp, w, m.open as usize);
-            dilate(&mut self.mask, &mut self.tmp, w, m.open as usize);
+            erode(
+                &mut self.mask,
+                &mut self.tmp,
+                &mut self.counts,
+                w,
+                m.open as usize,
+            );
+            dilate(
+                &mut self.mask,
+                &mut self.tmp,
+                &mut self.counts,
+                w,
+                m.open as usize,
+            );
         }
         if m.close > 0 {
-            dilate(&mut self.mask, &mut self.tmp, w, m.close as usize);
-            erode(&mut self.mask, &mut self.tmp, w, m.close as usize);
+            dilate(
+                &mut self.mask,
+                &mut self.tmp,
+                &mut self.counts,
+                w,
+                m.close as usize,
+            );
+            erode(
+                &mut self.mask,
+                &mut self.tmp,
+                &mut self.counts,
+                w,
+                m.close as usize,
+            );
         }
         Ok(&self.mask)
     }
@@ -611,19 +637,26 @@ fn fused<const BGR: bool, const MASK: bool>(
 }
 
 /// Separable binary erosion with a (2r+1)² square; outside counts as foreground.
-fn erode(mask: &mut [u8], tmp: &mut Vec<u8>, w: usize, r: usize) {
-    morph(mask, tmp, w, r, true);
+fn erode(mask: &mut [u8], tmp: &mut Vec<u8>, counts: &mut Vec<u32>, w: usize, r: usize) {
+    morph(mask, tmp, counts, w, r, true);
 }
 
 /// Separable binary dilation with a (2r+1)² square; outside counts as background.
-fn dilate(mask: &mut [u8], tmp: &mut Vec<u8>, w: usize, r: usize) {
-    morph(mask, tmp, w, r, false);
+fn dilate(mask: &mut [u8], tmp: &mut Vec<u8>, counts: &mut Vec<u32>, w: usize, r: usize) {
+    morph(mask, tmp, counts, w, r, false);
 }
 
 /// Erosion (`erode == true`: a pixel stays set when its whole window is set) or dilation
 /// (set when any pixel of the window is set), horizontally then vertically, with running
 /// counts of the "other" value in the window.
-fn morph(mask: &mut [u8], tmp: &mut Vec<u8>, w: usize, r: usize, erode: bool) {
+fn morph(
+    mask: &mut [u8],
+    tmp: &mut Vec<u8>,
+    counts: &mut Vec<u32>,
+    w: usize,
+    r: usize,
+    erode: bool,
+) {
     let h = mask.len() / w;
     tmp.clear();
     tmp.resize(mask.len(), 0);
@@ -649,7 +682,8 @@ fn morph(mask: &mut [u8], tmp: &mut Vec<u8>, w: usize, r: usize, erode: bool) {
         }
     }
     // Vertical: tmp -> mask, column counts kept per x.
-    let mut counts = vec![0u32; w];
+    counts.clear();
+    counts.resize(w, 0);
     for y in 0..r.min(h) {
         for x in 0..w {
             counts[x] += hit(tmp[y * w + x]) as u32;
