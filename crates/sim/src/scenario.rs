@@ -119,7 +119,7 @@ impl Scenario {
     fn parse(s: &str, base_dir: &Path, what: &str) -> Result<Scenario, SimError> {
         let spec: ScenarioSpec = toml::from_str(s).map_err(|e| SimError::Toml {
             path: what.to_owned(),
-            message: e.to_string().trim_end().to_owned(),
+            message: toml_message(s, &e),
         })?;
         Self::from_spec(spec, base_dir)
     }
@@ -304,5 +304,19 @@ impl Scenario {
     /// The scenario as TOML text (paths as resolved).
     pub fn to_toml_string(&self) -> String {
         toml::to_string(&self.spec).unwrap_or_default()
+    }
+}
+
+/// A one-line TOML error: `line L, column C: message`.
+pub(crate) fn toml_message(text: &str, e: &toml::de::Error) -> String {
+    let msg = e.message().trim().replace('\n', " ");
+    match e.span() {
+        Some(span) => {
+            let before = &text[..span.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let col = before.len() - before.rfind('\n').map(|i| i + 1).unwrap_or(0) + 1;
+            format!("line {line}, column {col}: {msg}")
+        }
+        None => msg,
     }
 }

@@ -87,7 +87,7 @@ impl Trace {
     }
 
     /// Write the trace as CSV (header from [`Trace::csv_header`]). Numbers use Rust's shortest
-    /// round-trip formatting; `None` cells are empty; a non-finite value (which the loop never
+    /// round-trip formatting (`0.22`, `5.3e-17`); `None` cells are empty; a non-finite value (which the loop never
     /// produces) is written as an empty cell, so the file never contains NaN or inf.
     pub fn write_csv<W: std::io::Write>(&self, w: W) -> Result<(), SimError> {
         let mut out = std::io::BufWriter::new(w);
@@ -144,7 +144,8 @@ impl Trace {
 fn push_num(line: &mut String, v: f64) {
     use std::fmt::Write;
     if v.is_finite() {
-        let _ = write!(line, "{v}");
+        // Debug formatting: shortest round-trip digits, exponent form for tiny/huge values.
+        let _ = write!(line, "{v:?}");
     }
 }
 

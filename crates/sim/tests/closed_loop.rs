@@ -1,0 +1,395 @@
+//! The closed loop on the PTU: identities over whole runs, plants, limits, modes, robustness.
+
+use nalgebra::Vector3;
+use sightline_kinematics::{Chain, PinvMethod, pseudo_inverse};
+use sightline_sim::*;
+use std::path::Path;
+
+const PAPER_T: f64 = 0.22;
+
+fn theta0() -> Vec<f64> {
+    vec![std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_3]
+}
+
+fn scenario(extra: &str, controllers: &str) -> Scenario {
+    let s = format!(
+        "sample_time = 0.22\nsteps = 45\ntheta0 = [1.5707963267948966, 1.0471975511965976]\n{extra}\n{controllers}"
+    );
+    Scenario::from_toml_str(&s, Path::new(".")).unwrap()
+}
+
+/// Control-analysis note: under the e-reading DISMC is
+/// u_k = J⁺[−((1−G)/T) e_k + G Σ_{j<k} e_j + e_0/T + d̂_k/T] (d̂_k = A_{d,k} − A_{d,k−1}), and
+/// z_k = −e_0 − T G Σ_{j<k} e_j (eq. 13). Reconstructed from the paper run's trace with J⁺ from
+/// the kinematics crate, to 1e-12 (no saturation occurs: max |u| < 5 rad/s).
+#[test]
+fn paper_run_dismc_equals_pi_feedforward_bias() {
+    let traces = Scenario::paper().run().unwrap();
+    let tr = &traces[0];
+    assert_eq!(tr.kind, "dismc");
+    let chain = Chain::ptu();
+    let g = -0.5;
+    let e0 = tr.rows[0].e;
+    let mut sum = Vector3::zeros();
+    for (k, row) in tr.rows.iter().enumerate() {
+        let Some(u) = &row.u else { break };
+        let f = chain.forward(&row.theta).unwrap();
+        let p = pseudo_inverse(&f.jacobian, PinvMethod::Auto);
+        let d_hat = if k == 0 {
+            Vector3::zeros()
+        } else {
+            row.a_d - tr.rows[k - 1].a_d
+        };
+        let v = -row.e * ((1.0 - g) / PAPER_T) + sum * g + e0 / PAPER_T + d_hat / PAPER_T;
+        let expect = &p * v;
+        for j in 0..2 {
+            assert!(
+                (u[j] - expect[j]).abs() < 1e-12,
+                "k={k} j={j}: {} vs {}",
+                u[j],
+                expect[j]
+            );
+        }
+        let z = row.z.unwrap();
+        assert!((z - (-e0 - sum * (PAPER_T * g))).norm() < 1e-12, "k={k}");
+        assert!((row.s.unwrap() - (row.e + z)).norm() < 1e-15);
+        sum += row.e;
+    }
+}
+
+/// Physical plant: θ_{k+1} = clamp(θ_k + T (u_k + J_k⁺ γ_k)) with the paper's γ_k (clamped into
+/// the PTU's position limits: the paper's γ pushes the tilt at ≈ 2.85 rad/s, into its π/2 limit
+/// during the first steps), A = f(θ) exactly.
+#[test]
+fn physical_plant_integrates_joints() {
+    let traces = Scenario::paper().run().unwrap();
+    let chain = Chain::ptu();
+    for tr in &traces {
+        for w in tr.rows.windows(2) {
+            let (r0, r1) = (&w[0], &w[1]);
+            let f = chain.forward(&r0.theta).unwrap();
+            let p = pseudo_inverse(&f.jacobian, PinvMethod::Auto);
+            let kt = r0.k as f64 * PAPER_T;
+            let gamma = Vector3::new(
+                0.5,
+                0.2 + 0.3 * (std::f64::consts::PI * kt).sin(),
+                -3.0 + 0.2 * kt.cos(),
+            );
+            let pg = &p * gamma;
+            let u = r0.u.as_ref().unwrap();
+            for j in 0..2 {
+                let l = chain.limits()[j];
+                let expect = (r0.theta[j] + PAPER_T * (u[j] + pg[j])).clamp(l.lower, l.upper);
+                assert!((r1.theta[j] - expect).abs() < 1e-12);
+            }
+            let a = chain.forward(&r1.theta).unwrap().a;
+            assert!((r1.a - a).norm() < 1e-15 && (r1.e - (r1.a - r1.a_d)).norm() < 1e-15);
+        }
+    }
+}
+
+/// Control-analysis note: with the literal reading x₂ = A, J⁺A = 0 and z_0 = −e_0, the first
+/// step moves the wrong way, e_1 ≈ 1.5 e_0 for G = −0.5 (first order in a small e_0; constant
+/// reference, no disturbance).
+#[test]
+fn literal_reading_first_step_moves_wrong_way() {
+    let a0 = Chain::ptu().forward(&theta0()).unwrap().a;
+    // A reference 0.5° away from A0, in the pan direction.
+    let ad = (a0 + Vector3::new(0.0, 0.0087, 0.0)).normalize();
+    let r = format!("[reference]\nconstant = [{}, {}, {}]", ad.x, ad.y, ad.z);
+    let sc = scenario(
+        &r,
+        "[[controller]]\nkind = \"dismc\"\nreading = \"literal-output\"\n[[controller]]\nkind = \"dismc\"\nname = \"e-reading\"",
+    );
+    let traces = sc.run().unwrap();
+    let lit = &traces[0];
+    let ratio = lit.rows[1].e.norm() / lit.rows[0].e.norm();
+    assert!(
+        (ratio - 1.5).abs() < 0.01,
+        "literal reading: e1/e0 = {ratio}"
+    );
+    // The e-reading moves towards the target: e_1 = (1 + G) e_0 = 0.5 e_0 (first order).
+    let er = &traces[1];
+    let ratio = er.rows[1].e.norm() / er.rows[0].e.norm();
+    assert!((ratio - 0.5).abs() < 0.01, "e-reading: e1/e0 = {ratio}");
+}
+
+/// Paper-literal plant: x₂ integrates T J u + T γ and leaves the unit sphere (the trace's `a`
+/// is x₂), while θ integrates T u only.
+#[test]
+fn paper_literal_plant_is_the_euler_model() {
+    let traces = Scenario::paper()
+        .with_plant(PlantKind::PaperLiteral)
+        .run()
+        .unwrap();
+    let tr = &traces[0];
+    assert_eq!(tr.plant, "paper-literal");
+    let chain = Chain::ptu();
+    let r0 = &tr.rows[0];
+    let r1 = &tr.rows[1];
+    let u = r0.u.as_ref().unwrap();
+    let j = chain.forward(&r0.theta).unwrap().jacobian;
+    let ju = &j * nalgebra::DVector::from_column_slice(u);
+    let gamma0 = Vector3::new(0.5, 0.2, -3.0 + 0.2);
+    let expect = r0.a + Vector3::new(ju[0], ju[1], ju[2]) * PAPER_T + gamma0 * PAPER_T;
+    assert!((r1.a - expect).norm() < 1e-12);
+    assert!((r1.theta[0] - (r0.theta[0] + PAPER_T * u[0])).abs() < 1e-15);
+    assert!(tr.rows.iter().any(|r| (r.a.norm() - 1.0).abs() > 0.1));
+}
+
+fn assert_all_finite(tr: &Trace) {
+    for r in &tr.rows {
+        let vals = r
+            .theta
+            .iter()
+            .chain(r.a.iter())
+            .chain(r.a_d.iter())
+            .chain(r.e.iter())
+            .chain(r.u.iter().flatten())
+            .chain(r.s.iter().flat_map(|v| v.iter()))
+            .chain(r.z.iter().flat_map(|v| v.iter()))
+            .chain(std::iter::once(&r.angle_error_deg));
+        for v in vals {
+            assert!(v.is_finite(), "{} k={}: {v}", tr.label, r.k);
+        }
+    }
+    let csv = tr.to_csv_string();
+    let lower = csv.to_lowercase();
+    assert!(
+        !lower.contains("nan") && !lower.contains("inf"),
+        "{}",
+        tr.label
+    );
+}
+
+/// No NaN at the singularity: start at the singular home tilt θ2 = 0 (A = e3, J rank 1) with a
+/// reference on the other side of e3, for every controller; the damped pseudo-inverse keeps
+/// every output finite.
+#[test]
+fn no_nan_at_the_singularity() {
+    let s = r#"
+sample_time = 0.22
+steps = 30
+theta0 = [0.3, 0.0]
+disturbance = "paper"
+[reference]
+constant = [0.05, -0.02, 1.0]
+[[controller]]
+kind = "dismc"
+[[controller]]
+kind = "pid"
+[[controller]]
+kind = "smc"
+[[controller]]
+kind = "xu-abidi"
+[[controller]]
+kind = "dismc-tangent"
+"#;
+    let sc = Scenario::from_toml_str(s, Path::new(".")).unwrap();
+    for plant in [PlantKind::Physical, PlantKind::PaperLiteral] {
+        for tr in sc.clone().with_plant(plant).run().unwrap() {
+            assert_all_finite(&tr);
+            let m = metrics(&tr);
+            let j = serde_json::to_string(&m).unwrap();
+            assert!(!j.contains("NaN") && !j.contains("inf"), "{j}");
+        }
+    }
+    // A reference exactly at e3 with θ exactly singular.
+    let s = s.replace(
+        "constant = [0.05, -0.02, 1.0]",
+        "constant = [0.0, 0.0, 1.0]",
+    );
+    let sc = Scenario::from_toml_str(&s, Path::new(".")).unwrap();
+    for tr in sc.run().unwrap() {
+        assert_all_finite(&tr);
+    }
+}
+
+/// Divergence is detected, the run stops, and no NaN/inf reaches the trace or the metrics.
+/// (With position limits on every joint the physical PTU cannot diverge, so the limits are
+/// lifted here.)
+#[test]
+fn divergence_is_detected_and_clean() {
+    let chain = Chain::ptu()
+        .with_limits(vec![sightline_kinematics::JointLimits::unlimited(); 2])
+        .unwrap();
+    let spec = ControllerSpec::Dismc(DismcSpec {
+        g: -50.0,
+        allow_unproven_gains: true,
+        ..DismcSpec::default()
+    });
+    let ctrl = build_controller(&spec, PAPER_T).unwrap();
+    let sc = Scenario::paper();
+    let mut lp =
+        ClosedLoop::new(chain, PlantKind::Physical, ctrl, sc.loop_options("dismc")).unwrap();
+    let mut k = 0;
+    while !lp.is_diverged() && k < 1000 {
+        let ad = TargetPath::DEFAULT.point(k as f64 * PAPER_T).normalize();
+        lp.step(ad, StepMode::Track).unwrap();
+        k += 1;
+    }
+    assert!(lp.is_diverged(), "G = -50 should diverge");
+    assert!(matches!(
+        lp.step(Vector3::z(), StepMode::Track),
+        Err(SimError::Diverged { .. })
+    ));
+    let tr = &lp.finish(Vector3::z());
+    assert!(tr.rows.last().unwrap().u.is_some());
+    assert!(tr.diverged && tr.rows.len() == k);
+    assert_all_finite(tr);
+    let m = metrics(tr);
+    assert!(m.diverged);
+    assert!(serde_json::to_string(&m).is_ok());
+}
+
+/// Joint position limits: a target below the horizon needs tilt > π/2 (the PTU's limit); θ
+/// never leaves the limits, and once the command is clamped DISMC's integral stops growing.
+#[test]
+fn position_limits_clamp_and_freeze_integral() {
+    let sc = scenario(
+        "[reference]\nconstant = [0.9, 0.0, -0.436]",
+        "[[controller]]\nkind = \"dismc\"",
+    );
+    let tr = &sc.run().unwrap()[0];
+    let lim = Chain::ptu().limits().to_vec();
+    for r in &tr.rows {
+        for (v, l) in r.theta.iter().zip(&lim) {
+            assert!(*v >= l.lower && *v <= l.upper);
+        }
+    }
+    let last = tr.rows.last().unwrap();
+    assert!((last.theta[1] - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    // After the tilt reached its limit, z is frozen (anti-windup sees the position limit).
+    let zs: Vec<Vector3<f64>> = tr.rows[30..45].iter().map(|r| r.z.unwrap()).collect();
+    for w in zs.windows(2) {
+        assert_eq!(w[0], w[1]);
+    }
+}
+
+/// Seeded noise is deterministic; different seeds differ; delay d means the controller acts on
+/// y_{k−d} (so the first d commands only see y_0).
+#[test]
+fn noise_and_delay() {
+    let base = "disturbance = \"paper\"\n[reference]\npreset = \"default\"";
+    let ctl = "[[controller]]\nkind = \"dismc\"";
+    let a = scenario(&format!("{base}\n[noise]\nsigma = 0.01\nseed = 7"), ctl)
+        .run()
+        .unwrap();
+    let b = scenario(&format!("{base}\n[noise]\nsigma = 0.01\nseed = 7"), ctl)
+        .run()
+        .unwrap();
+    let c = scenario(&format!("{base}\n[noise]\nsigma = 0.01\nseed = 8"), ctl)
+        .run()
+        .unwrap();
+    assert_eq!(a[0].rows, b[0].rows);
+    assert_ne!(a[0].rows, c[0].rows);
+    let clean = scenario(base, ctl).run().unwrap();
+    assert_ne!(a[0].rows, clean[0].rows);
+
+    let delayed = scenario(&format!("delay = 2\n{base}"), ctl).run().unwrap();
+    // With delay, u_0 equals the undelayed u_0 (both see y_0); u_1 is computed from y_0 too.
+    let (u0d, u0) = (
+        delayed[0].rows[0].u.clone().unwrap(),
+        clean[0].rows[0].u.clone().unwrap(),
+    );
+    assert_eq!(u0d, u0);
+    assert_ne!(delayed[0].rows[1].u, clean[0].rows[1].u);
+    // The loop with a step-by-step reference built from the same chain reproduces the scenario.
+    let sc = Scenario::paper();
+    let ctrl = build_controller(&ControllerSpec::paper_dismc(), PAPER_T).unwrap();
+    let mut lp = ClosedLoop::new(
+        sc.chain().clone(),
+        PlantKind::Physical,
+        ctrl,
+        sc.loop_options("dismc"),
+    )
+    .unwrap();
+    for k in 0..45 {
+        let ad = sc
+            .reference()
+            .direction(k, PAPER_T, &lp.forward().camera_center)
+            .unwrap();
+        lp.step(ad, StepMode::Track).unwrap();
+    }
+    let ad = sc
+        .reference()
+        .direction(45, PAPER_T, &lp.forward().camera_center)
+        .unwrap();
+    let tr = lp.finish(ad);
+    assert_eq!(tr.rows, sc.run().unwrap()[0].rows);
+}
+
+/// StepMode::Stop applies u = 0 with a frozen integral; Hold freezes z but still acts; extra
+/// columns land in the CSV.
+#[test]
+fn step_modes_and_extra_columns() {
+    let sc = Scenario::paper();
+    let ctrl = build_controller(&ControllerSpec::paper_dismc(), PAPER_T).unwrap();
+    let mut opts = sc.loop_options("vis");
+    opts.disturbance = Disturbance::None;
+    let mut lp = ClosedLoop::new(sc.chain().clone(), PlantKind::Physical, ctrl, opts).unwrap();
+    lp.set_extra_columns(vec!["blob_px".into(), "depth_m".into()]);
+    let ad = TargetPath::DEFAULT.point(0.0).normalize();
+    let z0 = lp.step(ad, StepMode::Track).unwrap().z.unwrap();
+    lp.set_row_extra(vec![Some(12.0), None]).unwrap();
+    let theta_before = lp.theta().to_vec();
+    let r = lp.step(ad, StepMode::Stop).unwrap();
+    assert_eq!(r.u.as_deref(), Some(&[0.0, 0.0][..]));
+    let z1 = r.z.unwrap();
+    assert_ne!(z0, z1); // z_1 = z_0 − T G e_0 (the Track step integrated)
+    assert_eq!(lp.theta(), theta_before.as_slice()); // no disturbance, u = 0: the head stays
+    let r = lp.step(ad, StepMode::Hold).unwrap();
+    assert_eq!(r.z.unwrap(), z1); // Stop froze it
+    assert!(r.u.as_ref().unwrap().iter().any(|u| u.abs() > 0.0));
+    let r = lp.step(ad, StepMode::Track).unwrap();
+    assert_eq!(r.z.unwrap(), z1); // Hold froze it
+    assert!(lp.set_row_extra(vec![Some(1.0)]).is_err());
+    let tr = lp.finish(ad);
+    let csv = tr.to_csv_string();
+    let mut lines = csv.lines();
+    assert!(
+        lines
+            .next()
+            .unwrap()
+            .ends_with(",angle_error_deg,blob_px,depth_m")
+    );
+    assert!(lines.next().unwrap().ends_with(",12.0,"));
+    assert_eq!(tr.rows.len(), 5);
+    assert!(tr.rows[4].u.is_none());
+    assert!(csv.lines().last().unwrap().contains(",,")); // empty u on the last row
+}
+
+/// Points reference: A_d = normalise(p − O_c(θ)); the PTU's camera centre is the origin.
+#[test]
+fn points_reference_and_presets() {
+    for name in PRESET_NAMES {
+        let f = preset_path(name).unwrap();
+        let p = f(1.3);
+        assert!((p - TargetPath::from_name(name).unwrap().point(1.3)).norm() == 0.0);
+    }
+    assert!(preset_path("nope").is_err());
+    let sc = Scenario::paper();
+    let tr = &sc.run().unwrap()[0];
+    for r in &tr.rows {
+        let p = TargetPath::DEFAULT.point(r.t);
+        assert!((r.a_d - p.normalize()).norm() < 1e-15);
+    }
+    // The default path: about 2 m away, moving tens of cm, far from the tilt singularity.
+    for i in 0..=100 {
+        let p = TargetPath::DEFAULT.point(i as f64 * 0.1);
+        assert!((1.8..2.2).contains(&p.norm()), "{p}");
+        assert!(p.normalize().z < 0.6); // ≥ 53° from e3
+    }
+}
+
+/// The velocity-limit option clamps every command.
+#[test]
+fn velocity_limits_clamp_commands() {
+    let sc = scenario(
+        "disturbance = \"paper\"\n[reference]\npreset = \"default\"",
+        "[[controller]]\nkind = \"pid\"\nmax_velocity = 1.0",
+    );
+    let tr = &sc.run().unwrap()[0];
+    let m = metrics(tr);
+    assert!(m.max_abs_u <= 1.0 + 1e-15 && m.max_abs_u > 0.99);
+}
