@@ -185,7 +185,7 @@ fn bad_input_is_one_clear_line() {
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (
             vec!["--chain", "ptu", "--theta", "0.1"],
-            "theta has 1 values but the chain has 2",
+            "theta: expected 2 joint angles (one per joint), got 1",
         ),
         (
             vec!["--chain", "ptu", "--theta", "0.1,abc"],

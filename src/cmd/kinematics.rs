@@ -113,11 +113,19 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         None => min_singular_value(&f.jacobian),
     };
     if a.json {
-        let row = |r: usize| f.jacobian.row(r).iter().copied().collect::<Vec<f64>>();
+        // `+ 0.0` turns −0.0 into 0.0 and leaves every other value unchanged.
+        let row = |r: usize| {
+            f.jacobian
+                .row(r)
+                .iter()
+                .map(|v| v + 0.0)
+                .collect::<Vec<f64>>()
+        };
+        let v3 = |v: &nalgebra::Vector3<f64>| [v.x + 0.0, v.y + 0.0, v.z + 0.0];
         let out = Output {
-            a: [f.a.x, f.a.y, f.a.z],
+            a: v3(&f.a),
             jacobian: [row(0), row(1), row(2)],
-            camera_center: [f.camera_center.x, f.camera_center.y, f.camera_center.z],
+            camera_center: v3(&f.camera_center),
             joint_names: chain.joint_names(),
             min_singular_value: sigma,
         };

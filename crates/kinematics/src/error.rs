@@ -38,7 +38,7 @@ pub enum KinematicsError {
         axis: [f64; 3],
     },
     /// θ has the wrong number of entries.
-    #[error("theta has {got} values but the chain has {expected} joints")]
+    #[error("theta: expected {expected} joint angles (one per joint), got {got}")]
     ThetaLength {
         /// Number of joints of the chain.
         expected: usize,
