@@ -429,18 +429,37 @@ pub struct Claim {
     pub note: String,
 }
 
-/// Fraction of possible Δu sign reversals that happened: `du_sign_changes / (dof·(N_u − 2))`,
-/// `N_u` the number of commands; 1 means the increment flips sign at every step (chattering),
-/// 0 a monotone command. 0 when fewer than 3 commands.
+/// Chattering index: for each joint j, the number of sign reversals of Δu_{k,j} = u_{k+1,j} − u_{k,j}
+/// (increments with |Δu| < 1e-12 skipped, as in `du_sign_changes`) divided by the N_u − 2
+/// reversals possible with N_u commands; the maximum over joints. 1 means the command's
+/// increment flips sign at every step (chattering), 0 a monotone command; 0 with fewer than 3
+/// commands. (The maximum over joints keeps a saturated, constant joint from diluting a
+/// chattering one.)
 pub fn reversal_fraction(run: &Run) -> f64 {
-    let n_u = run.trace.rows.iter().filter(|r| r.u.is_some()).count();
-    let dof = run.trace.joint_names.len();
-    let possible = dof * n_u.saturating_sub(2);
+    let us: Vec<&Vec<f64>> = run.trace.rows.iter().filter_map(|r| r.u.as_ref()).collect();
+    let possible = us.len().saturating_sub(2);
     if possible == 0 {
-        0.0
-    } else {
-        run.metrics.du_sign_changes as f64 / possible as f64
+        return 0.0;
     }
+    let dof = run.trace.joint_names.len();
+    (0..dof)
+        .map(|j| {
+            let mut last = 0.0f64;
+            let mut changes = 0usize;
+            for w in us.windows(2) {
+                let du = w[1].get(j).copied().unwrap_or(0.0) - w[0].get(j).copied().unwrap_or(0.0);
+                if du.abs() < 1e-12 || !du.is_finite() {
+                    continue;
+                }
+                let sg = du.signum();
+                if last != 0.0 && sg != last {
+                    changes += 1;
+                }
+                last = sg;
+            }
+            changes as f64 / possible as f64
+        })
+        .fold(0.0, f64::max)
 }
 
 /// A command chatters when its increment reverses sign at half of the steps or more.
@@ -529,24 +548,39 @@ pub fn paper_claims(dismc: &Run, pid: &Run, smc: Option<&Run>) -> Vec<Claim> {
             format!("{} s", fmt_num(Some(x)))
         })
     };
-    let (v, n) = match (d.ts5_s, p.ts5_s) {
-        (None, None) => (
-            Verdict::Undecided,
-            "neither settles into the 5 % band".to_string(),
-        ),
-        (Some(_), None) => (Verdict::Holds, "PID does not settle".to_string()),
-        (None, Some(_)) => (Verdict::DoesNotHold, "DISMC does not settle".to_string()),
-        (Some(a), Some(b)) => lower(a, b),
+    let compare_settling = |a: Option<f64>, b: Option<f64>| match (a, b) {
+        (None, None) => None,
+        (Some(_), None) => Some((Verdict::Holds, "PID does not settle".to_string())),
+        (None, Some(_)) => Some((Verdict::DoesNotHold, "DISMC does not settle".to_string())),
+        (Some(a), Some(b)) => Some(lower(a, b)),
     };
-    out.push(Claim {
-        claim: "shorter settling time",
-        metric: "ts5_s (5 % band of ‖e_0‖)",
-        rule: "DISMC < PID (not settled counts as ∞)",
-        dismc: settle(d.ts5_s),
-        baseline: settle(p.ts5_s),
-        verdict: v,
-        note: n,
-    });
+    let claim = match compare_settling(d.ts5_s, p.ts5_s) {
+        Some((v, n)) => Claim {
+            claim: "shorter settling time",
+            metric: "ts5_s (5 % band of ‖e_0‖)",
+            rule: "DISMC < PID (not settled counts as ∞)",
+            dismc: settle(d.ts5_s),
+            baseline: settle(p.ts5_s),
+            verdict: v,
+            note: n,
+        },
+        None => {
+            let (v, n) = compare_settling(d.angle_ts_5deg_s, p.angle_ts_5deg_s).unwrap_or((
+                Verdict::Undecided,
+                "neither run settles in either band".to_string(),
+            ));
+            Claim {
+                claim: "shorter settling time",
+                metric: "angle_ts_5deg_s (5° pointing band): neither run stays in the 5 % band of ‖e_0‖ (ts5_s)",
+                rule: "DISMC < PID (not settled counts as ∞)",
+                dismc: settle(d.angle_ts_5deg_s),
+                baseline: settle(p.angle_ts_5deg_s),
+                verdict: v,
+                note: n,
+            }
+        }
+    };
+    out.push(claim);
 
     let (v, n) = lower(d.max_abs_u, p.max_abs_u);
     out.push(Claim {
@@ -570,7 +604,7 @@ pub fn paper_claims(dismc: &Run, pid: &Run, smc: Option<&Run>) -> Vec<Claim> {
             };
             Claim {
                 claim: "no chattering (vs classic SMC)",
-                metric: "Δu reversal fraction = du_sign_changes / (dof·(N_u−2))",
+                metric: "Δu reversal fraction (max over joints of sign reversals / (N_u−2))",
                 rule: "DISMC < 0.5 and DISMC < SMC",
                 dismc: format!("{} ({} changes)", fmt_num(Some(fd)), d.du_sign_changes),
                 baseline: format!(
@@ -588,7 +622,7 @@ pub fn paper_claims(dismc: &Run, pid: &Run, smc: Option<&Run>) -> Vec<Claim> {
         }
         None => Claim {
             claim: "no chattering",
-            metric: "Δu reversal fraction = du_sign_changes / (dof·(N_u−2))",
+            metric: "Δu reversal fraction (max over joints of sign reversals / (N_u−2))",
             rule: "DISMC < 0.5",
             dismc: format!("{} ({} changes)", fmt_num(Some(fd)), d.du_sign_changes),
             baseline: format!("PID {}", fmt_num(Some(reversal_fraction(pid)))),

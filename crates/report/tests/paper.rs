@@ -73,8 +73,9 @@ fn claims_on_synthetic_runs() {
     assert!((p.metrics.tv_u - 27.0).abs() < 1e-12);
     assert_eq!(d.metrics.du_sign_changes, 0);
     assert_eq!(p.metrics.du_sign_changes, 8);
-    // Reversal fraction: 8 changes out of dof·(N_u − 2) = 2·8 = 16 possible → 0.5.
-    assert!((reversal_fraction(&p) - 0.5).abs() < 1e-15);
+    // Reversal fraction: joint 1 reverses 8 times out of N_u − 2 = 8 possible → 1 (joint 2 is
+    // constant and does not dilute it).
+    assert!((reversal_fraction(&p) - 1.0).abs() < 1e-15);
     assert_eq!(reversal_fraction(&d), 0.0);
 
     let claims = paper_claims(&d, &p, None);
@@ -104,7 +105,7 @@ fn claims_on_synthetic_runs() {
     ] {
         assert_eq!(verdict_of(&claims, name), Verdict::DoesNotHold, "{name}");
     }
-    // The alternating command reverses at exactly the threshold fraction: chattering.
+    // The alternating command reverses at every step: chattering.
     assert!(reversal_fraction(&p) >= CHATTER_FRACTION);
     assert_eq!(verdict_of(&claims, "no chattering"), Verdict::DoesNotHold);
 }
