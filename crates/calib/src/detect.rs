@@ -462,7 +462,9 @@ pub fn find_chessboard(
     if board.width < 2 || board.height < 2 || img.width < 16 || img.height < 16 {
         return None;
     }
-    let max_dim = board.width.max(board.height);
+    // Growth is bounded well beyond the wanted size so that a larger board is recognised as
+    // larger (and rejected) instead of yielding a sub-grid.
+    let max_dim = 2 * board.width.max(board.height) + 2;
     for &sigma in &opts.sigmas {
         let smooth = blur(img, sigma);
         let resp = saddle_response(&smooth);

@@ -72,18 +72,14 @@ fn sample(img: &GrayF32, x: f64, y: f64) -> f64 {
 ///
 /// ```
 /// use sightline_calib::{GrayF32, SubpixOptions, corner_subpix};
-/// // A synthetic X-junction at (20.3, 19.6), anti-aliased by area sampling.
+/// // A synthetic, smoothly blurred X-junction at (20.3, 19.6): I = 100 + 80·tanh(dx/2)·tanh(dy/2).
 /// let (w, h) = (40usize, 40usize);
-/// let mut data = vec![0f32; w * h];
-/// for y in 0..h { for x in 0..w {
-///     let mut acc = 0.0;
-///     for sy in 0..8 { for sx in 0..8 {
-///         let fx = x as f64 - 0.5 + (sx as f64 + 0.5) / 8.0 - 20.3;
-///         let fy = y as f64 - 0.5 + (sy as f64 + 0.5) / 8.0 - 19.6;
-///         if (fx > 0.0) == (fy > 0.0) { acc += 1.0; }
-///     }}
-///     data[y * w + x] = (200.0 * acc / 64.0) as f32;
-/// }}
+/// let data: Vec<f32> = (0..w * h)
+///     .map(|i| {
+///         let (x, y) = ((i % w) as f64 - 20.3, (i / w) as f64 - 19.6);
+///         (100.0 + 80.0 * (x / 2.0).tanh() * (y / 2.0).tanh()) as f32
+///     })
+///     .collect();
 /// let img = GrayF32 { width: w, height: h, data };
 /// let mut c = vec![[21.0, 19.0]];
 /// corner_subpix(&img, &mut c, &SubpixOptions::default());

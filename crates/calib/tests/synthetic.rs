@@ -1,0 +1,415 @@
+//! Laws checked on synthetic data where the truth is known exactly (closed form: the images and
+//! pixels are generated from the model itself), plus the corner-order rules on real images.
+
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use proptest::prelude::*;
+use sightline_calib::{
+    BoardSize, CalibError, CalibrateOptions, DetectOptions, GrayF32, StereoIntrinsics,
+    SubpixOptions, View, board_points, calibrate_camera, corner_subpix, find_chessboard,
+    homography, stereo_calibrate,
+};
+use sightline_camera::{CameraModel, Distortion};
+
+const BOARD: BoardSize = BoardSize {
+    width: 9,
+    height: 6,
+};
+
+fn truth_cameras() -> (CameraModel, CameraModel) {
+    let mut l = CameraModel::pinhole(531.0, 533.0, 338.0, 236.0, 640, 480);
+    l.distortion = Distortion {
+        k1: -0.27,
+        k2: 0.06,
+        p1: 1e-3,
+        p2: -4e-4,
+        k3: 0.02,
+        ..Default::default()
+    };
+    let mut r = CameraModel::pinhole(537.0, 536.0, 328.0, 249.0, 640, 480);
+    r.distortion = Distortion {
+        k1: -0.29,
+        k2: 0.12,
+        p1: -7e-4,
+        p2: 3e-4,
+        k3: -0.05,
+        ..Default::default()
+    };
+    (l, r)
+}
+
+fn truth_rig() -> (Matrix3<f64>, Vector3<f64>) {
+    (
+        Rotation3::from_euler_angles(0.007, -0.004, 0.0037).into_inner(),
+        Vector3::new(-0.0832, 0.0009, 0.0004),
+    )
+}
+
+/// Board poses in front of the left camera, varied in tilt (a calibration needs ≥ 3 distinct
+/// orientations).
+fn poses(n: usize) -> Vec<(Matrix3<f64>, Vector3<f64>)> {
+    (0..n)
+        .map(|k| {
+            let a = k as f64;
+            let r = Rotation3::from_euler_angles(
+                0.35 * (a * 1.3).sin(),
+                0.3 * (a * 0.7).cos(),
+                0.2 * (a * 0.5).sin(),
+            )
+            .into_inner();
+            (
+                r,
+                Vector3::new(
+                    -0.1 + 0.01 * a.sin(),
+                    -0.06 + 0.01 * a.cos(),
+                    0.42 + 0.02 * a,
+                ),
+            )
+        })
+        .collect()
+}
+
+fn project_views(
+    cam: &CameraModel,
+    extra: Option<(Matrix3<f64>, Vector3<f64>)>,
+    n: usize,
+) -> Vec<View> {
+    let object = board_points(BOARD, 0.025);
+    poses(n)
+        .into_iter()
+        .map(|(r, t)| {
+            let image = object
+                .iter()
+                .map(|p| {
+                    let mut x = r * Vector3::from(*p) + t;
+                    if let Some((rs, ts)) = extra {
+                        x = rs * x + ts;
+                    }
+                    cam.project(&x).expect("in front")
+                })
+                .collect();
+            View {
+                object: object.clone(),
+                image,
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn mono_calibration_recovers_exact_camera() {
+    // Exact projections through the model: the LM must reach zero error and the true values.
+    let (l, _) = truth_cameras();
+    let views = project_views(&l, None, 8);
+    let cal = calibrate_camera(&views, 640, 480, &CalibrateOptions::default()).expect("calibrate");
+    assert!(cal.rms < 1e-8, "rms {}", cal.rms);
+    let (a, b) = (cal.camera, l);
+    for (x, y) in [(a.fx, b.fx), (a.fy, b.fy), (a.cx, b.cx), (a.cy, b.cy)] {
+        assert!((x - y).abs() < 1e-6, "{x} vs {y}");
+    }
+    let (da, db) = (a.distortion, b.distortion);
+    for (x, y) in [
+        (da.k1, db.k1),
+        (da.k2, db.k2),
+        (da.p1, db.p1),
+        (da.p2, db.p2),
+        (da.k3, db.k3),
+    ] {
+        assert!((x - y).abs() < 1e-7, "{x} vs {y}");
+    }
+    for (p, (r, t)) in cal.poses.iter().zip(poses(8)) {
+        assert!((p.rotation - r).abs().max() < 1e-9 && (p.translation - t).norm() < 1e-9);
+    }
+}
+
+#[test]
+fn stereo_recovers_exact_rig_fixed_and_joint() {
+    let (l, r) = truth_cameras();
+    let (rs, ts) = truth_rig();
+    let lv = project_views(&l, None, 8);
+    let rv = project_views(&r, Some((rs, ts)), 8);
+    // Fixed intrinsics at the truth: R, T exact.
+    let st = stereo_calibrate(&lv, &rv, &l, &r, StereoIntrinsics::Fixed, 100).expect("stereo");
+    assert!(st.rms < 1e-8, "rms {}", st.rms);
+    assert!((st.rig.rotation - rs).abs().max() < 1e-9);
+    assert!((st.rig.translation - ts).norm() < 1e-10);
+    // E = [T]x R, x_r^T E x_l = 0 on a normalised pair (closed form).
+    let p = Vector3::new(0.03, -0.02, 0.5);
+    let xl = p / p.z;
+    let pr = rs * p + ts;
+    let xr = pr / pr.z;
+    assert!((xr.transpose() * st.essential * xl)[0].abs() < 1e-12);
+    // Joint refinement from perturbed intrinsics converges back to the truth.
+    let mut l0 = l;
+    l0.fx += 4.0;
+    l0.cx -= 3.0;
+    l0.distortion.k1 += 0.02;
+    let mut r0 = r;
+    r0.fy -= 5.0;
+    r0.distortion.k2 -= 0.03;
+    let st = stereo_calibrate(
+        &lv,
+        &rv,
+        &l0,
+        &r0,
+        StereoIntrinsics::Refine(CalibrateOptions::default()),
+        200,
+    )
+    .expect("stereo");
+    assert!(st.rms < 1e-7, "rms {}", st.rms);
+    assert!((st.rig.left.fx - l.fx).abs() < 1e-5 && (st.rig.right.fy - r.fy).abs() < 1e-5);
+    assert!((st.rig.translation - ts).norm() < 1e-9);
+}
+
+#[test]
+fn options_hold_their_constraints() {
+    // With the constraint satisfied by the truth, the constrained fit is still exact.
+    let (mut l, _) = truth_cameras();
+    l.fy = l.fx;
+    l.distortion.p1 = 0.0;
+    l.distortion.p2 = 0.0;
+    l.distortion.k3 = 0.0;
+    let views = project_views(&l, None, 6);
+    let opts = CalibrateOptions {
+        fix_aspect_ratio: Some(1.0),
+        zero_tangential: true,
+        fix_k3: true,
+        ..Default::default()
+    };
+    let cal = calibrate_camera(&views, 640, 480, &opts).expect("calibrate");
+    assert_eq!(cal.camera.fx, cal.camera.fy);
+    assert_eq!(
+        (
+            cal.camera.distortion.p1,
+            cal.camera.distortion.p2,
+            cal.camera.distortion.k3
+        ),
+        (0.0, 0.0, 0.0)
+    );
+    assert!(cal.rms < 1e-8 && (cal.camera.fx - l.fx).abs() < 1e-6);
+}
+
+#[test]
+fn bad_views_are_typed_errors() {
+    let (l, _) = truth_cameras();
+    let views = project_views(&l, None, 2);
+    assert!(matches!(
+        calibrate_camera(&views, 640, 480, &CalibrateOptions::default()),
+        Err(CalibError::TooFewViews {
+            needed: 3,
+            got: 2,
+            ..
+        })
+    ));
+    let mut views = project_views(&l, None, 3);
+    views[1].image.pop();
+    assert!(matches!(
+        calibrate_camera(&views, 640, 480, &CalibrateOptions::default()),
+        Err(CalibError::PointCountMismatch {
+            view: 1,
+            object: 54,
+            image: 53
+        })
+    ));
+    let lv = project_views(&l, None, 4);
+    let rv = project_views(&l, None, 3);
+    assert!(matches!(
+        stereo_calibrate(&lv, &rv, &l, &l, StereoIntrinsics::Fixed, 10),
+        Err(CalibError::ViewCountMismatch { left: 4, right: 3 })
+    ));
+}
+
+/// Anti-aliased rendering (8×8 supersampling) of a board seen through a homography
+/// `H: board squares → pixels`, dark first square, 1.5 squares of white margin.
+fn render_board(h: &Matrix3<f64>, w: usize, ht: usize) -> GrayF32 {
+    let hi = h.try_inverse().expect("invertible");
+    let mut data = vec![0f32; w * ht];
+    for y in 0..ht {
+        for x in 0..w {
+            let mut acc = 0.0;
+            for sy in 0..8 {
+                for sx in 0..8 {
+                    let px = x as f64 - 0.5 + (sx as f64 + 0.5) / 8.0;
+                    let py = y as f64 - 0.5 + (sy as f64 + 0.5) / 8.0;
+                    let q = hi * Vector3::new(px, py, 1.0);
+                    let (u, v) = (q.x / q.z, q.y / q.z);
+                    // Inner corner (c, r) at board coordinates (c + 1, r + 1); squares 0..=9 × 0..=6.
+                    let inside = (0.0..10.0).contains(&u) && (0.0..7.0).contains(&v);
+                    let dark = inside && ((u.floor() as i64 + v.floor() as i64) % 2 == 0);
+                    let paper = (-1.5..11.5).contains(&u) && (-1.5..8.5).contains(&v);
+                    acc += if dark {
+                        30.0
+                    } else if paper {
+                        220.0
+                    } else {
+                        90.0
+                    };
+                }
+            }
+            data[y * w + x] = (acc / 64.0) as f32;
+        }
+    }
+    // Lens blur: separable [1 2 1]/4 (real optics are never perfectly sharp).
+    let mut tmp = data.clone();
+    for y in 0..ht {
+        for x in 1..w - 1 {
+            tmp[y * w + x] =
+                0.25 * data[y * w + x - 1] + 0.5 * data[y * w + x] + 0.25 * data[y * w + x + 1];
+        }
+    }
+    let mut out = tmp.clone();
+    for y in 1..ht - 1 {
+        for x in 0..w {
+            out[y * w + x] =
+                0.25 * tmp[(y - 1) * w + x] + 0.5 * tmp[y * w + x] + 0.25 * tmp[(y + 1) * w + x];
+        }
+    }
+    GrayF32 {
+        width: w,
+        height: ht,
+        data: out,
+    }
+}
+
+#[test]
+fn finds_a_rendered_board_in_perspective_with_opencv_order() {
+    // Truth: inner corner (c, r) is the image of board point (c + 1, r + 1) under H; the square
+    // between corners 0, 1, 9, 10 is square (1, 1), which is dark — so OpenCV's rule puts
+    // corner (0, 0) first. Accuracy against the exact projection: OpenCV 5.1.0's
+    // findChessboardCorners + cornerSubPix (11×11) on this very image (saved as 8-bit PNG) is off
+    // by 0.0245 px median / 0.0535 px max (cornerSubPix's own bias where the edges meet at a
+    // skewed angle); we require median < 0.035 px and max < 0.07 px (ours: 0.025 / 0.054).
+    let h = Matrix3::new(30.0, 6.0, 150.0, -3.0, 28.0, 110.0, 0.0004, 0.0009, 1.0);
+    let img = render_board(&h, 640, 480);
+    let mut corners = find_chessboard(&img, BOARD, &DetectOptions::default()).expect("found");
+    corner_subpix(&img, &mut corners, &SubpixOptions::default());
+    let mut errs = Vec::new();
+    for r in 0..6 {
+        for c in 0..9 {
+            let q = h * Vector3::new(c as f64 + 1.0, r as f64 + 1.0, 1.0);
+            let p = corners[r * 9 + c];
+            let d = ((p[0] - q.x / q.z).powi(2) + (p[1] - q.y / q.z).powi(2)).sqrt();
+            assert!(d < 0.07, "corner ({c},{r}) off by {d} px");
+            errs.push(d);
+        }
+    }
+    errs.sort_by(f64::total_cmp);
+    assert!(
+        errs[errs.len() / 2] < 0.035,
+        "median {}",
+        errs[errs.len() / 2]
+    );
+}
+
+#[test]
+fn half_turn_of_the_image_keeps_the_physical_corner_order() {
+    // For 9×6 (W + H odd) the first corner is fixed by the board's colours, so rotating the image
+    // by 180° must give the same physical corners in the same order: p'(i) = (w−1−x, h−1−y).
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/opencv-stereo-chessboard/left03.jpg"
+    );
+    let img = sightline_calib::load_gray(std::path::Path::new(path)).expect("image");
+    let mut rot = img.clone();
+    rot.data.reverse();
+    let a = find_chessboard(&img, BOARD, &DetectOptions::default()).expect("found");
+    let b = find_chessboard(&rot, BOARD, &DetectOptions::default()).expect("found rotated");
+    for (p, q) in a.iter().zip(&b) {
+        let back = [
+            img.width as f64 - 1.0 - q[0],
+            img.height as f64 - 1.0 - q[1],
+        ];
+        assert!(
+            (p[0] - back[0]).abs() < 0.1 && (p[1] - back[1]).abs() < 0.1,
+            "{p:?} vs {back:?}"
+        );
+    }
+}
+
+#[test]
+fn no_board_is_none_not_an_error() {
+    let flat = GrayF32 {
+        width: 320,
+        height: 240,
+        data: vec![128.0; 320 * 240],
+    };
+    assert!(find_chessboard(&flat, BOARD, &DetectOptions::default()).is_none());
+    // A board with the wrong pattern size is not reported as found.
+    let h = Matrix3::new(30.0, 0.0, 150.0, 0.0, 30.0, 110.0, 0.0, 0.0, 1.0);
+    let img = render_board(&h, 640, 480);
+    assert!(
+        find_chessboard(
+            &img,
+            BoardSize {
+                width: 7,
+                height: 6
+            },
+            &DetectOptions::default()
+        )
+        .is_none()
+    );
+    assert!(find_chessboard(&img, BOARD, &DetectOptions::default()).is_some());
+}
+
+#[test]
+fn colour_images_convert_like_opencv() {
+    // OpenCV COLOR_RGB2GRAY fixed point: red 255 → 76, green 255 → 150, blue 255 → 29.
+    let mut rgb = image::RgbImage::new(3, 1);
+    rgb.put_pixel(0, 0, image::Rgb([255, 0, 0]));
+    rgb.put_pixel(1, 0, image::Rgb([0, 255, 0]));
+    rgb.put_pixel(2, 0, image::Rgb([0, 0, 255]));
+    let g = GrayF32::from_dynamic(&image::DynamicImage::ImageRgb8(rgb));
+    assert_eq!(g.data, vec![76.0, 150.0, 29.0]);
+}
+
+/// erf(x) = 1 − erfc(x) with Numerical Recipes' Chebyshev fit `erfcc` (fractional error
+/// < 1.2e-7 everywhere).
+fn erf(x: f64) -> f64 {
+    let z = x.abs();
+    let t = 1.0 / (1.0 + 0.5 * z);
+    let r = t
+        * (-z * z - 1.26551223
+            + t * (1.00002368
+                + t * (0.37409196
+                    + t * (0.09678418
+                        + t * (-0.18628806
+                            + t * (0.27886807
+                                + t * (-1.13520398
+                                    + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277)))))))))
+            .exp();
+    if x >= 0.0 { 1.0 - r } else { r - 1.0 }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    #[test]
+    fn subpix_finds_a_synthetic_x_junction(ox in 0.0f64..1.0, oy in 0.0f64..1.0, contrast in 60.0f64..200.0) {
+        // Closed form: an X-junction at (20 + ox, 19 + oy) blurred by a σ = 1 px Gaussian;
+        // cornerSubPix from the nearest integer pixel must land within 0.02 px.
+        let (w, h) = (40usize, 40usize);
+        let (cx, cy) = (20.0 + ox, 19.0 + oy);
+        let mut data = vec![0f32; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                // Optics-blurred junction (Gaussian PSF σ = 1 px): closed-form erf profile.
+                let ex = erf((x as f64 - cx) / std::f64::consts::SQRT_2);
+                let ey = erf((y as f64 - cy) / std::f64::consts::SQRT_2);
+                data[y * w + x] = (20.0 + contrast * 0.5 * (1.0 + ex * ey)) as f32;
+            }
+        }
+        let img = GrayF32 { width: w, height: h, data };
+        let mut c = vec![[cx.round(), cy.round()]];
+        corner_subpix(&img, &mut c, &SubpixOptions::default());
+        prop_assert!((c[0][0] - cx).abs() < 0.02 && (c[0][1] - cy).abs() < 0.02, "{:?} vs ({cx}, {cy})", c[0]);
+    }
+
+    #[test]
+    fn homography_recovers_random_projective_maps(a in -0.3f64..0.3, b in -0.3f64..0.3, g in -2e-3f64..2e-3, hh in -2e-3f64..2e-3) {
+        // Closed form: exact correspondences of a known H.
+        let h = Matrix3::new(1.0 + a, b, 30.0, -b, 1.0 - a, 40.0, g, hh, 1.0);
+        let src: Vec<[f64; 2]> = (0..54).map(|i| [(i % 9) as f64 * 10.0, (i / 9) as f64 * 10.0]).collect();
+        let dst: Vec<[f64; 2]> = src.iter().map(|p| { let q = h * Vector3::new(p[0], p[1], 1.0); [q.x / q.z, q.y / q.z] }).collect();
+        let est = homography(&src, &dst).expect("homography");
+        prop_assert!((est - h).abs().max() < 1e-8);
+    }
+}
