@@ -7,7 +7,12 @@ use crate::KinematicsError;
 /// Units: rad and rad/s. `f64::INFINITY` (and `-INFINITY` for `lower`) means "no limit".
 /// Invariants (checked by [`JointLimits::validate`] whenever limits enter a chain):
 /// no NaN, `lower <= upper`, `max_velocity > 0`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+///
+/// Serde: a table with `lower`, `upper`, `max_velocity`; missing fields mean "no limit"
+/// (so `{}` is [`JointLimits::unlimited`]). Deserialised values are not validated until they
+/// enter a chain ([`crate::Chain::with_limits`]).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct JointLimits {
     /// Lowest allowed position (rad).
     pub lower: f64,
