@@ -12,11 +12,11 @@ Run from the repository root:
     /work/venv/bin/python scripts/camera_fixtures.py --time     # times cv2.undistortPoints / projectPoints / triangulatePoints
 
 The fixture holds, for three cameras (the left camera of data/opencv-stereo-chessboard/left_intrinsics.yml
-(plumb bob, 5 coefficients), a rational 8-coefficient model, and the right camera of data/rig/opencv_samples_stereo.yml):
+(plumb bob, 5 coefficients), a rational 8-coefficient model, and the right camera of the demo rig):
   - random 3-D points (seeded) and their cv2.projectPoints pixels (rvec = tvec = 0),
   - a pixel grid over the whole image (incl. the corners) and cv2.undistortPoints of it with the default criteria
     (5 iterations) and with an explicit TermCriteria(COUNT|EPS, 100, 1e-15) (near-exact inverse),
-and for the rig data/rig/opencv_samples_stereo.yml: random points, their pixels in both images, and
+and for the demo rig: random points, their pixels in both images, and
 cv2.triangulatePoints(K1[I|0], K2[R|T]) of the undistortPoints(P=K) ideal pixels.
 Numbers are written with repr() (17 significant digits: exact round trip of doubles).
 """
@@ -32,6 +32,9 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FIX = os.path.join(ROOT, "crates", "camera", "tests", "fixtures")
 OUT = os.path.join(FIX, "opencv_camera.json")
+# The demo rig (data/rig/opencv_samples_stereo.yml, stereoCalibrate by OpenCV 5.1.0), frozen here so
+# that regenerating data/rig does not invalidate the fixtures.
+RIG = os.path.join(FIX, "opencv_samples_stereo.yml")
 
 
 def read_camera(path, kkey, dkey):
@@ -70,7 +73,7 @@ def camera_case(rng, name, k, d, w, h):
 
 
 def rig_case(rng):
-    path = os.path.join(ROOT, "data", "rig", "opencv_samples_stereo.yml")
+    path = RIG
     fs = cv2.FileStorage(path, cv2.FILE_STORAGE_READ)
     k1, d1, k2, d2 = (fs.getNode(n).mat() for n in ("M1", "D1", "M2", "D2"))
     r, t = fs.getNode("R").mat(), fs.getNode("T").mat()
@@ -93,7 +96,7 @@ def rig_case(rng):
     p2 = k2 @ np.hstack([r, t.reshape(3, 1)])
     x4 = cv2.triangulatePoints(p1, p2, ul.T.copy(), ur.T.copy())
     x3 = (x4[:3] / x4[3]).T
-    return {"rig": path, "points_true": pts.tolist(), "pixels_left": pl.tolist(), "pixels_right": pr.tolist(),
+    return {"rig": os.path.relpath(path, ROOT), "points_true": pts.tolist(), "pixels_left": pl.tolist(), "pixels_right": pr.tolist(),
             "ideal_left": ul.tolist(), "ideal_right": ur.tolist(), "triangulate_points": x3.tolist()}
 
 
@@ -105,7 +108,7 @@ def generate():
     kr = np.array([[600.0, 0, 330.0], [0, 605.0, 245.0], [0, 0, 1]])
     dr = np.array([0.35, -0.12, 0.0015, -0.0008, 0.02, 0.62, -0.05, 0.06])
     cases.append(camera_case(rng, "rational", kr, dr, 640, 480))
-    k2, d2, w2, h2 = read_camera(os.path.join(ROOT, "data", "rig", "opencv_samples_stereo.yml"), "M2", "D2")
+    k2, d2, w2, h2 = read_camera(RIG, "M2", "D2")
     cases.append(camera_case(rng, "rig_right", k2, d2, w2, h2))
     doc = {"generator": "scripts/camera_fixtures.py", "opencv": cv2.__version__, "numpy": np.__version__,
            "cameras": cases, "stereo": rig_case(rng)}
@@ -191,7 +194,7 @@ def timing():
     batched (1000 points per call, like the Rust benches) so the Python call overhead is amortised."""
     cv2.setNumThreads(1)
     rng = np.random.default_rng(1)
-    path = os.path.join(ROOT, "data", "rig", "opencv_samples_stereo.yml")
+    path = RIG
     fs = cv2.FileStorage(path, cv2.FILE_STORAGE_READ)
     k1, d1, k2, d2 = (fs.getNode(n).mat() for n in ("M1", "D1", "M2", "D2"))
     r, t = fs.getNode("R").mat(), fs.getNode("T").mat()

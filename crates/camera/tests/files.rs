@@ -2,7 +2,7 @@
 //! camera_info.
 //!
 //! Expected values are the literal numbers in the real files (`data/opencv-stereo-chessboard/`,
-//! `data/rig/`), files written by cv2.FileStorage (OpenCV 5.1.0, `scripts/camera_fixtures.py`),
+//! a frozen copy of `data/rig/opencv_samples_stereo.yml` in `tests/fixtures/`), files written by cv2.FileStorage (OpenCV 5.1.0, `scripts/camera_fixtures.py`),
 //! and golden files our writers produce (regenerate with `REGENERATE=1 cargo test -p
 //! sightline-camera --test files`; `scripts/camera_fixtures.py --check` verifies that cv2 reads
 //! them back bit-exactly).
@@ -108,11 +108,12 @@ fn reads_opencv_sample_stereo_calib_xml() {
     assert_eq!(list[25], Node::Str("right14.jpg".into()));
 }
 
-// Values: data/rig/opencv_samples_stereo.yml (written by OpenCV 5.1.0 `%YAML 1.2`; its README
+// Values: tests/fixtures/opencv_samples_stereo.yml, a copy of data/rig/opencv_samples_stereo.yml
+// (written by OpenCV 5.1.0 `%YAML 1.2`; data/rig/README.md
 // quotes the baseline 83.21 mm).
 #[test]
 fn reads_demo_stereo_rig() {
-    let rig = StereoRig::from_file(&data("rig/opencv_samples_stereo.yml")).unwrap();
+    let rig = StereoRig::from_file(&fixture("opencv_samples_stereo.yml")).unwrap();
     assert_eq!(rig.left.fx, 532.82519373128605);
     assert_eq!(rig.right.cy, 248.8843674147997);
     assert_eq!(rig.translation.x, -0.083199889395635371);
@@ -127,7 +128,7 @@ fn reads_demo_stereo_rig() {
         rig.baseline()
     );
     // The file's E and F equal ours up to OpenCV's normalisation (F scaled so F33 = 1).
-    let fs = FileStorage::read(&data("rig/opencv_samples_stereo.yml")).unwrap();
+    let fs = FileStorage::read(&fixture("opencv_samples_stereo.yml")).unwrap();
     let e = fs.matrix_shaped("E", 3, 3).unwrap();
     let ours = rig.essential();
     for i in 0..9 {
@@ -241,7 +242,7 @@ fn writers_match_golden_files_and_round_trip() {
         };
         assert_eq!(back.nodes, fs.nodes);
     }
-    let rig = StereoRig::from_file(&data("rig/opencv_samples_stereo.yml")).unwrap();
+    let rig = StereoRig::from_file(&fixture("opencv_samples_stereo.yml")).unwrap();
     golden("written_stereo.yml", &rig.to_storage().to_yaml_string());
     golden("written_stereo.xml", &rig.to_storage().to_xml_string());
     // Atomic write to disk and back, both formats: bit-exact.

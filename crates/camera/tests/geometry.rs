@@ -11,7 +11,7 @@ use sightline_camera::{
 fn sample_rig() -> StereoRig {
     let p = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../data/rig/opencv_samples_stereo.yml"
+        "/tests/fixtures/opencv_samples_stereo.yml"
     );
     StereoRig::from_file(std::path::Path::new(p)).unwrap()
 }

@@ -165,7 +165,7 @@ fn linear_triangulation_matches_opencv_triangulate_points() {
     let s = &f["stereo"];
     let rig_path = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../data/rig/opencv_samples_stereo.yml"
+        "/tests/fixtures/opencv_samples_stereo.yml"
     );
     let rig = StereoRig::from_file(Path::new(rig_path)).unwrap();
     let opts = TriangulateOptions {
@@ -212,7 +212,7 @@ fn refined_triangulation_lowers_reprojection_error() {
     let s = &f["stereo"];
     let rig_path = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../data/rig/opencv_samples_stereo.yml"
+        "/tests/fixtures/opencv_samples_stereo.yml"
     );
     let rig = StereoRig::from_file(Path::new(rig_path)).unwrap();
     let lin = TriangulateOptions {
