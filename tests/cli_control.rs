@@ -550,3 +550,68 @@ fn sweep_bad_range() {
     assert!(stderr(&o).contains("--t-values"), "{}", stderr(&o));
     assert!(!out.exists());
 }
+
+/// Regulation to a fixed direction without disturbance: the setting of Theorem 1.
+const REGULATION: &str = r#"
+sample_time = 0.22
+steps = 45
+theta0 = [1.5707963267948966, 1.0471975511965976]
+chain = "ptu"
+plant = "physical"
+disturbance = "none"
+velocity_limits = false
+[reference]
+constant = [0.6, 0.3, 0.7416198487095663]
+[[controller]]
+kind = "dismc"
+g = -0.5
+"#;
+
+// Theorem 1 (2/(T−2) < G < 0 is necessary for the nominal loop's stability): in a regulation
+// sweep no point outside the bound converges, and G = −0.5 at T = 0.22 (eigenvalues 0.9227,
+// −0.4227 from the control-analysis note) does.
+#[test]
+fn sweep_regulation_respects_theorem1() {
+    let tmp = TempDir::new("sweepreg");
+    let sc = write(tmp.path(), "reg.toml", REGULATION);
+    let out = tmp.path().join("sw");
+    let o = run(&[
+        "sweep",
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--g-min",
+        "-2",
+        "--g-max",
+        "0.5",
+        "--g-steps",
+        "11",
+        "--t-values",
+        "0.22,0.5",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (ig, it, ii, ic) = (
+        col("g"),
+        col("sample_time"),
+        col("inside_theorem1"),
+        col("converged"),
+    );
+    let mut g05 = None;
+    for l in lines {
+        let r: Vec<&str> = l.split(',').collect();
+        if r[ic] == "true" {
+            assert_eq!(r[ii], "true", "converged outside Theorem 1: {l}");
+        }
+        let (g, t): (f64, f64) = (r[ig].parse().unwrap(), r[it].parse().unwrap());
+        if (g + 0.5).abs() < 1e-9 && (t - 0.22).abs() < 1e-12 {
+            g05 = Some(r[ic] == "true");
+        }
+    }
+    assert_eq!(g05, Some(true), "G = −0.5, T = 0.22 should converge");
+}

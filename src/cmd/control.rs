@@ -42,7 +42,8 @@ pub struct SweepArgs {
     /// Output directory (created if missing): `sweep.csv`, `sweep.svg`, `sweep.png`.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
-    /// Base scenario (default: the paper's); its first DISMC-family controller is swept.
+    /// Base scenario (default: the paper's): its chain, plant, disturbance, reference and steps
+    /// are kept; each grid point runs a DISMC with that G and T (K = (T−1)G).
     #[arg(long, value_name = "SCENARIO.toml")]
     pub scenario: Option<PathBuf>,
     /// Smallest G.
@@ -57,8 +58,8 @@ pub struct SweepArgs {
     /// Sample times T in seconds, comma-separated (default: the scenario's).
     #[arg(long, value_delimiter = ',', value_name = "T,...")]
     pub t_values: Vec<f64>,
-    /// Convergence tolerance passed to the sweep (default: `SweepGrid::paper_default()`'s;
-    /// see `sightline_sim::SweepPoint::converged` for its meaning).
+    /// A point converged if it did not diverge and the RMS of ‖e‖ over the last third of the
+    /// run is at most TOLERANCE·‖e_0‖ [default: sightline-sim's `SweepGrid::paper_default()`].
     #[arg(long)]
     pub tolerance: Option<f64>,
     /// Do not show a progress bar.
