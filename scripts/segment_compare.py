@@ -81,6 +81,7 @@ def main():
         # Same mask? Compare the counts of the two implementations on this frame.
         m, _ = tm()
         res["opencv"]["count"] = int(m["m00"])
+        res["same_count"] = res["opencv"]["count"] == res["sightline"]["count"]
     else:
         res["sightline"] = f"not found: {a.sightline} (run cargo build --release)"
     print(json.dumps(res, indent=1))

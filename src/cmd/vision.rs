@@ -318,6 +318,7 @@ pub fn bench(a: BenchCommand) -> anyhow::Result<()> {
     let mut seg = a.range.segmenter()?;
     let lut_ms = t.elapsed().as_secs_f64() * 1e3;
     let px = w as f64 * h as f64;
+    let count = seg.moments_rgb(&rgb, w, h)?.count;
     let tm = time_it(a.iterations, px, || {
         std::hint::black_box(seg.moments_rgb(std::hint::black_box(&rgb), w, h)?);
         Ok(())
@@ -334,6 +335,7 @@ pub fn bench(a: BenchCommand) -> anyhow::Result<()> {
             "height": h,
             "ranges": spec.ranges.iter().map(|r| r.to_string()).collect::<Vec<_>>(),
             "iterations": a.iterations,
+            "count": count,
             "lut_build_ms": (lut_ms * 10.0).round() / 10.0,
             "threshold+moments": tm,
             "threshold+moments+components": tc,
@@ -341,7 +343,7 @@ pub fn bench(a: BenchCommand) -> anyhow::Result<()> {
         println!("{v}");
     } else {
         println!(
-            "frame {w}x{h}, {} iterations (median), table built in {lut_ms:.1} ms",
+            "frame {w}x{h}, {count} px in range, {} iterations (median), table built in {lut_ms:.1} ms",
             a.iterations
         );
         println!(
