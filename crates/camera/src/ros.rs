@@ -344,14 +344,14 @@ fn ros_matrix(
             });
         }
     };
-    if data.len() != rows * cols {
+    let want = rows.saturating_mul(cols);
+    if data.len() != want {
         return Err(CameraError::invalid(
             file,
             key,
             format!(
-                "data has {} values, expected rows*cols = {rows}*{cols} = {}",
-                data.len(),
-                rows * cols
+                "data has {} values, expected rows*cols = {rows}*{cols} = {want}",
+                data.len()
             ),
         ));
     }

@@ -253,8 +253,9 @@ impl FileStorage {
         match self.require(key)? {
             Node::Matrix(m) => {
                 let ch = channels(&m.dt);
-                let cols = m.cols * ch;
-                if m.data.len() != m.rows * cols {
+                let cols = m.cols.saturating_mul(ch);
+                let want = m.rows.saturating_mul(cols);
+                if m.data.len() != want {
                     return Err(CameraError::invalid(
                         &self.source,
                         key,
@@ -263,7 +264,7 @@ impl FileStorage {
                             m.data.len(),
                             m.rows,
                             cols,
-                            m.rows * cols
+                            want
                         ),
                     ));
                 }

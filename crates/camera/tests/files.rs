@@ -460,3 +460,55 @@ fn bad_ros_files_give_clear_errors() {
         "{msg}"
     );
 }
+
+mod no_panics {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn rig_text() -> String {
+        std::fs::read_to_string(fixture("written_stereo.yml")).unwrap()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+        // Robustness: truncated or corrupted calibration files give Ok or Err, never a panic.
+        #[test]
+        fn corrupted_files_never_panic(cut in 0usize..4000, pos in 0usize..4000, byte in 32u8..127) {
+            let text = rig_text();
+            let mut bytes = text.into_bytes();
+            let p = pos % bytes.len();
+            bytes[p] = byte;
+            bytes.truncate(cut.min(bytes.len()));
+            let text = String::from_utf8_lossy(&bytes).into_owned();
+            if let Ok(fs) = FileStorage::from_yaml_str(&text) {
+                let _ = StereoRig::from_storage(&fs);
+            }
+            let xml = StereoRig::from_file(&fixture("opencv_samples_stereo.yml")).unwrap().to_storage().to_xml_string();
+            let mut xb = xml.into_bytes();
+            let q = pos % xb.len();
+            xb[q] = byte;
+            xb.truncate(cut.min(xb.len()));
+            if let Ok(fs) = FileStorage::from_xml_str(&String::from_utf8_lossy(&xb)) {
+                let _ = StereoRig::from_storage(&fs);
+            }
+            let _ = RosCameraInfo::from_yaml_str(&text);
+            let _ = sightline_camera::parse_pfm(&bytes, "fuzz.pfm");
+        }
+    }
+
+    // Absurd matrix sizes are an error, not an overflow or a huge allocation.
+    #[test]
+    fn absurd_matrix_shapes() {
+        let text = "%YAML:1.0\nR: !!opencv-matrix\n   rows: 4294967296\n   cols: 4294967296\n   dt: d\n   data: [ 1. ]\n";
+        let fs = FileStorage::from_yaml_str(text).unwrap();
+        let msg = fs.matrix("R").unwrap_err().to_string();
+        assert!(msg.contains("`R`") && msg.contains("1 values"), "{msg}");
+        let pfm = b"Pf\n100000 100000\n-1.0\n\0\0\0\0";
+        assert!(
+            sightline_camera::parse_pfm(pfm, "big.pfm")
+                .unwrap_err()
+                .to_string()
+                .contains("truncated")
+        );
+    }
+}
