@@ -60,3 +60,15 @@ fn hsv_convert(b: divan::Bencher) {
 fn lut_build() -> ColorLut {
     ColorLut::new(&ColorSpec::parse(&[divan::black_box(RANGE)], false).unwrap())
 }
+
+#[divan::bench]
+fn threshold_mask(b: divan::Bencher) {
+    let (rgb, w, h) = frame();
+    let mut seg = Segmenter::new(ColorSpec::parse(&[RANGE], false).unwrap());
+    b.counter(divan::counter::ItemsCount::new((w * h) as usize))
+        .bench_local(|| {
+            seg.threshold(divan::black_box(&rgb), w, h, Default::default())
+                .unwrap()
+                .len()
+        });
+}
