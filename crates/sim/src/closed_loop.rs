@@ -7,7 +7,7 @@ use nalgebra::{Dyn, Matrix3x2, OMatrix, U3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use sightline_control::{ControlError, Controller, StepInput, VelocityBound};
-use sightline_kinematics::{Chain, Forward, PinvMethod, pinv, pseudo_inverse};
+use sightline_kinematics::{Chain, Forward, PinvMethod, pinv, pseudo_inverse, ptu};
 use std::collections::VecDeque;
 
 /// What the controller does at this step.
@@ -100,7 +100,14 @@ pub struct ClosedLoop {
     opts: LoopOptions,
     theta: Vec<f64>,
     theta_next: Vec<f64>,
+    /// Full kinematics at θ_k (generic path: always current; PTU fast path: see `lazy`).
     fwd: Forward,
+    /// PTU fast path: `fwd` is only refreshed on demand; `lazy` holds it.
+    fast_ptu: bool,
+    lazy: std::cell::OnceCell<Forward>,
+    a: Vector3<f64>,
+    jac: nalgebra::Matrix3xX<f64>,
+    camera_center: Vector3<f64>,
     x2: Vector3<f64>,
     pinv: OMatrix<f64, Dyn, U3>,
     u: Vec<f64>,
@@ -163,6 +170,7 @@ impl ClosedLoop {
             .map_err(|source| SimError::Theta0 { source })?;
         let n = chain.dof();
         let fwd = chain.forward(&opts.theta0)?;
+        let fast_ptu = is_ptu(&chain);
         let rng = opts.noise.map(|n| Pcg64::seed_from_u64(n.seed));
         let current = TraceRow {
             k: 0,
@@ -177,11 +185,23 @@ impl ClosedLoop {
             angle_error_deg: 0.0,
             extra: Vec::new(),
         };
+        let mut pinv = OMatrix::<f64, Dyn, U3>::zeros(n);
+        if fast_ptu {
+            let f = ptu::evaluate(opts.theta0[0], opts.theta0[1]);
+            copy_pinv(&f.pinv, &mut pinv);
+        } else {
+            pinv = pseudo_inverse(&fwd.jacobian, PinvMethod::Auto);
+        }
         Ok(ClosedLoop {
             x2: fwd.a,
+            a: fwd.a,
+            jac: fwd.jacobian.clone(),
+            camera_center: fwd.camera_center,
+            fast_ptu,
+            lazy: std::cell::OnceCell::new(),
             theta: opts.theta0.clone(),
             theta_next: opts.theta0.clone(),
-            pinv: OMatrix::<f64, Dyn, U3>::zeros(n),
+            pinv,
             u: vec![0.0; n],
             bounds: vec![VelocityBound::UNBOUNDED; n],
             delayed: VecDeque::with_capacity(opts.delay + 1),
@@ -205,14 +225,29 @@ impl ClosedLoop {
     }
 
     /// Kinematics at the current `θ_k` (optical axis, Jacobian, camera centre and frame).
+    /// (On the PTU fast path this is evaluated on first use after each step.)
     pub fn forward(&self) -> &Forward {
-        &self.fwd
+        if self.fast_ptu {
+            self.lazy.get_or_init(|| {
+                let mut f = self.fwd.clone();
+                // θ is finite and of the right length (checked at every update).
+                let _ = self.chain.forward_into(&self.theta, &mut f);
+                f
+            })
+        } else {
+            &self.fwd
+        }
+    }
+
+    /// Camera centre `O_c(θ_k)` (base frame, metres) without evaluating the full kinematics.
+    pub fn camera_center(&self) -> Vector3<f64> {
+        self.camera_center
     }
 
     /// The plant output `y_k` the next step will measure (`A(θ_k)`, or `x₂` for paper-literal).
     pub fn output(&self) -> Vector3<f64> {
         match self.plant {
-            PlantKind::Physical => self.fwd.a,
+            PlantKind::Physical => self.a,
             PlantKind::PaperLiteral => self.x2,
         }
     }
@@ -269,19 +304,27 @@ impl ClosedLoop {
         Ok(())
     }
 
-    fn compute_pinv(&mut self) {
-        let n = self.chain.dof();
-        if n == 2 {
-            let j = Matrix3x2::from_fn(|r, c| self.fwd.jacobian[(r, c)]);
-            let p = pinv::closed_form_3x2(&j);
-            for r in 0..2 {
-                for c in 0..3 {
-                    self.pinv[(r, c)] = p[(r, c)];
-                }
-            }
+    /// Refresh A, J, J⁺ and O_c at the current θ (after a plant update).
+    fn refresh_kinematics(&mut self) -> Result<(), SimError> {
+        if self.fast_ptu {
+            let f = ptu::evaluate(self.theta[0], self.theta[1]);
+            self.a = f.a;
+            self.jac.copy_from(&f.jacobian);
+            copy_pinv(&f.pinv, &mut self.pinv);
+            self.lazy.take();
         } else {
-            self.pinv = pseudo_inverse(&self.fwd.jacobian, PinvMethod::Auto);
+            self.chain.forward_into(&self.theta, &mut self.fwd)?;
+            self.a = self.fwd.a;
+            self.jac.copy_from(&self.fwd.jacobian);
+            self.camera_center = self.fwd.camera_center;
+            if self.chain.dof() == 2 {
+                let j = Matrix3x2::from_fn(|r, c| self.jac[(r, c)]);
+                copy_pinv(&pinv::closed_form_3x2(&j), &mut self.pinv);
+            } else {
+                self.pinv = pseudo_inverse(&self.jac, PinvMethod::Auto);
+            }
         }
+        Ok(())
     }
 
     /// One sample: measure, control with reference `a_d` (normalised here; must be finite and
@@ -328,7 +371,6 @@ impl ClosedLoop {
         }
         let y_seen = self.delayed.front().copied().unwrap_or(y_meas);
 
-        self.compute_pinv();
         let limits = self.chain.limits();
         for i in 0..n {
             let l = limits[i];
@@ -351,7 +393,7 @@ impl ClosedLoop {
             e: y_seen - a_d,
             y: y_seen,
             a_d,
-            jacobian: self.fwd.jacobian.columns(0, n),
+            jacobian: self.jac.columns(0, n),
             pinv: self.pinv.rows(0, n),
             sample_time: t,
             hold: mode != StepMode::Track,
@@ -427,7 +469,7 @@ impl ClosedLoop {
                     let next = (self.theta[i] + t * self.u[i]).clamp(l.lower, l.upper);
                     let applied = next - self.theta[i];
                     for r in 0..3 {
-                        dx[r] += self.fwd.jacobian[(r, i)] * applied;
+                        dx[r] += self.jac[(r, i)] * applied;
                     }
                     self.theta_next[i] = next;
                 }
@@ -444,7 +486,7 @@ impl ClosedLoop {
             self.diverged = true;
         } else {
             self.theta.copy_from_slice(&self.theta_next);
-            self.chain.forward_into(&self.theta, &mut self.fwd)?;
+            self.refresh_kinematics()?;
         }
         Ok(if self.opts.record {
             self.rows.last().unwrap_or(&self.current)
@@ -503,4 +545,24 @@ fn gaussian(rng: &mut Pcg64) -> f64 {
     let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
     let u2: f64 = rng.random::<f64>();
     (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+}
+
+/// Whether `chain` has the PTU's structure (axes e3 then e1 through the origin, camera at the
+/// origin looking along e3 with the identity home frame), so `ptu::evaluate` is exact for it.
+fn is_ptu(chain: &Chain) -> bool {
+    let reference = Chain::ptu();
+    chain.dof() == 2
+        && chain.home_axes() == reference.home_axes()
+        && chain.home_points() == reference.home_points()
+        && chain.home_optical_axis() == reference.home_optical_axis()
+        && chain.home_camera_center() == reference.home_camera_center()
+        && chain.home_camera() == reference.home_camera()
+}
+
+fn copy_pinv(p: &nalgebra::Matrix2x3<f64>, out: &mut OMatrix<f64, Dyn, U3>) {
+    for r in 0..2 {
+        for c in 0..3 {
+            out[(r, c)] = p[(r, c)];
+        }
+    }
 }

@@ -284,7 +284,7 @@ impl Scenario {
 
     fn reference_at(&self, k: usize, lp: &ClosedLoop) -> Result<nalgebra::Vector3<f64>, SimError> {
         self.reference
-            .direction(k, self.spec.sample_time, &lp.forward().camera_center)
+            .direction(k, self.spec.sample_time, &lp.camera_center())
             .ok_or_else(|| SimError::ReferenceTooShort {
                 what: "reference".into(),
                 needed: format!("a direction at k = {k}"),

@@ -157,7 +157,7 @@ fn simulate_point(grid: &SweepGrid, g: f64, t: f64) -> Result<(Vec<f64>, bool), 
     for k in 0..=steps {
         let a_d = sc
             .reference()
-            .direction(k, t, &lp.forward().camera_center)
+            .direction(k, t, &lp.camera_center())
             .ok_or_else(|| SimError::ReferenceTooShort {
                 what: "reference".into(),
                 needed: format!("a direction at k = {k}"),

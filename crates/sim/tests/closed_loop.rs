@@ -393,3 +393,60 @@ fn velocity_limits_clamp_commands() {
     let m = metrics(tr);
     assert!(m.max_abs_u <= 1.0 + 1e-15 && m.max_abs_u > 0.99);
 }
+
+/// The PTU fast path (closed-form A, J, J⁺ from `sightline_kinematics::ptu`) and the generic
+/// path (GA rotors + closed-form damped J⁺) give the same run; `forward()` on the fast path is
+/// the full kinematics at θ_k.
+#[test]
+fn ptu_fast_path_matches_generic_chain() {
+    use sightline_kinematics::{CameraHome, RevoluteJoint};
+    let ptu = Chain::ptu();
+    let joints: Vec<RevoluteJoint> = (0..2)
+        .map(|i| RevoluteJoint {
+            name: ptu.joint_names()[i].clone(),
+            axis: ptu.home_axes()[i],
+            point: ptu.home_points()[i],
+            limits: ptu.limits()[i],
+        })
+        .collect();
+    // Same optical axis and centre, image x along e2: same A and J, different camera frame, so
+    // the loop cannot take the PTU fast path.
+    let generic = Chain::new(
+        joints,
+        CameraHome {
+            optical_axis: Vector3::z(),
+            image_x: Vector3::y(),
+            center: Vector3::zeros(),
+        },
+    )
+    .unwrap();
+    let sc = Scenario::paper();
+    let run = |chain: Chain| {
+        let ctrl = build_controller(&ControllerSpec::paper_dismc(), PAPER_T).unwrap();
+        let mut lp =
+            ClosedLoop::new(chain, PlantKind::Physical, ctrl, sc.loop_options("dismc")).unwrap();
+        for k in 0..45 {
+            let ad = sc
+                .reference()
+                .direction(k, PAPER_T, &lp.camera_center())
+                .unwrap();
+            lp.step(ad, StepMode::Track).unwrap();
+            let f = lp.forward().clone();
+            let exact = lp.chain().forward(lp.theta()).unwrap();
+            assert!((f.a - exact.a).norm() < 1e-15 && (f.jacobian - exact.jacobian).norm() < 1e-15);
+            assert_eq!(f.base_from_camera, exact.base_from_camera);
+        }
+        let ad = sc
+            .reference()
+            .direction(45, PAPER_T, &lp.camera_center())
+            .unwrap();
+        lp.finish(ad)
+    };
+    let (a, b) = (run(Chain::ptu()), run(generic));
+    for (ra, rb) in a.rows.iter().zip(&b.rows) {
+        for j in 0..2 {
+            assert!((ra.theta[j] - rb.theta[j]).abs() < 1e-12, "k={}", ra.k);
+        }
+        assert!((ra.e - rb.e).norm() < 1e-12);
+    }
+}
