@@ -117,6 +117,29 @@ def generate():
         f.write("\n")
     print(f"wrote {OUT} (OpenCV {cv2.__version__}, {os.path.getsize(OUT)} bytes)")
     write_cv2_files()
+    write_ros_stereo()
+
+
+def write_ros_stereo():
+    """ROS stereo camera_info pair of the demo rig, from cv2.stereoRectify (alpha 0,
+    CALIB_ZERO_DISPARITY), in the camera_calibration_parsers layout (ros_stereo_{left,right}.yaml)."""
+    fs = cv2.FileStorage(RIG, cv2.FILE_STORAGE_READ)
+    k1, d1, k2, d2 = (fs.getNode(n).mat() for n in ("M1", "D1", "M2", "D2"))
+    r, t = fs.getNode("R").mat(), fs.getNode("T").mat()
+    fs.release()
+    r1, r2, p1, p2, q, _, _ = cv2.stereoRectify(k1, d1, k2, d2, (640, 480), r, t, flags=cv2.CALIB_ZERO_DISPARITY, alpha=0)
+    for side, k, d, rr, p in (("left", k1, d1, r1, p1), ("right", k2, d2, r2, p2)):
+        def block(name, m):
+            m = np.asarray(m, dtype=np.float64)
+            rows, cols = (1, m.size) if m.ndim == 1 or 1 in m.shape and name == "distortion_coefficients" else m.shape
+            return f"{name}:\n  rows: {rows}\n  cols: {cols}\n  data: [{', '.join(repr(float(v)) for v in m.reshape(-1))}]\n"
+        text = (f"image_width: 640\nimage_height: 480\ncamera_name: demo_{side}\n" + block("camera_matrix", k)
+                + "distortion_model: plumb_bob\n" + block("distortion_coefficients", d.reshape(-1))
+                + block("rectification_matrix", rr) + block("projection_matrix", p))
+        path = os.path.join(FIX, f"ros_stereo_{side}.yaml")
+        with open(path, "w") as f:
+            f.write(text)
+        print(f"wrote {path}")
 
 
 def write_cv2_files():

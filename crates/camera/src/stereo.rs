@@ -132,6 +132,61 @@ impl StereoRig {
         Ok((rotation, translation))
     }
 
+    /// A rig from a ROS stereo pair of `camera_info` files (as written by ROS's
+    /// `camera_calibration` for a stereo camera or from `cv::stereoRectify`'s `R1 R2 P1 P2`).
+    ///
+    /// ROS/OpenCV rectification convention: `X_rect = R_i·X_i` maps camera i's frame to the common
+    /// rectified frame shifted by `t_i = (P_i[0][3]/P_i[0][0], P_i[1][3]/P_i[1][1], 0)` (the right
+    /// camera's `P[0][3] = −f'·baseline`). Hence `R = R₂ᵀR₁` and `T = R₂ᵀ(t₂ − t₁)` (metres).
+    /// Errors: a rectification matrix that is not a rotation, `P[2][3] ≠ 0`, or a non-positive
+    /// rectified focal length.
+    pub fn from_ros_pair(
+        left: &crate::RosCameraInfo,
+        right: &crate::RosCameraInfo,
+    ) -> Result<StereoRig, CameraError> {
+        let side = |info: &crate::RosCameraInfo,
+                    name: &str|
+         -> Result<(CameraModel, Matrix3<f64>, Vector3<f64>), CameraError> {
+            let file = format!("<{name} camera_info>");
+            let cam = info.camera_model()?;
+            let r = info.rectification_matrix;
+            let ortho = (r.transpose() * r - Matrix3::identity()).abs().max();
+            if !ortho.is_finite() || ortho > 1e-6 || r.determinant() <= 0.0 {
+                return Err(CameraError::invalid(
+                    &file,
+                    "rectification_matrix",
+                    format!("not a rotation matrix (|RᵀR − I|max = {ortho:.3e})"),
+                ));
+            }
+            let p = info.projection_matrix;
+            if p[(2, 3)] != 0.0 || p[(0, 0)] <= 0.0 || p[(1, 1)] <= 0.0 {
+                return Err(CameraError::invalid(
+                    &file,
+                    "projection_matrix",
+                    format!(
+                        "expected [f' 0 cx' Tx·f'; 0 f' cy' Ty·f'; 0 0 1 0], got P[0][0] = {}, P[1][1] = {}, P[2][3] = {}",
+                        p[(0, 0)],
+                        p[(1, 1)],
+                        p[(2, 3)]
+                    ),
+                ));
+            }
+            Ok((
+                cam,
+                r,
+                Vector3::new(p[(0, 3)] / p[(0, 0)], p[(1, 3)] / p[(1, 1)], 0.0),
+            ))
+        };
+        let (lcam, r1, t1) = side(left, "left")?;
+        let (rcam, r2, t2) = side(right, "right")?;
+        Ok(StereoRig {
+            left: lcam,
+            right: rcam,
+            rotation: r2.transpose() * r1,
+            translation: r2.transpose() * (t2 - t1),
+        })
+    }
+
     /// The distance between the two camera centres, `|T|` (metres).
     pub fn baseline(&self) -> f64 {
         self.translation.norm()

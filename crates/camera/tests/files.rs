@@ -512,3 +512,33 @@ mod no_panics {
         );
     }
 }
+
+// A ROS stereo pair made by cv2.stereoRectify (OpenCV 5.1.0, scripts/camera_fixtures.py) from the
+// demo rig gives back the rig's R and T (R = R2ᵀR1, T = R2ᵀ(t2 − t1), see StereoRig::from_ros_pair).
+#[test]
+fn ros_stereo_pair_gives_back_the_rig() {
+    let rig = StereoRig::from_file(&fixture("opencv_samples_stereo.yml")).unwrap();
+    let l = RosCameraInfo::read(&fixture("ros_stereo_left.yaml")).unwrap();
+    let r = RosCameraInfo::read(&fixture("ros_stereo_right.yaml")).unwrap();
+    let ros = StereoRig::from_ros_pair(&l, &r).unwrap();
+    assert_eq!(ros.left, rig.left);
+    assert_eq!(ros.right, rig.right);
+    assert!(
+        (ros.rotation - rig.rotation).abs().max() < 1e-12,
+        "{:?}",
+        ros.rotation - rig.rotation
+    );
+    assert!(
+        (ros.translation - rig.translation).abs().max() < 1e-12,
+        "{:?}",
+        ros.translation - rig.translation
+    );
+    // A rectification matrix that is not a rotation is rejected, naming the field.
+    let mut bad = r.clone();
+    bad.rectification_matrix[(0, 0)] = 2.0;
+    let msg = StereoRig::from_ros_pair(&l, &bad).unwrap_err().to_string();
+    assert!(
+        msg.contains("right camera_info") && msg.contains("rectification_matrix"),
+        "{msg}"
+    );
+}
