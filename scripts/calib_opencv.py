@@ -75,6 +75,8 @@ def pipeline(lefts, rights):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--time", action="store_true", help="time the pipeline (best of 5, single thread)")
+    ap.add_argument("--sightline", metavar="BIN", default=os.path.join(ROOT, "target", "release", "sightline"),
+                    help="with --time: also time this sightline binary on the same images (default target/release/sightline)")
     ap.add_argument("--check-yaml", metavar="FILE", help="read a stereo YAML with cv2.FileStorage and print it")
     args = ap.parse_args()
     if args.check_yaml:
@@ -160,6 +162,22 @@ def main():
             best = min(best, time.perf_counter() - t0)
         print(f"OpenCV {cv2.__version__} full pipeline (13 pairs: detect+subpix, 2x calibrateCamera, stereoCalibrate), "
               f"1 thread, best of 5: {best:.3f} s")
+        if os.path.exists(args.sightline):
+            import subprocess
+            import tempfile
+            with tempfile.TemporaryDirectory() as tmp:
+                cmd = [args.sightline, "calibrate", "--board", f"{W}x{H}", "--square", str(SQUARE),
+                       "--left", os.path.join(DATA, "left*.jpg"), "--right", os.path.join(DATA, "right*.jpg"),
+                       "--out", os.path.join(tmp, "stereo.yml"), "--json"]
+                for label, extra in (("1 thread", ["--single-thread"]), ("rayon", [])):
+                    best = 1e9
+                    for _ in range(5):
+                        t0 = time.perf_counter()
+                        subprocess.run(cmd + extra, check=True, stdout=subprocess.DEVNULL)
+                        best = min(best, time.perf_counter() - t0)
+                    print(f"sightline calibrate ({label}, whole process incl. writing 4 files), best of 5: {best:.3f} s")
+        else:
+            print(f"(no sightline binary at {args.sightline}: build it with cargo build --release)")
 
 
 if __name__ == "__main__":

@@ -1,7 +1,8 @@
 //! Chessboard detection: X-junction response, candidate corners, grid growing, OpenCV ordering.
 //!
 //! # Algorithm
-//! 1. Smooth the image with a Gaussian (σ from [`DetectOptions::sigmas`], tried in turn) and
+//! 1. Optionally halve the image (2×2 mean), smooth it with a Gaussian (the passes of
+//!    [`DetectOptions::passes`] are tried in turn until the board is found) and
 //!    compute the saddle response `−det(Hessian) = Ixy² − Ixx·Iyy`, which peaks at the X-junctions
 //!    of a chessboard (an L-corner of the board's outline responds about 16× weaker).
 //! 2. Local maxima above a fraction of the strongest responses become candidates.
@@ -40,8 +41,8 @@ pub struct BoardSize {
 /// Tuning of [`find_chessboard`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct DetectOptions {
-    /// Gaussian σ (pixels) of the response, tried in order until the board is found.
-    pub sigmas: Vec<f32>,
+    /// Scale passes tried in order until the board is found.
+    pub passes: Vec<Pass>,
     /// Candidates weaker than this fraction of a robust maximum of the response are ignored.
     pub min_response: f32,
     /// Maximum number of seeds tried per σ.
@@ -51,10 +52,57 @@ pub struct DetectOptions {
 impl Default for DetectOptions {
     fn default() -> Self {
         DetectOptions {
-            sigmas: vec![2.0, 1.3, 3.2],
+            passes: vec![
+                Pass {
+                    downsample: 2,
+                    sigma: 1.0,
+                },
+                Pass {
+                    downsample: 1,
+                    sigma: 2.0,
+                },
+                Pass {
+                    downsample: 1,
+                    sigma: 1.3,
+                },
+                Pass {
+                    downsample: 2,
+                    sigma: 1.6,
+                },
+            ],
             min_response: 0.02,
             max_seeds: 40,
         }
+    }
+}
+
+/// One detection pass: the response is computed on the image reduced by `downsample` (1 or 2;
+/// 2 = mean of 2×2 blocks, 4× less work) and smoothed with `sigma` pixels *of that image*. The
+/// corners are always refined on the full-resolution image.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pass {
+    /// 1 (full resolution) or 2 (half resolution).
+    pub downsample: u32,
+    /// Gaussian σ in pixels of the (reduced) image.
+    pub sigma: f32,
+}
+
+/// 2×2 block mean; output pixel (x, y) is centred at input coordinate (2x + 0.5, 2y + 0.5).
+fn halve(img: &GrayF32) -> GrayF32 {
+    let (w, h) = (img.width / 2, img.height / 2);
+    let mut data = vec![0f32; w * h];
+    for y in 0..h {
+        let r0 = &img.data[2 * y * img.width..];
+        let r1 = &img.data[(2 * y + 1) * img.width..];
+        let out = &mut data[y * w..(y + 1) * w];
+        for (x, o) in out.iter_mut().enumerate() {
+            *o = 0.25 * (r0[2 * x] + r0[2 * x + 1] + r1[2 * x] + r1[2 * x + 1]);
+        }
+    }
+    GrayF32 {
+        width: w,
+        height: h,
+        data,
     }
 }
 
@@ -465,10 +513,22 @@ pub fn find_chessboard(
     // Growth is bounded well beyond the wanted size so that a larger board is recognised as
     // larger (and rejected) instead of yielding a sub-grid.
     let max_dim = 2 * board.width.max(board.height) + 2;
-    for &sigma in &opts.sigmas {
-        let smooth = blur(img, sigma);
+    for pass in &opts.passes {
+        let scale = pass.downsample.clamp(1, 2) as usize;
+        let sigma = pass.sigma.max(0.5);
+        let halved;
+        let work = if scale == 2 {
+            halved = halve(img);
+            &halved
+        } else {
+            img
+        };
+        if work.width < 16 || work.height < 16 {
+            continue;
+        }
+        let smooth = blur(work, sigma);
         let resp = saddle_response(&smooth);
-        let mut cands = candidates(&resp, img.width, img.height, opts.min_response);
+        let mut cands = candidates(&resp, work.width, work.height, opts.min_response);
         cands.retain(|c| ring_is_x(&smooth, c.p, (2.5 * sigma).max(3.0)));
         if cands.len() < board.width * board.height {
             continue;
@@ -495,6 +555,10 @@ pub fn find_chessboard(
                 continue;
             }
             let mut p = canonical_order(pts, w, h, &|p| square_levels(&smooth, p, w, h));
+            if scale == 2 {
+                p.iter_mut()
+                    .for_each(|q| *q = [2.0 * q[0] + 0.5, 2.0 * q[1] + 0.5]);
+            }
             corner_subpix(
                 img,
                 &mut p,

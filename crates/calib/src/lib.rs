@@ -34,7 +34,7 @@ pub mod zhang;
 
 use std::path::PathBuf;
 
-pub use detect::{BoardSize, DetectOptions, find_chessboard};
+pub use detect::{BoardSize, DetectOptions, Pass, find_chessboard};
 pub use lm::Pose;
 pub use pipeline::{
     Detection, StereoCalibOptions, StereoResult, Summary, ViewReport, board_points,
