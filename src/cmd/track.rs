@@ -1,14 +1,777 @@
-//! `sightline track | demo` (owner: tracking).
-use anyhow::bail;
+//! `sightline track | demo` (owner: tracking): the closed loop from stereo images.
+//!
+//! Glue only: scenes, frame sources and the loop are `sightline-track`, figures and the report
+//! `sightline-report`. Every output file is built in memory and written at the end (atomically,
+//! one file at a time), so a failing run never leaves half-written files; an interrupted
+//! real-time run (Ctrl-C) still writes the trace so far.
 
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::{Context, bail};
+use sightline_report::paper::{
+    Run, claims_table, equations_section, errors_controls_figure, metrics_json, metrics_table,
+    orientation_figure, paper_claims, pick_claim_runs,
+};
+use sightline_report::{Color, Figure, Panel, RefLine, Report, Section, Series, Staged, Table};
+use sightline_track::{
+    Clock, EXTRA_COLUMNS, FrameSource, Localizer, LostPolicy, SequenceScenario, SimulatedClock,
+    Tile, TrackOptions, TrackRun, TrackScene, TrackSummary, WallClock, controller_from_name,
+    montage, run_tracking,
+};
+
+/// `sightline track`: a synthetic scene (`--scene`) or the paper's offline mode
+/// (`--left-dir/--right-dir`).
 #[derive(clap::Args)]
-pub struct TrackArgs {}
-#[derive(clap::Args, Default)]
-pub struct DemoArgs {}
-
-pub fn track(_a: TrackArgs) -> anyhow::Result<()> {
-    bail!("`track` is not built yet")
+pub struct TrackArgs {
+    /// Track scene TOML (rig, target, backdrop, controllers, vision, lost policy).
+    #[arg(long, value_name = "SCENE.toml", conflicts_with_all = ["left_dir", "right_dir", "calib"])]
+    pub scene: Option<PathBuf>,
+    /// Folder of left images (paired with --right-dir by sorted file name).
+    #[arg(long, value_name = "DIR", requires_all = ["right_dir", "calib", "sample_time"])]
+    pub left_dir: Option<PathBuf>,
+    /// Folder of right images (the reference camera).
+    #[arg(long, value_name = "DIR", requires = "left_dir")]
+    pub right_dir: Option<PathBuf>,
+    /// Stereo calibration (OpenCV YAML/XML with M1, D1, M2, D2, R, T).
+    #[arg(long, value_name = "STEREO.yml", requires = "left_dir")]
+    pub calib: Option<PathBuf>,
+    /// HSV range `H,S,V:H,S,V` (OpenCV scale, H in [0,180)); repeat for a union.
+    #[arg(long = "range", value_name = "H,S,V:H,S,V")]
+    pub ranges: Vec<String>,
+    /// Sample time T in seconds (image sequences).
+    #[arg(long, value_name = "SECONDS")]
+    pub sample_time: Option<f64>,
+    /// Head pose the images were captured at, `pan,tilt` in rad (default: θ0).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        value_name = "T1,T2"
+    )]
+    pub capture_theta: Vec<f64>,
+    /// Initial joint angles of the simulated head, `pan,tilt` in rad (default: the scene's, or
+    /// the paper's π/2,π/3).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        value_name = "T1,T2"
+    )]
+    pub theta0: Vec<f64>,
+    /// Controllers to run (comma-separated or repeated): dismc, pid, smc, xu-abidi,
+    /// dismc-tangent, with the paper's gains (default: the scene's; dismc,pid for sequences).
+    #[arg(long = "controller", value_delimiter = ',', value_name = "KIND")]
+    pub controllers: Vec<String>,
+    /// Lost-target policy: hold, stop, predict (5 frames) or predict:N.
+    #[arg(long, value_name = "POLICY")]
+    pub lost: Option<LostPolicy>,
+    /// Measurement delay in whole samples.
+    #[arg(long, value_name = "N")]
+    pub delay: Option<usize>,
+    /// Blob selection: largest, ball or nearest:X,Y.
+    #[arg(long, value_name = "POLICY")]
+    pub select: Option<String>,
+    /// Override the scene's number of steps.
+    #[arg(long, value_name = "N")]
+    pub steps: Option<usize>,
+    /// Run on the wall clock at period T (Ctrl-C stops and still writes the trace so far).
+    #[arg(long)]
+    pub realtime: bool,
+    /// Output directory (created if missing).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Print the summary as JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
 }
-pub fn demo(_a: DemoArgs) -> anyhow::Result<()> {
-    bail!("`demo` is not built yet")
+
+/// `sightline demo`: the embedded default scene, DISMC beside PID.
+#[derive(clap::Args, Default)]
+pub struct DemoArgs {
+    /// Output directory (default `out/demo`).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Print the summary as JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// One controller's job: everything a run needs, built before anything runs.
+struct Job {
+    cl: sightline_sim::ClosedLoop,
+    source: Box<dyn FrameSource + Send>,
+    localizer: Localizer,
+}
+
+struct Setup {
+    title: String,
+    subtitle: String,
+    description: String,
+    jobs: Vec<Job>,
+    opts: TrackOptions,
+    sample_time: f64,
+    plant: String,
+    synthetic: bool,
+}
+
+/// Collapses a multi-line message (e.g. a TOML parser's snippet) into one line.
+fn one_line(s: &str) -> String {
+    let is_snippet = |l: &str| {
+        let rest = l
+            .trim_start_matches(|c: char| c.is_ascii_digit())
+            .trim_start();
+        rest.starts_with('|') || l.chars().all(|c| c == '^' || c == ' ')
+    };
+    s.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !is_snippet(l))
+        .collect::<Vec<_>>()
+        .join(": ")
+}
+
+fn err1(e: sightline_track::TrackError) -> anyhow::Error {
+    anyhow::anyhow!(one_line(&e.to_string()))
+}
+
+fn scene_setup(
+    scene: TrackScene,
+    a: Option<&TrackArgs>,
+    subtitle: String,
+) -> anyhow::Result<Setup> {
+    let mut scene = scene;
+    if let Some(a) = a {
+        if let Some(n) = a.steps {
+            if n == 0 {
+                bail!("--steps 0: need at least 1 step");
+            }
+            scene.spec.steps = n;
+        }
+        if let Some(l) = a.lost {
+            scene.spec.lost = l;
+        }
+        if let Some(d) = a.delay {
+            scene.spec.delay = d;
+        }
+        if let Some(s) = &a.select {
+            scene.spec.vision.select = s.clone();
+        }
+        if !a.theta0.is_empty() {
+            scene.spec.theta0 = a.theta0.clone();
+        }
+        if !a.controllers.is_empty() {
+            scene.spec.controller = a
+                .controllers
+                .iter()
+                .map(|c| controller_from_name(c))
+                .collect::<Result<_, _>>()
+                .map_err(err1)?;
+        }
+        if !a.ranges.is_empty() {
+            scene.spec.vision.ranges = a.ranges.clone();
+        }
+        // re-validate the overridden spec (limits, gains, ranges)
+        scene = scene.rebuild().map_err(err1)?;
+    }
+    let mut jobs = Vec::new();
+    for i in 0..scene.spec.controller.len() {
+        jobs.push(Job {
+            cl: scene.closed_loop(i).map_err(err1)?,
+            source: Box::new(scene.source()),
+            localizer: scene.localizer().map_err(err1)?,
+        });
+    }
+    let description = scene.to_toml_string();
+    Ok(Setup {
+        title: scene
+            .spec
+            .name
+            .clone()
+            .unwrap_or_else(|| format!("Scene {}", scene.file.display())),
+        subtitle,
+        description,
+        opts: scene.options(),
+        sample_time: scene.spec.sample_time,
+        plant: scene.spec.plant.as_str().to_string(),
+        synthetic: true,
+        jobs,
+    })
+}
+
+fn sequence_setup(a: &TrackArgs, subtitle: String) -> anyhow::Result<Setup> {
+    let (Some(l), Some(r), Some(calib), Some(t)) =
+        (&a.left_dir, &a.right_dir, &a.calib, a.sample_time)
+    else {
+        bail!("image sequences need --left-dir, --right-dir, --calib and --sample-time");
+    };
+    if a.ranges.is_empty() {
+        bail!("image sequences need at least one --range H,S,V:H,S,V");
+    }
+    if a.steps.is_some() {
+        bail!("--steps applies to --scene only (a sequence runs one step per image pair)");
+    }
+    let names: Vec<String> = if a.controllers.is_empty() {
+        vec!["dismc".into(), "pid".into()]
+    } else {
+        a.controllers.clone()
+    };
+    let controllers = names
+        .iter()
+        .map(|c| controller_from_name(c))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(err1)?;
+    let opt = |v: &Vec<f64>| (!v.is_empty()).then(|| v.clone());
+    let mut seq = SequenceScenario::new(
+        l,
+        r,
+        calib,
+        a.ranges.clone(),
+        t,
+        opt(&a.theta0),
+        opt(&a.capture_theta),
+        controllers,
+    )
+    .map_err(err1)?;
+    if let Some(p) = a.lost {
+        seq.lost = p;
+    }
+    if let Some(d) = a.delay {
+        seq.delay = d;
+    }
+    if let Some(s) = &a.select {
+        seq.select = s
+            .parse()
+            .map_err(|e: String| anyhow::anyhow!("--select {s:?}: {e}"))?;
+    }
+    let mut jobs = Vec::new();
+    for i in 0..seq.controllers.len() {
+        jobs.push(Job {
+            cl: seq.closed_loop(i).map_err(err1)?,
+            source: Box::new(seq.source().map_err(err1)?),
+            localizer: seq.localizer().map_err(err1)?,
+        });
+    }
+    let description = format!(
+        "left: {}\nright: {}\ncalibration: {}\nranges: {}\nsample_time: {t} s\npairs: {}\n\
+         theta0: {:?}\ncapture_theta: {:?}\nlost: {:?}\ndelay: {}\n",
+        l.display(),
+        r.display(),
+        calib.display(),
+        a.ranges.join(" "),
+        seq.pairs,
+        seq.theta0,
+        seq.capture_theta,
+        seq.lost,
+        seq.delay
+    );
+    Ok(Setup {
+        title: format!("Image sequence {}", l.display()),
+        subtitle,
+        description,
+        opts: seq.options(),
+        sample_time: t,
+        plant: "physical".into(),
+        synthetic: false,
+        jobs,
+    })
+}
+
+/// Right images (with the selected blob) kept for the montage: about 10 frames.
+struct MontageFrames {
+    every: usize,
+    tiles: Vec<Tile>,
+}
+
+fn run_job(
+    mut job: Job,
+    opts: &TrackOptions,
+    realtime: Option<f64>,
+    stop: Option<&AtomicBool>,
+    keep: Option<&mut MontageFrames>,
+) -> anyhow::Result<TrackRun> {
+    let mut sim = SimulatedClock;
+    let mut wall;
+    let clock: &mut dyn Clock = match realtime {
+        Some(t) => {
+            wall = WallClock::new(t);
+            &mut wall
+        }
+        None => &mut sim,
+    };
+    let mut keep = keep;
+    let mut observer = |ev: &sightline_track::FrameEvent<'_>| {
+        if let Some(m) = keep.as_deref_mut()
+            && ev.k.is_multiple_of(m.every)
+        {
+            let (image, blob, radius) = match (ev.images, ev.measurement.right) {
+                (Some((_, r)), b) => (
+                    r.clone(),
+                    b.map(|b| b.centroid),
+                    b.map_or(0.0, |b| (b.area as f64 / std::f64::consts::PI).sqrt()),
+                ),
+                (None, _) => (image::RgbImage::new(64, 48), None, 0.0),
+            };
+            m.tiles.push(Tile {
+                image,
+                blob,
+                radius,
+            });
+        }
+    };
+    run_tracking(
+        job.cl,
+        job.source.as_mut(),
+        &mut job.localizer,
+        opts,
+        clock,
+        stop,
+        &mut observer,
+    )
+    .map_err(err1)
+}
+
+fn col(name: &str) -> usize {
+    EXTRA_COLUMNS
+        .iter()
+        .position(|c| *c == name)
+        .unwrap_or(usize::MAX)
+}
+
+fn extra_series(run: &TrackRun, name: &str) -> Vec<(f64, f64)> {
+    let i = col(name);
+    run.trace
+        .rows
+        .iter()
+        .filter_map(|r| r.extra.get(i).copied().flatten().map(|v| (r.t, v)))
+        .collect()
+}
+
+/// Pointing error per sample: the true one in synthetic scenes, else against the measured
+/// reference.
+fn pointing(run: &TrackRun, synthetic: bool) -> Vec<(f64, f64)> {
+    if synthetic {
+        extra_series(run, "true_error_deg")
+    } else {
+        run.trace
+            .rows
+            .iter()
+            .map(|r| (r.t, r.angle_error_deg))
+            .collect()
+    }
+}
+
+#[derive(serde::Serialize)]
+struct RunSummary<'a> {
+    label: &'a str,
+    kind: &'a str,
+    final_pointing_error_deg: Option<f64>,
+    rms_pointing_error_deg: Option<f64>,
+    pointing_error_is_true: bool,
+    metrics: &'a sightline_sim::Metrics,
+    tracking: &'a TrackSummary,
+}
+
+fn summaries<'a>(runs: &'a [(TrackRun, Run)], synthetic: bool) -> Vec<RunSummary<'a>> {
+    runs.iter()
+        .map(|(tr, run)| {
+            let p = pointing(tr, synthetic);
+            let rms = (!p.is_empty())
+                .then(|| (p.iter().map(|(_, e)| e * e).sum::<f64>() / p.len() as f64).sqrt());
+            RunSummary {
+                label: &run.trace.label,
+                kind: &run.trace.kind,
+                final_pointing_error_deg: p.last().map(|x| x.1),
+                rms_pointing_error_deg: rms,
+                pointing_error_is_true: synthetic,
+                metrics: &run.metrics,
+                tracking: &tr.summary,
+            }
+        })
+        .collect()
+}
+
+fn f(v: Option<f64>, digits: usize) -> String {
+    v.map_or("-".into(), |x| format!("{x:.digits$}"))
+}
+
+fn summary_table(s: &[RunSummary<'_>]) -> Table {
+    let mut t = Table::new([
+        "controller",
+        "final err [deg]",
+        "RMS err [deg]",
+        "ts5 [s]",
+        "overshoot [%]",
+        "max|u| [rad/s]",
+        "tv_u [rad/s]",
+        "loc median [deg]",
+        "loc max [deg]",
+        "lost",
+    ]);
+    for r in s {
+        t.row([
+            r.label.to_string(),
+            f(r.final_pointing_error_deg, 3),
+            f(r.rms_pointing_error_deg, 3),
+            r.metrics
+                .ts5_s
+                .map_or("not settled".into(), |x| format!("{x:.2}")),
+            format!("{:.1}", r.metrics.overshoot_pct),
+            format!("{:.3}", r.metrics.max_abs_u),
+            format!("{:.3}", r.metrics.tv_u),
+            f(r.tracking.loc_error_median_deg, 3),
+            f(r.tracking.loc_error_max_deg, 3),
+            format!("{}", r.tracking.lost_samples),
+        ]);
+    }
+    t
+}
+
+fn base64(bytes: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for c in bytes.chunks(3) {
+        let n = (c[0] as u32) << 16
+            | (c.get(1).copied().unwrap_or(0) as u32) << 8
+            | c.get(2).copied().unwrap_or(0) as u32;
+        for i in 0..4 {
+            if i <= c.len() {
+                out.push(A[((n >> (18 - 6 * i)) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+fn png_bytes(img: &image::RgbImage) -> anyhow::Result<Vec<u8>> {
+    let mut buf = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut buf, image::ImageFormat::Png)
+        .context("encoding the montage PNG")?;
+    Ok(buf.into_inner())
+}
+
+fn localisation_figure(runs: &[(TrackRun, Run)]) -> Figure {
+    let mut loc = Panel::new("Localisation error: measured vs true direction")
+        .x_label("t [s]")
+        .y_label("error [deg]")
+        .ref_line(RefLine::horizontal("0.2° (acceptance, median)", 0.2));
+    let mut pt = Panel::new("True pointing error acos(A·a_true)")
+        .x_label("t [s]")
+        .y_label("error [deg]")
+        .ref_line(RefLine::horizontal("2°", 2.0));
+    for (i, (tr, run)) in runs.iter().enumerate() {
+        let name = sightline_report::paper::display_name(&run.trace);
+        loc = loc.series(
+            Series::line_markers(name.clone(), extra_series(tr, "loc_error_deg"))
+                .color(Color::palette(i)),
+        );
+        pt = pt.series(
+            Series::line(name, extra_series(tr, "true_error_deg")).color(Color::palette(i)),
+        );
+    }
+    Figure::new("Vision in the loop")
+        .size(1100, 460)
+        .grid(1, 2)
+        .panel(loc)
+        .panel(pt)
+}
+
+fn pointing_figure(runs: &[(TrackRun, Run)], synthetic: bool) -> Figure {
+    let mut p = Panel::new("")
+        .x_label("t [s]")
+        .y_label(if synthetic {
+            "true pointing error [deg]"
+        } else {
+            "pointing error vs measured A_d [deg]"
+        })
+        .ref_line(RefLine::horizontal("5° band", 5.0));
+    for (i, (tr, run)) in runs.iter().enumerate() {
+        p = p.series(
+            Series::line(
+                sightline_report::paper::display_name(&run.trace),
+                pointing(tr, synthetic),
+            )
+            .color(Color::palette(i)),
+        );
+    }
+    Figure::new("Pointing error").size(900, 480).panel(p)
+}
+
+fn execute(setup: Setup, realtime: bool, out: &Path, json: bool) -> anyhow::Result<()> {
+    let Setup {
+        title,
+        subtitle,
+        description,
+        jobs,
+        opts,
+        sample_time,
+        plant,
+        synthetic,
+    } = setup;
+    let every = (opts.steps / 9).max(1);
+    let mut frames = MontageFrames {
+        every,
+        tiles: Vec::new(),
+    };
+    let started = std::time::Instant::now();
+    let results: Vec<TrackRun> = if realtime {
+        let stop = Arc::new(AtomicBool::new(false));
+        let s2 = stop.clone();
+        ctrlc::set_handler(move || s2.store(true, Ordering::SeqCst))
+            .context("installing the Ctrl-C handler")?;
+        let mut v = Vec::new();
+        for (i, job) in jobs.into_iter().enumerate() {
+            if stop.load(Ordering::SeqCst) {
+                break;
+            }
+            let keep = (i == 0).then_some(&mut frames);
+            v.push(run_job(job, &opts, Some(sample_time), Some(&stop), keep)?);
+        }
+        v
+    } else {
+        // One thread per controller; each renders its own frames (the renderer itself is
+        // parallel over rows).
+        let mut jobs = jobs.into_iter();
+        let first = jobs.next();
+        let rest: Vec<Job> = jobs.collect();
+        std::thread::scope(|s| -> anyhow::Result<Vec<TrackRun>> {
+            let handles: Vec<_> = rest
+                .into_iter()
+                .map(|job| {
+                    let opts = &opts;
+                    s.spawn(move || run_job(job, opts, None, None, None))
+                })
+                .collect();
+            let mut v = Vec::new();
+            if let Some(job) = first {
+                v.push(run_job(job, &opts, None, None, Some(&mut frames))?);
+            }
+            for h in handles {
+                v.push(
+                    h.join()
+                        .map_err(|_| anyhow::anyhow!("a tracking thread panicked"))??,
+                );
+            }
+            Ok(v)
+        })?
+    };
+    let elapsed = started.elapsed();
+    if results.is_empty() {
+        bail!("interrupted before the first step; nothing written");
+    }
+    let runs: Vec<(TrackRun, Run)> = results
+        .into_iter()
+        .map(|tr| {
+            let run = Run::new(tr.trace.clone());
+            (tr, run)
+        })
+        .collect();
+    for (i, (_, r)) in runs.iter().enumerate() {
+        if runs[..i]
+            .iter()
+            .any(|(_, q)| q.trace.label == r.trace.label)
+        {
+            bail!(
+                "two controllers share the label `{}`: give them distinct `name`s",
+                r.trace.label
+            );
+        }
+    }
+    let refs: Vec<&Run> = runs.iter().map(|(_, r)| r).collect();
+    let sums = summaries(&runs, synthetic);
+
+    let mut staged = Staged::new();
+    for (_, r) in &runs {
+        staged.add(
+            &format!("trace_{}.csv", r.trace.label),
+            r.trace.to_csv_string().into_bytes(),
+        )?;
+    }
+    staged.add("metrics.json", metrics_json(&refs)?.into_bytes())?;
+    let mut summary_json =
+        serde_json::to_string_pretty(&sums).context("serialising the summary")?;
+    summary_json.push('\n');
+    staged.add("tracking.json", summary_json.clone().into_bytes())?;
+
+    let pair: Vec<&Run> = match pick_claim_runs(&refs) {
+        Some((d, p, _)) if refs.len() == 2 => vec![refs[d], refs[p]],
+        _ => refs.clone(),
+    };
+    let mut figures: Vec<(&str, Figure, &str)> = vec![
+        (
+            "fig3_orientation",
+            orientation_figure(&pair),
+            "Equivalent of the paper's Fig. 3: components of A (solid) and of the reference A_d \
+             measured from the images (dashed), one panel per controller.",
+        ),
+        (
+            "fig4_errors_controls",
+            errors_controls_figure(&pair),
+            "Equivalent of the paper's Fig. 4: errors e = A − A_d (top) and joint-velocity \
+             commands u (bottom), one column per controller.",
+        ),
+        (
+            "fig_pointing_error",
+            pointing_figure(&runs, synthetic),
+            "Pointing error of every controller (true error against the rendered target in \
+             synthetic scenes).",
+        ),
+    ];
+    if synthetic {
+        figures.push((
+            "fig_localisation",
+            localisation_figure(&runs),
+            "Left: angle between the direction measured from the stereo pair and the true \
+             direction to the target. Right: the true pointing error of the head.",
+        ));
+    }
+    let mut fig_sec = Section::new("Figures");
+    for (stem, fig, caption) in &figures {
+        let svg = fig.to_svg_string()?;
+        staged.add(&format!("{stem}.png"), fig.to_png_bytes()?)?;
+        fig_sec = fig_sec.svg(svg.clone(), format!("{stem}: {caption}"));
+        staged.add(&format!("{stem}.svg"), svg.into_bytes())?;
+    }
+    let montage_img = (!frames.tiles.is_empty()).then(|| montage(&frames.tiles, 5, 2));
+    let mut report = Report::new(title.clone()).subtitle(subtitle);
+    let mut sec = Section::new("Run").paragraph(format!(
+        "{} controller(s), T = {sample_time} s, {} steps, plant: {plant}; {} in {:.2} s. The \
+         standard trace columns hold the reference the controller used (measured from the \
+         images); the extra columns are described in the docs (docs/tracking.md).",
+        runs.len(),
+        opts.steps,
+        if realtime {
+            "wall-clock run"
+        } else {
+            "simulated time"
+        },
+        elapsed.as_secs_f64()
+    ));
+    sec = sec.table(summary_table(&sums)).code(description);
+    report.push(sec);
+    if let Some(img) = &montage_img {
+        let bytes = png_bytes(img)?;
+        report.push(Section::new("Rendered frames (right camera)").html(format!(
+            "<figure><img alt=\"montage\" style=\"max-width:100%\" src=\"data:image/png;base64,{}\"/>\
+             <figcaption>Every {every}th right image of the first controller's run, in order; \
+             the green ring marks the detected blob, a red border a frame without one.\
+             </figcaption></figure>",
+            base64(&bytes)
+        )));
+        staged.add("montage.png", bytes)?;
+    }
+    if let Some((d, p, s)) = pick_claim_runs(&refs) {
+        let claims = paper_claims(refs[d], refs[p], s.map(|i| refs[i]));
+        report.push(
+            Section::new("The paper's claims in this run")
+                .paragraph("Verdicts computed from the metrics (reference = measured A_d).")
+                .table(claims_table(&claims, "baseline")),
+        );
+    }
+    report.push(Section::new("Metrics").table(metrics_table(&refs)));
+    report.push(fig_sec);
+    report.push(equations_section(&plant));
+    let mut names: Vec<String> = staged.names().map(str::to_string).collect();
+    names.push("report.html".into());
+    report.push(Section::new("Files").list(names));
+    staged.add("report.html", report.to_html().into_bytes())?;
+    let written = staged
+        .commit(out)
+        .with_context(|| format!("writing outputs to {}", out.display()))?;
+
+    if json {
+        print!("{summary_json}");
+        return Ok(());
+    }
+    println!(
+        "{title}: {} steps at T = {sample_time} s, {} in {:.2} s",
+        opts.steps,
+        if realtime { "wall clock" } else { "simulated" },
+        elapsed.as_secs_f64()
+    );
+    print!("{}", summary_table(&sums).to_text());
+    for (tr, r) in &runs {
+        let s = &tr.summary;
+        if let Some(rt) = s.realtime {
+            println!(
+                "{}: realtime period {:.1} ms, missed_deadlines {}, max_lateness_ms {:.3}, \
+                 jitter_p99_ms {:.3}, mean work {:.2} ms",
+                r.trace.label,
+                rt.period_ms,
+                rt.missed_deadlines,
+                rt.max_lateness_ms,
+                rt.jitter_p99_ms,
+                rt.mean_work_ms
+            );
+        }
+        for (k, msg) in &s.unreadable {
+            println!(
+                "{}: frame {k} unreadable (lost-target frame): {msg}",
+                r.trace.label
+            );
+        }
+        if s.interrupted {
+            println!(
+                "{}: interrupted (Ctrl-C); trace has {} rows",
+                r.trace.label,
+                r.trace.rows.len()
+            );
+        }
+        if s.diverged {
+            println!("{}: diverged", r.trace.label);
+        }
+    }
+    println!(
+        "pointing errors are {}; wrote {} files to {}",
+        if synthetic {
+            "true (against the rendered target)"
+        } else {
+            "against the measured reference"
+        },
+        written.len(),
+        out.display()
+    );
+    Ok(())
+}
+
+fn command_line() -> String {
+    std::env::args()
+        .map(|a| if a.contains(' ') { format!("{a:?}") } else { a })
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// `sightline track --scene SCENE.toml --out DIR [--realtime]` or
+/// `sightline track --left-dir L --right-dir R --calib STEREO.yml --range … --sample-time T --out DIR`.
+pub fn track(a: TrackArgs) -> anyhow::Result<()> {
+    let setup = match &a.scene {
+        Some(path) => {
+            if !a.capture_theta.is_empty() {
+                bail!("--capture-theta applies to image sequences (--left-dir/--right-dir) only");
+            }
+            let scene = TrackScene::from_file(path).map_err(|e| {
+                let m = one_line(&e.to_string());
+                let shown = path.display().to_string();
+                if m.contains(&shown) {
+                    anyhow::anyhow!(m)
+                } else {
+                    anyhow::anyhow!("{shown}: {m}")
+                }
+            })?;
+            scene_setup(scene, Some(&a), command_line())?
+        }
+        None if a.left_dir.is_some() => sequence_setup(&a, command_line())?,
+        None => bail!("give --scene SCENE.toml, or --left-dir/--right-dir/--calib/--sample-time"),
+    };
+    execute(setup, a.realtime, &a.out, a.json)
+}
+
+/// `sightline demo [--out DIR]`: the embedded default scene (`data/scenes/demo.toml`).
+pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
+    let out = a.out.unwrap_or_else(|| PathBuf::from("out/demo"));
+    let scene = TrackScene::demo().map_err(err1)?;
+    let setup = scene_setup(scene, None, "sightline demo".into())?;
+    execute(setup, false, &out, a.json)
 }

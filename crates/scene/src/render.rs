@@ -299,7 +299,7 @@ fn shade_with<F: Fn([f32; 3]) -> [f32; 3] + Sync>(
     let tgt = target.and_then(|s| {
         let c_cam = pose.base_from_camera.inverse() * (s.center - c);
         let d = c_cam.norm();
-        if !(d > s.radius) || !(s.radius > 0.0) {
+        if d.is_nan() || d <= s.radius || s.radius.is_nan() || s.radius <= 0.0 {
             return None;
         }
         let ang_r = (s.radius / d).asin();
@@ -371,8 +371,8 @@ fn shade_with<F: Fn([f32; 3]) -> [f32; 3] + Sync>(
                             };
                             let s =
                                 (light.ambient + light.diffuse * normal.dot(&t.l).max(0.0)) as f32;
-                            for k in 0..3 {
-                                col[k] = cov * (t.col[k] * s).min(255.0) + (1.0 - cov) * col[k];
+                            for (c, tc) in col.iter_mut().zip(t.col) {
+                                *c = cov * (tc * s).min(255.0) + (1.0 - cov) * *c;
                             }
                         }
                     }
@@ -427,7 +427,7 @@ fn gaussian_blur(buf: &mut [f32], tmp: &mut Vec<f32>, w: usize, h: usize, sigma:
 fn normal_table() -> &'static [f32] {
     static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
     TABLE.get_or_init(|| {
-        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(0x5EED_0F_5CE4E);
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(0x05EE_D0F5_CE4E);
         let n = 1usize << 16;
         let mut v = Vec::with_capacity(n);
         while v.len() < n {

@@ -81,7 +81,7 @@ pub fn montage(tiles: &[Tile], cols: usize, downscale: u32) -> RgbImage {
                     put(cx + r * a.cos(), cy + r * a.sin(), green);
                 }
                 for d in -(r as i64 + 4)..=(r as i64 + 4) {
-                    if d.abs() as f64 > r * 0.5 {
+                    if d.abs() as f64 > r {
                         put(cx + d as f64, cy, green);
                         put(cx, cy + d as f64, green);
                     }

@@ -22,6 +22,9 @@ use crate::source::SceneSource;
 /// The embedded default scene (`data/scenes/demo.toml`): what `sightline demo` runs.
 pub const DEMO_TOML: &str = include_str!("../../../data/scenes/demo.toml");
 
+/// The demo's stereo rig, embedded (`data/rig/opencv_samples_stereo.yml`).
+pub const DEMO_RIG_YML: &str = include_str!("../../../data/rig/opencv_samples_stereo.yml");
+
 /// The segmentation settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -175,10 +178,28 @@ impl TrackScene {
         Self::from_toml(&text, &base, path)
     }
 
-    /// The embedded demo scene, with paths resolved against the repository's `data/scenes`.
+    /// The embedded demo scene. Its rig (`data/rig/opencv_samples_stereo.yml`) is embedded
+    /// too, so the demo needs no file at run time.
     pub fn demo() -> Result<Self> {
+        let file = Path::new("data/scenes/demo.toml");
         let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/scenes");
-        Self::from_toml(DEMO_TOML, &base, Path::new("data/scenes/demo.toml"))
+        let spec: TrackSceneSpec = toml::from_str(DEMO_TOML).map_err(|e| TrackError::Toml {
+            path: file.to_path_buf(),
+            message: e.to_string().trim_end().to_owned(),
+        })?;
+        let rig_file = PathBuf::from("data/rig/opencv_samples_stereo.yml");
+        let rig = sightline_camera::FileStorage::from_yaml_str(DEMO_RIG_YML)
+            .and_then(|fs| StereoRig::from_storage(&fs))
+            .map_err(|source| TrackError::Rig {
+                path: rig_file,
+                source,
+            })?;
+        Self::build(spec, &base, file, Some(rig))
+    }
+
+    /// The spec as TOML text (for reports).
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(&self.spec).unwrap_or_default()
     }
 
     /// Parses scene text; `file` names it in errors, `base_dir` resolves relative paths.
@@ -192,6 +213,21 @@ impl TrackScene {
 
     /// Validates a spec and loads its resources.
     pub fn from_spec(spec: TrackSceneSpec, base_dir: &Path, file: &Path) -> Result<Self> {
+        Self::build(spec, base_dir, file, None)
+    }
+
+    /// Rebuilds this scene after its `spec` was edited (keeps the loaded rig).
+    pub fn rebuild(self) -> Result<Self> {
+        let rig = self.rig;
+        Self::build(self.spec, &self.base_dir, &self.file, Some(rig))
+    }
+
+    fn build(
+        spec: TrackSceneSpec,
+        base_dir: &Path,
+        file: &Path,
+        rig: Option<StereoRig>,
+    ) -> Result<Self> {
         let bad = |key: &str, value: String, reason: &str| TrackError::InvalidValue {
             path: file.to_path_buf(),
             key: key.into(),
@@ -215,7 +251,7 @@ impl TrackScene {
                 "at least one [[controller]] is needed",
             ));
         }
-        if !(spec.vision.max_epipolar_px > 0.0) {
+        if spec.vision.max_epipolar_px.is_nan() || spec.vision.max_epipolar_px <= 0.0 {
             return Err(bad(
                 "vision.max_epipolar_px",
                 spec.vision.max_epipolar_px.to_string(),
@@ -237,11 +273,16 @@ impl TrackScene {
         }
         chain.check_limits(&spec.theta0)?;
         let disturbance = Disturbance::load(&spec.disturbance, base_dir)?;
-        let rig_path = SceneSpec::resolve_path(base_dir, &spec.scene.rig);
-        let rig = StereoRig::from_file(&rig_path).map_err(|source| TrackError::Rig {
-            path: rig_path.clone(),
-            source,
-        })?;
+        let rig = match rig {
+            Some(r) => r,
+            None => {
+                let rig_path = SceneSpec::resolve_path(base_dir, &spec.scene.rig);
+                StereoRig::from_file(&rig_path).map_err(|source| TrackError::Rig {
+                    path: rig_path.clone(),
+                    source,
+                })?
+            }
+        };
         let path = match &spec.scene.target.path {
             PathSpec::Preset(name) => {
                 let p = sightline_sim::TargetPath::from_name(name)?;
@@ -291,7 +332,7 @@ impl TrackScene {
     /// A fresh localiser.
     pub fn localizer(&self) -> Result<Localizer> {
         let (spec, policy) = self.spec.vision.parse(&self.file)?;
-        let mut l = Localizer::new(self.rig.clone(), spec, policy, self.spec.vision.min_area)?;
+        let mut l = Localizer::new(self.rig, spec, policy, self.spec.vision.min_area)?;
         l.options.max_epipolar_px = self.spec.vision.max_epipolar_px;
         Ok(l)
     }
@@ -477,7 +518,7 @@ impl SequenceScenario {
             what: "--range".into(),
             source,
         })?;
-        Localizer::new(self.rig.clone(), spec, self.select, 4)
+        Localizer::new(self.rig, spec, self.select, 4)
     }
 
     /// The closed loop of controller `i` (the PTU).
