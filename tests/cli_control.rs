@@ -615,3 +615,22 @@ fn sweep_regulation_respects_theorem1() {
     }
     assert_eq!(g05, Some(true), "G = −0.5, T = 0.22 should converge");
 }
+
+// --out naming an existing file: one-line error before any work, the file untouched.
+#[test]
+fn out_is_a_file() {
+    let tmp = TempDir::new("outfile");
+    let f = write(tmp.path(), "taken", "keep me");
+    for args in [
+        vec!["paper", "--out", f.to_str().unwrap()],
+        vec!["sweep", "--quiet", "--out", f.to_str().unwrap()],
+    ] {
+        let o = run(&args);
+        assert!(!o.status.success());
+        let e = stderr(&o);
+        assert!(e.contains("taken") && e.contains("not a directory"), "{e}");
+        assert_eq!(e.trim_end().lines().count(), 1, "{e}");
+        assert!(stdout(&o).is_empty());
+    }
+    assert_eq!(std::fs::read_to_string(&f).unwrap(), "keep me");
+}

@@ -72,6 +72,14 @@ fn parse_plant(s: &str) -> anyhow::Result<PlantKind> {
         .map_err(|e| anyhow::anyhow!("--plant {s:?}: {e}"))
 }
 
+/// Fails early (before any work) when `--out` exists and is not a directory.
+fn check_out(out: &Path) -> anyhow::Result<()> {
+    if out.exists() && !out.is_dir() {
+        bail!("--out {}: exists and is not a directory", out.display());
+    }
+    Ok(())
+}
+
 /// Loads a scenario; the error is one line that names the file (and the key, from sim).
 fn load_scenario(path: &Path) -> anyhow::Result<Scenario> {
     Scenario::from_file(path).map_err(|e| {
@@ -126,6 +134,9 @@ fn run_and_write(
         scenario_toml: scenario.to_toml_string(),
     };
     let staged = build_outputs(&runs, &opts)?;
+    let written = staged
+        .commit(out)
+        .with_context(|| format!("writing outputs to {}", out.display()))?;
     let refs: Vec<&Run> = runs.iter().collect();
     print!("{}", metrics_table(&refs).to_text());
     for r in &runs {
@@ -137,11 +148,13 @@ fn run_and_write(
             );
         }
     }
-    commit(&staged, out)
+    println!("wrote {} files to {}", written.len(), out.display());
+    Ok(())
 }
 
 /// `sightline paper --out DIR [--plant physical|paper-literal]`.
 pub fn paper(a: PaperArgs) -> anyhow::Result<()> {
+    check_out(&a.out)?;
     let plant = parse_plant(&a.plant)?;
     let scenario = Scenario::paper().with_plant(plant);
     run_and_write(
@@ -154,6 +167,7 @@ pub fn paper(a: PaperArgs) -> anyhow::Result<()> {
 
 /// `sightline simulate SCENARIO.toml --out DIR`.
 pub fn simulate(a: SimulateArgs) -> anyhow::Result<()> {
+    check_out(&a.out)?;
     let mut scenario = load_scenario(&a.scenario)?;
     if let Some(p) = &a.plant {
         scenario = scenario.with_plant(parse_plant(p)?);
@@ -168,6 +182,7 @@ pub fn simulate(a: SimulateArgs) -> anyhow::Result<()> {
 
 /// `sightline sweep [--g-min --g-max --g-steps --t-values ...] --out DIR`.
 pub fn sweep_cmd(a: SweepArgs) -> anyhow::Result<()> {
+    check_out(&a.out)?;
     if !(a.g_min.is_finite() && a.g_max.is_finite()) || a.g_min > a.g_max {
         bail!(
             "--g-min {} / --g-max {}: need finite values with g-min ≤ g-max",

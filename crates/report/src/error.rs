@@ -36,13 +36,12 @@ pub enum ReportError {
         message: String,
     },
     /// A file or directory could not be created, written or renamed.
-    #[error("{path}: {source}")]
+    #[error("{}: {error}", path.display())]
     Io {
         /// The path that failed.
         path: PathBuf,
-        /// The operating-system error.
-        #[source]
-        source: std::io::Error,
+        /// The operating-system error (shown in the message, so it is not also a `source`).
+        error: std::io::Error,
     },
     /// A file name given to an output directory is not a plain file name.
     #[error("output file name `{name}` must be a plain file name (no directories, not empty)")]
