@@ -92,7 +92,11 @@ pub struct Segmenter {
     spec: ColorSpec,
     lut: ColorLut,
     options: SegmenterOptions,
-    mask: Vec<u8>,
+    /// The byte mask of the last frame, materialised from `bits` on first request.
+    mask: std::cell::OnceCell<Vec<u8>>,
+    /// The recycled allocation of `mask`.
+    spare: std::cell::RefCell<Vec<u8>>,
+    bits: Vec<u64>,
     tmp: Vec<u8>,
     counts: Vec<u32>,
     mask_dims: (u32, u32),
@@ -129,7 +133,9 @@ impl Segmenter {
             spec,
             lut,
             options,
-            mask: Vec::new(),
+            mask: std::cell::OnceCell::new(),
+            spare: std::cell::RefCell::new(Vec::new()),
+            bits: Vec::new(),
             tmp: Vec::new(),
             counts: Vec::new(),
             mask_dims: (0, 0),
@@ -160,11 +166,30 @@ impl Segmenter {
         self.options = options;
     }
 
-    /// The last mask computed by [`Segmenter::threshold`] or [`Segmenter::detect`] (or by
-    /// [`Segmenter::moments`] with morphology): one byte per pixel, 0 or 255, row-major,
+    /// The mask of the last [`Segmenter::threshold`], [`Segmenter::detect`] or
+    /// [`Segmenter::detect_mask`] (after morphology): one byte per pixel, 0 or 255, row-major,
     /// `width·height` bytes (see [`Segmenter::mask_dims`]); empty before the first one.
+    ///
+    /// `detect` keeps the mask bit-packed internally; the bytes are expanded on the first call
+    /// of this method after a frame (≈ 0.2 ms for 1024×768), reusing the previous allocation.
     pub fn mask(&self) -> &[u8] {
-        &self.mask
+        self.mask.get_or_init(|| {
+            let (w, h) = (self.mask_dims.0 as usize, self.mask_dims.1 as usize);
+            let mut v = std::mem::take(&mut *self.spare.borrow_mut());
+            v.clear();
+            v.resize(w * h, 0);
+            if w > 0 {
+                expand_bits(&self.bits, w, &mut v);
+            }
+            v
+        })
+    }
+
+    /// Forgets the byte mask of the previous frame (keeping its allocation).
+    fn invalidate_mask(&mut self) {
+        if let Some(v) = self.mask.take() {
+            *self.spare.get_mut() = v;
+        }
     }
     /// `(width, height)` of [`Segmenter::mask`].
     pub fn mask_dims(&self) -> (u32, u32) {
@@ -216,7 +241,7 @@ impl Segmenter {
         self.check(data, width, height)?;
         if !self.options.morphology.is_identity() {
             self.threshold(data, width, height, order)?;
-            return Ok(mask_moments(&self.mask, width as usize));
+            return Ok(mask_moments(self.mask(), width as usize));
         }
         let w = width as usize;
         let (c, sx, sy) = match order {
@@ -234,25 +259,47 @@ impl Segmenter {
         height: u32,
         order: ChannelOrder,
     ) -> Result<&[u8], VisionError> {
+        self.threshold_bits(data, width, height, order)?;
+        Ok(self.mask())
+    }
+
+    /// Threshold into the bit-packed mask, then morphology (through a byte mask).
+    fn threshold_bits(
+        &mut self,
+        data: &[u8],
+        width: u32,
+        height: u32,
+        order: ChannelOrder,
+    ) -> Result<(), VisionError> {
         let n = self.check(data, width, height)?;
-        self.mask.resize(n, 0);
+        self.invalidate_mask();
         self.mask_dims = (width, height);
         let w = width as usize;
+        let stride = w.div_ceil(64);
+        self.bits.clear();
+        self.bits.resize(stride * height as usize, 0);
         match order {
-            ChannelOrder::Rgb => fused::<false, true>(self.lut.words(), data, w, &mut self.mask),
-            ChannelOrder::Bgr => fused::<true, true>(self.lut.words(), data, w, &mut self.mask),
+            ChannelOrder::Rgb => fused::<false, true>(self.lut.words(), data, w, &mut self.bits),
+            ChannelOrder::Bgr => fused::<true, true>(self.lut.words(), data, w, &mut self.bits),
         };
         let m = self.options.morphology;
+        if m.is_identity() {
+            return Ok(());
+        }
+        let mut mask = std::mem::take(self.spare.get_mut());
+        mask.clear();
+        mask.resize(n, 0);
+        expand_bits(&self.bits, w, &mut mask);
         if m.open > 0 {
             erode(
-                &mut self.mask,
+                &mut mask,
                 &mut self.tmp,
                 &mut self.counts,
                 w,
                 m.open as usize,
             );
             dilate(
-                &mut self.mask,
+                &mut mask,
                 &mut self.tmp,
                 &mut self.counts,
                 w,
@@ -261,21 +308,23 @@ impl Segmenter {
         }
         if m.close > 0 {
             dilate(
-                &mut self.mask,
+                &mut mask,
                 &mut self.tmp,
                 &mut self.counts,
                 w,
                 m.close as usize,
             );
             erode(
-                &mut self.mask,
+                &mut mask,
                 &mut self.tmp,
                 &mut self.counts,
                 w,
                 m.close as usize,
             );
         }
-        Ok(&self.mask)
+        pack_bits(&mask, w, &mut self.bits);
+        let _ = self.mask.set(mask);
+        Ok(())
     }
 
     /// Threshold (packed RGB), morphology, 8-connected components, blob statistics and
@@ -310,7 +359,7 @@ impl Segmenter {
         order: ChannelOrder,
         policy: &SelectPolicy,
     ) -> Result<Detection<'_>, VisionError> {
-        self.threshold(data, width, height, order)?;
+        self.threshold_bits(data, width, height, order)?;
         let moments = self.components();
         let selected = policy.select(&self.blobs);
         Ok(Detection {
@@ -338,10 +387,12 @@ impl Segmenter {
                 channels: 1,
             });
         }
-        self.mask.clear();
-        self.mask
-            .extend(mask.iter().map(|&m| if m != 0 { 255 } else { 0 }));
+        self.invalidate_mask();
         self.mask_dims = (width, height);
+        self.bits.clear();
+        self.bits
+            .resize((width as usize).div_ceil(64) * height as usize, 0);
+        pack_bits(mask, width as usize, &mut self.bits);
         let moments = self.components();
         let selected = policy.select(&self.blobs);
         Ok(Detection {
@@ -356,7 +407,7 @@ impl Segmenter {
         &self.blobs
     }
 
-    /// Run-based 8-connected labelling of `self.mask`; fills `self.blobs`, returns the
+    /// Run-based 8-connected labelling of `self.bits`; fills `self.blobs`, returns the
     /// whole-mask moments.
     fn components(&mut self) -> MaskMoments {
         let (w, h) = (self.mask_dims.0 as usize, self.mask_dims.1 as usize);
@@ -364,11 +415,12 @@ impl Segmenter {
         self.parent.clear();
         self.pair_crack.clear();
         self.pair_straight.clear();
+        let stride = w.div_ceil(64);
         let mut prev = 0..0usize;
         for y in 0..h {
-            let row = &self.mask[y * w..][..w];
+            let row = &self.bits[y * stride..][..stride];
             let start = self.runs.len();
-            extract_runs(row, y as u32, &mut self.runs);
+            extract_runs(row, w, y as u32, &mut self.runs);
             let cur = start..self.runs.len();
             for j in cur.clone() {
                 self.parent.push(j as u32);
@@ -515,35 +567,97 @@ fn union(parent: &mut [u32], a: u32, b: u32) {
     }
 }
 
-/// Appends the runs of non-zero bytes in `row` (skipping zero bytes 8 at a time).
-fn extract_runs(row: &[u8], y: u32, runs: &mut Vec<Run>) {
-    let w = row.len();
-    let mut x = 0usize;
-    while x < w {
-        // Skip background quickly.
-        while x + 8 <= w && u64::from_ne_bytes(row[x..x + 8].try_into().unwrap_or([0; 8])) == 0 {
-            x += 8;
+/// Appends the runs of set bits of one bit-packed row (`w` pixels, bit `x % 64` of word
+/// `x / 64`; bits at and beyond `w` are zero).
+fn extract_runs(row: &[u64], w: usize, y: u32, runs: &mut Vec<Run>) {
+    let mut start: Option<usize> = None;
+    for (k, &word) in row.iter().enumerate() {
+        let base = k * 64;
+        let mut p = 0u32;
+        while p < 64 {
+            match start {
+                Some(x0) => {
+                    // Ones from p: trailing zeros of the complement.
+                    let t = ((!word) >> p).trailing_zeros();
+                    if p + t >= 64 {
+                        break;
+                    }
+                    runs.push(Run {
+                        x0: x0 as u32,
+                        x1: (base + (p + t) as usize - 1) as u32,
+                        y,
+                    });
+                    start = None;
+                    p += t;
+                }
+                None => {
+                    let t = (word >> p).trailing_zeros();
+                    if p + t >= 64 {
+                        break;
+                    }
+                    start = Some(base + (p + t) as usize);
+                    p += t;
+                }
+            }
         }
-        while x < w && row[x] == 0 {
-            x += 1;
-        }
-        if x >= w {
-            break;
-        }
-        let x0 = x;
-        while x + 8 <= w
-            && u64::from_ne_bytes(row[x..x + 8].try_into().unwrap_or([0; 8])) == u64::MAX
-        {
-            x += 8;
-        }
-        while x < w && row[x] != 0 {
-            x += 1;
-        }
+    }
+    if let Some(x0) = start {
         runs.push(Run {
             x0: x0 as u32,
-            x1: (x - 1) as u32,
+            x1: (w - 1) as u32,
             y,
         });
+    }
+}
+
+/// 8 mask bytes (0/255) for each byte of bits, little-endian bit order.
+static EXPAND: [u64; 256] = {
+    let mut t = [0u64; 256];
+    let mut i = 0;
+    while i < 256 {
+        let mut j = 0;
+        while j < 8 {
+            if i & (1 << j) != 0 {
+                t[i] |= 0xFF << (8 * j);
+            }
+            j += 1;
+        }
+        i += 1;
+    }
+    t
+};
+
+/// Bit rows (`w.div_ceil(64)` words per row) → byte mask (0/255), `w` bytes per row.
+fn expand_bits(bits: &[u64], w: usize, mask: &mut [u8]) {
+    let stride = w.div_ceil(64);
+    for (row_bits, row) in bits.chunks_exact(stride).zip(mask.chunks_exact_mut(w)) {
+        let mut chunks = row.chunks_exact_mut(8);
+        let mut k = 0usize;
+        for c in &mut chunks {
+            let byte = (row_bits[k / 8] >> ((k % 8) * 8)) & 0xFF;
+            c.copy_from_slice(&EXPAND[byte as usize].to_le_bytes());
+            k += 1;
+        }
+        let rem = chunks.into_remainder();
+        let x0 = k * 8;
+        for (i, m) in rem.iter_mut().enumerate() {
+            let x = x0 + i;
+            *m = (((row_bits[x / 64] >> (x % 64)) & 1) as u8).wrapping_neg();
+        }
+    }
+}
+
+/// Byte mask (non-zero = set) → bit rows.
+fn pack_bits(mask: &[u8], w: usize, bits: &mut [u64]) {
+    let stride = w.div_ceil(64);
+    for (row, row_bits) in mask.chunks_exact(w).zip(bits.chunks_exact_mut(stride)) {
+        for (k, word) in row_bits.iter_mut().enumerate() {
+            let mut v = 0u64;
+            for (i, &m) in row[k * 64..((k + 1) * 64).min(w)].iter().enumerate() {
+                v |= ((m != 0) as u64) << i;
+            }
+            *word = v;
+        }
     }
 }
 
@@ -564,17 +678,18 @@ fn mask_moments(mask: &[u8], w: usize) -> MaskMoments {
     MaskMoments::from_sums(c, sx, sy)
 }
 
-/// The hot loop: LUT lookup per pixel, row-wise moment sums, optional mask write.
+/// The hot loop: LUT lookup per pixel, row-wise moment sums, optional bit-mask write
+/// (`BITS`: `w.div_ceil(64)` words per row, bit `x % 64` of word `x / 64`).
 ///
 /// Pixels are read four at a time (12 bytes as one u64 and one u32); the table index of a
 /// pixel is its three bytes read little-endian (R | G<<8 | B<<16 for RGB input); BGR input
 /// swaps the outer bytes.
 #[inline(always)]
-fn fused<const BGR: bool, const MASK: bool>(
+fn fused<const BGR: bool, const BITS: bool>(
     lut: &[u64; 1 << 18],
     data: &[u8],
     w: usize,
-    mask: &mut [u8],
+    bits: &mut [u64],
 ) -> (u64, u64, u64) {
     #[inline(always)]
     fn index<const BGR: bool>(p: u64) -> usize {
@@ -592,11 +707,13 @@ fn fused<const BGR: bool, const MASK: bool>(
     let (mut count, mut sum_x, mut sum_y) = (0u64, 0u64, 0u64);
     for (y, row) in data.chunks_exact(w * 3).enumerate() {
         let (mut rc, mut rsx) = (0u64, 0u64);
-        let mrow: &mut [u8] = if MASK {
-            &mut mask[y * w..][..w]
+        let stride = w.div_ceil(64);
+        let brow: &mut [u64] = if BITS {
+            &mut bits[y * stride..][..stride]
         } else {
             &mut []
         };
+        let mut acc = 0u64;
         let quads = row.chunks_exact(12);
         let tail = quads.remainder();
         let mut x = 0usize;
@@ -610,12 +727,13 @@ fn fused<const BGR: bool, const MASK: bool>(
             let n = b0 + b1 + b2 + b3;
             rc += n;
             rsx += n * x as u64 + b1 + 2 * b2 + 3 * b3;
-            if MASK {
-                let m = &mut mrow[x..x + 4];
-                m[0] = (b0 as u8).wrapping_neg();
-                m[1] = (b1 as u8).wrapping_neg();
-                m[2] = (b2 as u8).wrapping_neg();
-                m[3] = (b3 as u8).wrapping_neg();
+            if BITS {
+                // Quads never straddle words (64 % 4 == 0).
+                acc |= (b0 | (b1 << 1) | (b2 << 2) | (b3 << 3)) << (x & 63);
+                if x & 63 == 60 {
+                    brow[x >> 6] = acc;
+                    acc = 0;
+                }
             }
             x += 4;
         }
@@ -624,10 +742,17 @@ fn fused<const BGR: bool, const MASK: bool>(
             let b = bit(lut, index::<BGR>(p));
             rc += b;
             rsx += b * x as u64;
-            if MASK {
-                mrow[x] = (b as u8).wrapping_neg();
+            if BITS {
+                acc |= b << (x & 63);
+                if x & 63 == 63 {
+                    brow[x >> 6] = acc;
+                    acc = 0;
+                }
             }
             x += 1;
+        }
+        if BITS && x & 63 != 0 {
+            brow[x >> 6] = acc;
         }
         count += rc;
         sum_x += rsx;

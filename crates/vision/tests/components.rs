@@ -363,3 +363,34 @@ fn learned_range_covers_the_sample_and_excludes_other_colours() {
         .is_err()
     );
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(120))]
+    /// The fused pass (4 pixels per step + tail, bit-packed rows) gives the mask of the direct
+    /// definition (`ColorSpec::contains_rgb`) for every width, in RGB and BGR order, and
+    /// `detect` equals labelling that mask.
+    #[test]
+    fn fused_mask_equals_definition(w in 1usize..150, h in 1usize..6, seed in any::<u64>()) {
+        let mut state = seed | 1;
+        let rgb: Vec<u8> = (0..w * h * 3).map(|_| {
+            state ^= state << 13; state ^= state >> 7; state ^= state << 17;
+            (state >> 24) as u8
+        }).collect();
+        let mut s = cached("0,50,50:90,255,255");
+        let spec = s.spec().clone();
+        let want: Vec<u8> = rgb.chunks_exact(3)
+            .map(|p| if spec.contains_rgb([p[0], p[1], p[2]]) { 255 } else { 0 })
+            .collect();
+        let got = s.threshold(&rgb, w as u32, h as u32, Default::default()).unwrap().to_vec();
+        prop_assert_eq!(&got, &want);
+        let bgr: Vec<u8> = rgb.chunks_exact(3).flat_map(|p| [p[2], p[1], p[0]]).collect();
+        let got_bgr = s.threshold(&bgr, w as u32, h as u32, sightline_vision::ChannelOrder::Bgr).unwrap().to_vec();
+        prop_assert_eq!(&got_bgr, &want);
+        let m = s.moments_bgr(&bgr, w as u32, h as u32).unwrap();
+        prop_assert_eq!(m.count as usize, want.iter().filter(|&&v| v != 0).count());
+        let blobs = s.detect_rgb(&rgb, w as u32, h as u32, &SelectPolicy::Largest).unwrap().blobs.to_vec();
+        let mut s2 = s.clone();
+        let blobs2 = s2.detect_mask(&want, w as u32, h as u32, &SelectPolicy::Largest).unwrap().blobs.to_vec();
+        prop_assert_eq!(blobs, blobs2);
+    }
+}
