@@ -17,7 +17,9 @@ The fixture holds, for three cameras (the left camera of data/opencv-stereo-ches
   - a pixel grid over the whole image (incl. the corners) and cv2.undistortPoints of it with the default criteria
     (5 iterations) and with an explicit TermCriteria(COUNT|EPS, 100, 1e-15) (near-exact inverse),
 and for the demo rig: random points, their pixels in both images, and
-cv2.triangulatePoints(K1[I|0], K2[R|T]) of the undistortPoints(P=K) ideal pixels.
+cv2.triangulatePoints(K1[I|0], K2[R|T]) of the undistortPoints(P=K) ideal pixels; and the real
+chessboard corners of the 13 sample pairs (findChessboardCorners + cornerSubPix) with
+cv2.triangulatePoints of them.
 Numbers are written with repr() (17 significant digits: exact round trip of doubles).
 """
 import argparse
@@ -100,6 +102,34 @@ def rig_case(rng):
             "ideal_left": ul.tolist(), "ideal_right": ur.tolist(), "triangulate_points": x3.tolist()}
 
 
+def chessboard_case():
+    """Real corners: findChessboardCorners (9x6) + cornerSubPix (11x11 window, 30 it / 0.01) on the 13
+    sample pairs, and cv2.triangulatePoints of their ideal pixels (undistortPoints P=K, 100 it.)
+    through the demo rig. The board's squares are 25 mm (left_intrinsics.yml square_size)."""
+    fs = cv2.FileStorage(RIG, cv2.FILE_STORAGE_READ)
+    k1, d1, k2, d2 = (fs.getNode(n).mat() for n in ("M1", "D1", "M2", "D2"))
+    r, t = fs.getNode("R").mat(), fs.getNode("T").mat()
+    fs.release()
+    p1 = k1 @ np.hstack([np.eye(3), np.zeros((3, 1))])
+    p2 = k2 @ np.hstack([r, t.reshape(3, 1)])
+    crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 0.01)
+    ucrit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-15)
+    pairs = []
+    for i in ["01", "02", "03", "04", "05", "06", "07", "08", "09", "11", "12", "13", "14"]:
+        cs = []
+        for side in ("left", "right"):
+            g = cv2.imread(os.path.join(ROOT, "data", "opencv-stereo-chessboard", f"{side}{i}.jpg"), cv2.IMREAD_GRAYSCALE)
+            ok, c = cv2.findChessboardCorners(g, (9, 6))
+            assert ok, (side, i)
+            cs.append(cv2.cornerSubPix(g, c, (5, 5), (-1, -1), crit).reshape(-1, 2).astype(np.float64))
+        ul = cv2.undistortPoints(cs[0].reshape(-1, 1, 2), k1, d1, None, None, k1, ucrit).reshape(-1, 2)
+        ur = cv2.undistortPoints(cs[1].reshape(-1, 1, 2), k2, d2, None, None, k2, ucrit).reshape(-1, 2)
+        x4 = cv2.triangulatePoints(p1, p2, ul.T.copy(), ur.T.copy())
+        pairs.append({"pair": i, "left": cs[0].tolist(), "right": cs[1].tolist(),
+                      "triangulate_points": (x4[:3] / x4[3]).T.tolist()})
+    return {"pattern": [9, 6], "square_m": 0.025, "pairs": pairs}
+
+
 def generate():
     rng = np.random.default_rng(20261212)
     k, d, w, h = read_camera(os.path.join(ROOT, "data", "opencv-stereo-chessboard", "left_intrinsics.yml"),
@@ -111,7 +141,7 @@ def generate():
     k2, d2, w2, h2 = read_camera(RIG, "M2", "D2")
     cases.append(camera_case(rng, "rig_right", k2, d2, w2, h2))
     doc = {"generator": "scripts/camera_fixtures.py", "opencv": cv2.__version__, "numpy": np.__version__,
-           "cameras": cases, "stereo": rig_case(rng)}
+           "cameras": cases, "stereo": rig_case(rng), "chessboard": chessboard_case()}
     with open(OUT, "w") as f:
         json.dump(doc, f, indent=None, separators=(",", ":"))
         f.write("\n")

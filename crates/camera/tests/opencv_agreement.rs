@@ -248,3 +248,68 @@ fn refined_triangulation_lowers_reprojection_error() {
         "refinement improved only {improved} of 100 pairs"
     );
 }
+
+// Real data: the chessboard corners of OpenCV's 13 sample pairs (cv2 findChessboardCorners +
+// cornerSubPix, in the fixture) triangulated through the demo rig. Linear = cv2.triangulatePoints
+// on the same corners; refined: adjacent corners are one 25 mm square apart (the board's
+// square size, left_intrinsics.yml `square_size`), every point valid.
+#[test]
+fn real_chessboard_corners_triangulate_to_25_mm_squares() {
+    let f = fixture();
+    let c = &f["chessboard"];
+    let rig_path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/opencv_samples_stereo.yml"
+    );
+    let rig = StereoRig::from_file(Path::new(rig_path)).unwrap();
+    let lin = TriangulateOptions {
+        method: TriangulationMethod::Linear,
+        ..Default::default()
+    };
+    let refd = TriangulateOptions::default();
+    let (mut sum, mut n, mut worst_rel, mut worst_epi): (f64, usize, f64, f64) = (0.0, 0, 0.0, 0.0);
+    for pair in c["pairs"].as_array().unwrap() {
+        let l = pairs(&pair["left"]);
+        let r = pairs(&pair["right"]);
+        let cv = triples(&pair["triangulate_points"]);
+        let mut pts = Vec::new();
+        for i in 0..54 {
+            let a = triangulate(&rig, l[i], r[i], &lin);
+            worst_rel = worst_rel.max((a.point_left - cv[i]).norm() / cv[i].norm());
+            let b = triangulate(&rig, l[i], r[i], &refd);
+            assert!(b.valid, "pair {} corner {i}: {:?}", pair["pair"], b.reason);
+            worst_epi = worst_epi.max(b.epipolar_distance_px);
+            pts.push(b.point_left);
+        }
+        let mut pair_sum = 0.0;
+        let mut pair_n = 0;
+        for row in 0..6 {
+            for col in 0..9 {
+                let i = row * 9 + col;
+                if col + 1 < 9 {
+                    pair_sum += (pts[i + 1] - pts[i]).norm();
+                    pair_n += 1;
+                }
+                if row + 1 < 6 {
+                    pair_sum += (pts[i + 9] - pts[i]).norm();
+                    pair_n += 1;
+                }
+            }
+        }
+        let mean = pair_sum / pair_n as f64;
+        assert!(
+            (mean - 0.025).abs() < 1e-4,
+            "pair {}: mean square {mean} m",
+            pair["pair"]
+        );
+        sum += pair_sum;
+        n += pair_n;
+    }
+    let mean = sum / n as f64;
+    eprintln!(
+        "chessboard: mean square {:.4} mm over {n} edges; linear vs cv2.triangulatePoints {worst_rel:e}; worst epipolar {worst_epi:.3} px",
+        mean * 1e3
+    );
+    assert!(worst_rel < 1e-9, "{worst_rel}");
+    assert!((mean - 0.025).abs() < 5e-5, "{mean}");
+}
