@@ -14,6 +14,21 @@
 //! - The paper's reference vector V_s is the target in the **right** camera frame
 //!   ([`Frame::Right`], the default), and its direction `V_s/|V_s|`.
 //!
+//! ## Design decisions
+//! - **Own model, OpenCV's arithmetic.** `distort_normalized` and `undistort_pixel` follow the
+//!   operation order of OpenCV's `projectPoints` / `undistortPoints` source, so results agree to
+//!   ~1e-13 px (tests against opencv-python-headless 5.1.0 fixtures). No OpenCV dependency.
+//! - **Two undistortions.** [`CameraModel::undistort_pixel`] is OpenCV's (exactly 5 fixed-point
+//!   iterations, its default; up to 0.46 px off in the corners of the demo rig's right camera);
+//!   [`CameraModel::undistort_pixel_accurate`] adds Newton steps and is the exact inverse. Geometry
+//!   ([`triangulate`], [`CameraModel::pixel_ray`]) uses the accurate one.
+//! - **Files are data, not code.** [`FileStorage`] keeps every node in order, so a file can be
+//!   read, amended and written back; YAML goes through `serde-saphyr` after removing OpenCV's
+//!   non-standard `%YAML:1.0` line, XML through `roxmltree`; the writers are hand-written in
+//!   OpenCV's layout and are checked by reading them back with `cv2.FileStorage`.
+//! - **No panics on input.** Every reader returns [`CameraError`] naming the file, key, expected
+//!   and found values; [`triangulate`] never fails but says why a result is not valid.
+//!
 //! ```
 //! use sightline_camera::{triangulate, Frame, StereoRig, TriangulateOptions};
 //! use nalgebra::Vector3;
