@@ -36,7 +36,31 @@ impl MaskMoments {
 ///
 /// Coordinates are in pixels, x right, y down, pixel centres at integers (as OpenCV).
 /// Invariants: `area >= 1`; `bbox = [x, y, w, h]` with `w, h >= 1` encloses every pixel and
-/// the centroid; `mu20, mu02 >= 0`; `mu20·mu02 >= mu11²`.
+/// the centroid; `mu20, mu02 >= 0`; `mu20·mu02 >= mu11²`; the areas of all blobs of a mask
+/// add up to its pixel count.
+///
+/// ```
+/// use sightline_vision::{ColorSpec, SelectPolicy, Segmenter};
+/// // An L-shaped blob and a diagonal pair (8-connected, so one component each).
+/// #[rustfmt::skip]
+/// let mask = [
+///     255, 0,   0, 0, 255,
+///     255, 0,   0, 255, 0,
+///     255, 255, 0, 0,   0,
+/// ];
+/// let mut seg = Segmenter::new(ColorSpec::parse(&["0,0,0:179,255,255"], false).unwrap());
+/// let d = seg.detect_mask(&mask, 5, 3, &SelectPolicy::Largest).unwrap();
+/// assert_eq!(d.blobs.len(), 2);
+/// assert_eq!(d.blobs.iter().map(|b| b.area as u64).sum::<u64>(), d.moments.count);
+/// for b in d.blobs {
+///     let [x, y, w, h] = b.bbox.map(f64::from);
+///     assert!(b.centroid[0] >= x && b.centroid[0] <= x + w - 1.0);
+///     assert!(b.centroid[1] >= y && b.centroid[1] <= y + h - 1.0);
+///     assert!(b.mu20 >= 0.0 && b.mu02 >= 0.0 && b.mu20 * b.mu02 >= b.mu11 * b.mu11);
+/// }
+/// let l = d.selected.unwrap();
+/// assert_eq!((l.area, l.bbox, l.centroid), (4, [0, 0, 2, 3], [0.25, 1.25]));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Blob {
     /// Index of the component in [`crate::Detection::blobs`] (in raster order of first pixel).
