@@ -379,7 +379,7 @@ pub struct StereoSummary {
     /// E as 3 rows.
     #[serde(rename = "E")]
     pub e: [[f64; 3]; 3],
-    /// F as 3 rows (F[2][2] = 1).
+    /// F as 3 rows (`F[2][2] = 1`).
     #[serde(rename = "F")]
     pub f: [[f64; 3]; 3],
 }

@@ -413,3 +413,86 @@ proptest! {
         prop_assert!((est - h).abs().max() < 1e-8);
     }
 }
+
+/// Separable Gaussian blur (σ px, radius 3σ, border replicated) plus uniform noise of ±`noise`
+/// grey levels from a fixed linear congruential sequence.
+fn degrade(img: &GrayF32, sigma: f64, noise: f32) -> GrayF32 {
+    let r = (3.0 * sigma).ceil() as isize;
+    let k: Vec<f64> = (-r..=r)
+        .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp())
+        .collect();
+    let ks: f64 = k.iter().sum();
+    let (w, h) = (img.width as isize, img.height as isize);
+    let at = |d: &[f32], x: isize, y: isize| {
+        d[(y.clamp(0, h - 1) * w + x.clamp(0, w - 1)) as usize] as f64
+    };
+    let mut tmp = vec![0f32; img.data.len()];
+    for y in 0..h {
+        for x in 0..w {
+            tmp[(y * w + x) as usize] = (k
+                .iter()
+                .enumerate()
+                .map(|(i, kv)| kv * at(&img.data, x + i as isize - r, y))
+                .sum::<f64>()
+                / ks) as f32;
+        }
+    }
+    let mut out = vec![0f32; img.data.len()];
+    let mut state = 12345u32;
+    for y in 0..h {
+        for x in 0..w {
+            state = state.wrapping_mul(1664525).wrapping_add(1013904223);
+            let n = ((state >> 8) as f32 / (1u32 << 24) as f32 - 0.5) * 2.0 * noise;
+            let v = k
+                .iter()
+                .enumerate()
+                .map(|(i, kv)| kv * at(&tmp, x, y + i as isize - r))
+                .sum::<f64>()
+                / ks;
+            out[(y * w + x) as usize] = (v as f32 + n).clamp(0.0, 255.0);
+        }
+    }
+    GrayF32 {
+        width: img.width,
+        height: img.height,
+        data: out,
+    }
+}
+
+#[test]
+fn robust_to_blur_and_noise() {
+    // Reference: the detection on the clean image. Blur σ = 2.5 px plus ±12 grey levels of noise
+    // must still give the board in the same order. Blur moves skewed X-junctions: OpenCV 5.1.0
+    // (findChessboardCorners + cornerSubPix 11×11) on this degraded image, saved as 8-bit PNG,
+    // moves by 0.33 px median / 1.05 px max from its clean corners, and its corner 0 is
+    // (424.077, 70.472); we require median < 0.5 px, max < 1.5 px, and corner 0 within 0.05 px
+    // of OpenCV's.
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/opencv-stereo-chessboard/left12.jpg"
+    );
+    let img = sightline_calib::load_gray(std::path::Path::new(path)).expect("image");
+    let mut clean = find_chessboard(&img, BOARD, &DetectOptions::default()).expect("clean");
+    corner_subpix(&img, &mut clean, &SubpixOptions::default());
+    let bad = degrade(&img, 2.5, 12.0);
+    let mut c = find_chessboard(&bad, BOARD, &DetectOptions::default())
+        .expect("found in the degraded image");
+    corner_subpix(&bad, &mut c, &SubpixOptions::default());
+    let mut d: Vec<f64> = c
+        .iter()
+        .zip(&clean)
+        .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+        .collect();
+    assert!(
+        (c[0][0] - 424.077).hypot(c[0][1] - 70.472) < 0.05,
+        "corner 0 {:?}",
+        c[0]
+    );
+    d.sort_by(f64::total_cmp);
+    assert!(
+        d[d.len() / 2] < 0.5 && d[d.len() - 1] < 1.5,
+        "median {} max {}",
+        d[d.len() / 2],
+        d[d.len() - 1]
+    );
+}
