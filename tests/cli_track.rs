@@ -1,0 +1,310 @@
+//! End-to-end tests of `sightline demo` and `sightline track` (issue 6): the binary runs into a
+//! fresh temporary directory and its files and messages are checked.
+//!
+//! Expected values come from the issue text (file names, the trace header of the scenario
+//! issue with the extra columns after it, "a clear message naming the file", "a single
+//! unreadable frame is a lost-target frame, reported, not fatal", "nothing half-written") and
+//! from the scene's own ground truth (the rendered target's true direction).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use sightline_scene::CameraPose;
+use sightline_track::{Acquired, EXTRA_COLUMNS, FrameSource, TrackScene};
+
+const BIN: &str = env!("CARGO_BIN_EXE_sightline");
+const HEADER: &str = "k,t,theta_1,theta_2,a_x,a_y,a_z,ad_x,ad_y,ad_z,e_x,e_y,e_z,u_1,u_2";
+const RIG: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/data/rig/opencv_samples_stereo.yml"
+);
+const OCCLUDED: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/crates/track/tests/fixtures/occluded.toml"
+);
+const RANGE: &str = "0,120,60:20,255,255";
+
+static COUNTER: AtomicUsize = AtomicUsize::new(0);
+
+/// A fresh, empty temporary directory (removed when dropped).
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new(tag: &str) -> Self {
+        let n = COUNTER.fetch_add(1, Ordering::SeqCst);
+        let p = std::env::temp_dir().join(format!(
+            "sightline-cli-track-{tag}-{}-{n}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&p);
+        std::fs::create_dir_all(&p).unwrap();
+        TempDir(p)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn run(args: &[&str]) -> Output {
+    Command::new(BIN).args(args).output().unwrap()
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+/// Renders `n` pairs of the demo scene with the head held at θ0 into `dir/left`, `dir/right`.
+fn write_sequence(dir: &Path, n: usize) {
+    let scene = TrackScene::demo().unwrap();
+    let fwd = scene.chain.forward(&scene.spec.theta0).unwrap();
+    let pose = CameraPose {
+        center: fwd.camera_center,
+        base_from_camera: fwd.base_from_camera.to_rotation_matrix(),
+    };
+    let mut src = scene.source();
+    std::fs::create_dir_all(dir.join("left")).unwrap();
+    std::fs::create_dir_all(dir.join("right")).unwrap();
+    for k in 0..n {
+        if let Acquired::Pair { left, right, .. } = src.acquire(k, &pose).unwrap() {
+            left.save(dir.join(format!("left/{k:02}.png"))).unwrap();
+            right.save(dir.join(format!("right/{k:02}.png"))).unwrap();
+        }
+    }
+}
+
+#[test]
+fn demo_writes_traces_metrics_figures_montage_and_report() {
+    let tmp = TempDir::new("demo");
+    let out = tmp.0.join("demo");
+    let o = run(&["demo", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let stdout = text(&o.stdout);
+    assert!(
+        stdout.contains("dismc") && stdout.contains("pid"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("final err [deg]"), "{stdout}");
+    for f in [
+        "trace_dismc.csv",
+        "trace_pid.csv",
+        "metrics.json",
+        "tracking.json",
+        "montage.png",
+        "report.html",
+        "fig3_orientation.svg",
+        "fig3_orientation.png",
+        "fig4_errors_controls.svg",
+        "fig4_errors_controls.png",
+        "fig_localisation.svg",
+        "fig_pointing_error.png",
+    ] {
+        assert!(out.join(f).is_file(), "missing {f}");
+    }
+    let csv = std::fs::read_to_string(out.join("trace_dismc.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert!(header.starts_with(HEADER), "{header}");
+    assert!(header.ends_with(&EXTRA_COLUMNS.join(",")), "{header}");
+    assert_eq!(csv.lines().count(), 1 + 46);
+    assert!(!csv.contains("NaN") && !csv.contains("inf"));
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    assert!(m["dismc"]["tv_u"].is_number() && m["pid"]["overshoot_pct"].is_number());
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("tracking.json")).unwrap()).unwrap();
+    // acceptance thresholds of issue 6 on the demo, via the CLI
+    let d = &s[0];
+    assert_eq!(d["label"], "dismc");
+    assert!(d["tracking"]["loc_error_median_deg"].as_f64().unwrap() < 0.2);
+    assert!(d["tracking"]["loc_error_max_deg"].as_f64().unwrap() < 0.5);
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("data:image/png;base64,") && html.contains("<svg"));
+}
+
+#[test]
+fn track_scene_json_summary_shows_the_occlusion() {
+    // The fixture hides the target in frames 10..=14 with the predict policy: 5 lost samples.
+    let tmp = TempDir::new("scene");
+    let o = run(&[
+        "track",
+        "--scene",
+        OCCLUDED,
+        "--steps",
+        "20",
+        "--json",
+        "--out",
+        tmp.0.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(s[0]["tracking"]["lost_samples"], 5);
+    assert_eq!(s[0]["tracking"]["frames"], 21);
+    let csv = std::fs::read_to_string(tmp.0.join("trace_dismc.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 21);
+}
+
+#[test]
+fn track_lost_policy_override_is_visible_in_the_trace() {
+    // --lost stop: ref_mode 3 and u = 0 while hidden (frames 10..=14).
+    let tmp = TempDir::new("stop");
+    let o = run(&[
+        "track",
+        "--scene",
+        OCCLUDED,
+        "--steps",
+        "16",
+        "--lost",
+        "stop",
+        "--out",
+        tmp.0.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let csv = std::fs::read_to_string(tmp.0.join("trace_dismc.csv")).unwrap();
+    let mut lines = csv.lines();
+    let h: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let ix = |n: &str| h.iter().position(|c| *c == n).unwrap();
+    for (k, l) in lines.enumerate() {
+        let c: Vec<&str> = l.split(',').collect();
+        if (10..=14).contains(&k) {
+            let num = |n: &str| c[ix(n)].parse::<f64>().unwrap();
+            assert_eq!(num("ref_mode"), 3.0, "k = {k}");
+            assert_eq!((num("u_1"), num("u_2")), (0.0, 0.0), "k = {k}");
+        }
+    }
+}
+
+#[test]
+fn track_image_sequence_runs_and_reports_an_unreadable_frame() {
+    let tmp = TempDir::new("seq");
+    write_sequence(&tmp.0, 8);
+    std::fs::write(tmp.0.join("left/03.png"), b"garbage").unwrap();
+    let out = tmp.0.join("out");
+    let o = run(&[
+        "track",
+        "--left-dir",
+        tmp.0.join("left").to_str().unwrap(),
+        "--right-dir",
+        tmp.0.join("right").to_str().unwrap(),
+        "--calib",
+        RIG,
+        "--range",
+        RANGE,
+        "--sample-time",
+        "0.22",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let stdout = text(&o.stdout);
+    assert!(
+        stdout.contains("frame 3 unreadable") && stdout.contains("03.png"),
+        "{stdout}"
+    );
+    for f in [
+        "trace_dismc.csv",
+        "trace_pid.csv",
+        "report.html",
+        "metrics.json",
+    ] {
+        assert!(out.join(f).is_file(), "missing {f}");
+    }
+    let csv = std::fs::read_to_string(out.join("trace_dismc.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 8);
+}
+
+#[test]
+fn sequence_count_mismatch_fails_naming_both_folders_and_writes_nothing() {
+    let tmp = TempDir::new("mismatch");
+    write_sequence(&tmp.0, 3);
+    std::fs::remove_file(tmp.0.join("right/02.png")).unwrap();
+    let out = tmp.0.join("out");
+    let o = run(&[
+        "track",
+        "--left-dir",
+        tmp.0.join("left").to_str().unwrap(),
+        "--right-dir",
+        tmp.0.join("right").to_str().unwrap(),
+        "--calib",
+        RIG,
+        "--range",
+        RANGE,
+        "--sample-time",
+        "0.22",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let err = text(&o.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("left") && err.contains("right") && err.contains("3") && err.contains("2"),
+        "{err}"
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn missing_folder_bad_rig_and_bad_scene_key_fail_with_one_line_naming_the_culprit() {
+    let tmp = TempDir::new("bad");
+    let out = tmp.0.join("out");
+    let o = run(&[
+        "track",
+        "--left-dir",
+        tmp.0.join("nope").to_str().unwrap(),
+        "--right-dir",
+        tmp.0.to_str().unwrap(),
+        "--calib",
+        RIG,
+        "--range",
+        RANGE,
+        "--sample-time",
+        "0.22",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(text(&o.stderr).contains("nope"), "{}", text(&o.stderr));
+
+    let bad_rig = tmp.0.join("broken_rig.yml");
+    std::fs::write(&bad_rig, "%YAML:1.0\n---\nfoo: 1\n").unwrap();
+    let scene = std::fs::read_to_string(OCCLUDED).unwrap().replace(
+        "../../../../data/rig/opencv_samples_stereo.yml",
+        "broken_rig.yml",
+    );
+    let scene_path = tmp.0.join("scene.toml");
+    std::fs::write(&scene_path, &scene).unwrap();
+    let o = run(&[
+        "track",
+        "--scene",
+        scene_path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let err = text(&o.stderr);
+    assert!(
+        err.contains("broken_rig.yml") && err.trim().lines().count() == 1,
+        "{err}"
+    );
+
+    std::fs::write(
+        &scene_path,
+        scene.replace("steps = 30", "steps = 30\nspeed = 2"),
+    )
+    .unwrap();
+    let o = run(&[
+        "track",
+        "--scene",
+        scene_path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let err = text(&o.stderr);
+    assert!(err.contains("scene.toml") && err.contains("speed"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(!out.exists());
+}
