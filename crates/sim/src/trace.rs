@@ -26,7 +26,8 @@ pub struct TraceRow {
     pub s: Option<Vector3<f64>>,
     /// Integral state `z_k` (DISMC family).
     pub z: Option<Vector3<f64>>,
-    /// Pointing error `acos(Â·A_d)` in degrees (`Â = y/‖y‖`, argument clamped to [−1, 1]).
+    /// Pointing error `acos(Â·A_d)` in degrees (`Â = y/‖y‖`), evaluated as
+    /// `atan2(‖y × A_d‖, y·A_d)` for accuracy at small angles.
     pub angle_error_deg: f64,
     /// Extra cells, one per [`Trace::extra_columns`]; `None` = empty cell.
     pub extra: Vec<Option<f64>>,
@@ -54,17 +55,24 @@ pub struct Trace {
     pub diverged: bool,
 }
 
-/// Angle between a (not necessarily unit) direction `y` and unit `a_d`, in degrees.
+/// Angle between a (not necessarily unit) direction `y` and `a_d`, in degrees:
+/// `atan2(‖y × a_d‖, y · a_d)` — the same as `acos(ŷ·â_d)` but accurate also for tiny angles.
+/// 0 when either vector is zero or not finite.
+///
+/// ```
+/// use nalgebra::Vector3;
+/// let d = sightline_sim::angle_error_deg(&Vector3::new(2.0, 0.0, 0.0), &Vector3::new(1.0, 1.0, 0.0));
+/// assert!((d - 45.0).abs() < 1e-12);
+/// let tiny = sightline_sim::angle_error_deg(&Vector3::new(1.0, 1e-9, 0.0), &Vector3::x());
+/// assert!((tiny - 1e-9f64.to_degrees()).abs() < 1e-22); // acos would round this to 0
+/// ```
 pub fn angle_error_deg(y: &Vector3<f64>, a_d: &Vector3<f64>) -> f64 {
     let ny = y.norm();
     let nd = a_d.norm();
     if !(ny > 0.0 && nd > 0.0 && ny.is_finite() && nd.is_finite()) {
         return 0.0;
     }
-    (y.dot(a_d) / (ny * nd))
-        .clamp(-1.0, 1.0)
-        .acos()
-        .to_degrees()
+    y.cross(a_d).norm().atan2(y.dot(a_d)).to_degrees()
 }
 
 impl Trace {
