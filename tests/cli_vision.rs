@@ -242,3 +242,38 @@ fn bench_segment_prints_both_measurements() {
         );
     }
 }
+
+#[test]
+fn learn_a_range_from_the_ball_and_find_it() {
+    // Expected: the hand-made label of this photo puts the ball centre at
+    // (0.1457..·608, 0.5455..·800) ≈ (88.5, 436.4); a 10x10 sample inside the ball.
+    let img = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/data/robocup-msl-yellow-ball/20260503_r3_cam0_20260503_191935.jpg"
+    );
+    let (code, out, err) = run(&[
+        "hsv",
+        img,
+        "--learn",
+        "83,431,10,10",
+        "--select",
+        "ball",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.starts_with("learned range "), "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    let c = &v["blob"]["centroid"];
+    let d = (c[0].as_f64().unwrap() - 88.5).hypot(c[1].as_f64().unwrap() - 436.4);
+    assert!(d < 12.0, "{d} px from the label: {out}");
+    // Missing range and a rectangle outside the image are one-line errors.
+    let (code, _, err) = run(&["hsv", img]);
+    assert_ne!(code, 0);
+    assert!(err.contains("--range"), "{err}");
+    let (code, _, err) = run(&["hsv", img, "--learn", "600,0,20,20"]);
+    assert_ne!(code, 0);
+    assert!(
+        err.contains("[600, 0, 20, 20]") && err.trim().lines().count() == 1,
+        "{err}"
+    );
+}

@@ -7,16 +7,17 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use sightline_vision::{
-    Blob, ColorSpec, HueScale, MaskMoments, Morphology, Segmenter, SegmenterOptions, SelectPolicy,
-    convert_to_hsv,
+    Blob, ColorSpec, HueScale, LearnParams, MaskMoments, Morphology, SampleRegion, Segmenter,
+    SegmenterOptions, SelectPolicy, convert_to_hsv, learn_range,
 };
 
 /// Colour-range options shared by `hsv` and `bench segment`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct RangeArgs {
     /// Inclusive HSV box `H,S,V:H,S,V` (OpenCV 8-bit units: H in [0,180), S and V in [0,255]);
-    /// repeat for a union; low H > high H wraps through 0 (reds).
-    #[arg(long = "range", required = true, value_name = "H,S,V:H,S,V")]
+    /// repeat for a union; low H > high H wraps through 0 (reds). Required (for `hsv`, unless
+    /// `--learn` is given).
+    #[arg(long = "range", value_name = "H,S,V:H,S,V")]
     pub ranges: Vec<String>,
     /// Use OpenCV's `_FULL` hue scale (H in [0,256)) for the ranges and `--hsv-out`.
     #[arg(long)]
@@ -32,6 +33,9 @@ pub struct RangeArgs {
 impl RangeArgs {
     /// The colour specification (errors name the offending `--range`).
     pub fn spec(&self) -> anyhow::Result<ColorSpec> {
+        if self.ranges.is_empty() {
+            bail!("--range H,S,V:H,S,V is required");
+        }
         ColorSpec::parse(&self.ranges, self.full_hue).context("--range")
     }
 
@@ -66,9 +70,26 @@ pub struct HsvArgs {
     /// Write the image with non-mask pixels dimmed, the selected blob's box and centroid drawn.
     #[arg(long, value_name = "O.png")]
     pub overlay: Option<PathBuf>,
+    /// Learn a range from the rectangle X,Y,W,H of the image (5th/95th percentiles per
+    /// channel, margins H 5, S 30, V 30; hue around its circular mean) and add it to the
+    /// `--range`s; the learned range is reported on stderr.
+    #[arg(long, value_name = "X,Y,W,H", value_parser = parse_rect)]
+    pub learn: Option<[u32; 4]>,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+}
+
+fn parse_rect(s: &str) -> Result<[u32; 4], String> {
+    let v: Vec<u32> = s
+        .split(',')
+        .map(|t| t.trim().parse::<u32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("{s:?}: expected X,Y,W,H (non-negative integers)"))?;
+    match v[..] {
+        [x, y, w, h] if w > 0 && h > 0 => Ok([x, y, w, h]),
+        _ => Err(format!("{s:?}: expected X,Y,W,H with W, H >= 1")),
+    }
 }
 
 fn parse_policy(s: &str) -> Result<SelectPolicy, String> {
@@ -215,10 +236,23 @@ fn overlay(img: &image::RgbImage, mask: &[u8], blob: Option<&Blob>) -> Vec<u8> {
     out
 }
 
-pub fn hsv(a: HsvArgs) -> anyhow::Result<()> {
-    let mut seg = a.range.segmenter()?;
+pub fn hsv(mut a: HsvArgs) -> anyhow::Result<()> {
+    if a.learn.is_none() {
+        a.range.spec()?; // report a bad or missing --range before reading the image
+    }
     let img = read_rgb_image(&a.image)?;
     let (w, h) = img.dimensions();
+    if let Some(rect) = a.learn {
+        let params = LearnParams {
+            scale: HueScale::from_full(a.range.full_hue),
+            ..LearnParams::default()
+        };
+        let learned = learn_range(img.as_raw(), w, h, SampleRegion::Rect(rect), &params)
+            .with_context(|| format!("--learn on {}", a.image.display()))?;
+        eprintln!("learned range {learned} from {rect:?}");
+        a.range.ranges.push(learned.to_string());
+    }
+    let mut seg = a.range.segmenter()?;
     let d = seg
         .detect_rgb(img.as_raw(), w, h, &a.select)
         .with_context(|| format!("segmenting {}", a.image.display()))?;
