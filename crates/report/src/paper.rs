@@ -685,8 +685,27 @@ pub fn pick_claim_runs(runs: &[&Run]) -> Option<(usize, usize, Option<usize>)> {
     Some((find("dismc")?, find("pid")?, find("smc")))
 }
 
-/// How we read the paper's equations (for the report).
+/// How we read the paper's equations (for the report), for the `plant` used.
 pub fn equations_section(plant: &str) -> Section {
+    equations_section_inner(plant, None)
+}
+
+/// [`equations_section`] plus Theorem 1's interval evaluated at the run's sample time (s).
+pub fn equations_section_at(plant: &str, sample_time: f64) -> Section {
+    equations_section_inner(plant, Some(sample_time))
+}
+
+fn equations_section_inner(plant: &str, sample_time: Option<f64>) -> Section {
+    let bound = match sample_time {
+        None => String::new(),
+        Some(t) => match sightline_sim::control::theorem1_bounds(t) {
+            Some((lo, hi)) => format!(
+                " At this run's T = {t} s, Theorem 1 admits {} < G < {hi}.",
+                fmt_num(Some(lo))
+            ),
+            None => format!(" At this run's T = {t} s, Theorem 1 admits no G."),
+        },
+    };
     Section::new("How the equations are read")
         .list([
             "Error: e_k = y_k − A_{d,k} with y_k = A(θ_k) (physical plant) or the Euler state x₂ \
@@ -721,7 +740,7 @@ pub fn equations_section(plant: &str) -> Section {
              + T γ_k, the controller sees x₂ (it leaves the unit sphere)."
                 .to_string(),
         ])
-        .paragraph(format!("This run uses the {plant} plant."))
+        .paragraph(format!("This run uses the {plant} plant.{bound}"))
 }
 
 /// What to put in the report besides the runs.
@@ -890,7 +909,8 @@ pub fn build_outputs(runs: &[Run], opts: &OutputOptions) -> Result<Staged> {
         staged.add(&format!("{stem}.svg"), svg.into_bytes())?;
     }
     report.push(fig_sec);
-    report.push(equations_section(&plant));
+    let sample_time = runs.first().map_or(0.0, |r| r.trace.sample_time);
+    report.push(equations_section_at(&plant, sample_time));
     report.push(
         Section::new("Files").list(
             staged
