@@ -302,3 +302,117 @@ pub(crate) fn solve(
     }
     Some(Solution { state, iterations })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sightline_camera::Distortion;
+
+    /// The analytic gradient Jᵀr of the normal equations equals central finite differences of
+    /// cost/2 along every unknown (intrinsics of both cameras incl. a tied fx = a·fy, view poses
+    /// and the rig), through the multiplicative rotation update.
+    #[test]
+    fn gradient_matches_finite_differences() {
+        let mut l = CameraModel::pinhole(530.0, 532.0, 330.0, 240.0, 640, 480);
+        l.distortion = Distortion {
+            k1: -0.25,
+            k2: 0.07,
+            p1: 1e-3,
+            p2: -6e-4,
+            k3: 0.05,
+            ..Default::default()
+        };
+        let mut r = CameraModel::pinhole(536.0, 535.0, 325.0, 248.0, 640, 480);
+        r.distortion = Distortion {
+            k1: -0.3,
+            k2: 0.15,
+            p1: -8e-4,
+            p2: 3e-4,
+            k3: -0.06,
+            ..Default::default()
+        };
+        let object: Vec<[f64; 3]> = (0..12)
+            .map(|i| [(i % 4) as f64 * 0.03, (i / 4) as f64 * 0.03, 0.0])
+            .collect();
+        let pose = |a: f64| Pose {
+            rotation: Rotation3::from_euler_angles(0.2 * a, -0.3 + 0.1 * a, 0.05).into_inner(),
+            translation: Vector3::new(-0.05, -0.04, 0.4 + 0.05 * a),
+        };
+        let rig = Pose {
+            rotation: Rotation3::from_euler_angles(0.01, -0.02, 0.005).into_inner(),
+            translation: Vector3::new(-0.08, 0.001, 0.0005),
+        };
+        // Observed pixels: the projections, perturbed so that residuals are non-zero.
+        let mut state = State {
+            cams: vec![l, r],
+            poses: vec![pose(0.0), pose(1.0)],
+            rig,
+        };
+        let mut pix: Vec<Vec<Vec<[f64; 2]>>> = Vec::new();
+        for v in 0..2 {
+            let mut per_cam = Vec::new();
+            for c in 0..2 {
+                let p = cam_pose(&state, v, c);
+                per_cam.push(
+                    object
+                        .iter()
+                        .enumerate()
+                        .map(|(k, o)| {
+                            let q = state.cams[c]
+                                .project(&p.apply(&Vector3::from(*o)))
+                                .expect("visible");
+                            [q[0] + 0.3 * (k as f64).sin(), q[1] - 0.2 * (k as f64).cos()]
+                        })
+                        .collect(),
+                );
+            }
+            pix.push(per_cam);
+        }
+        let views: Vec<ViewObs> = pix
+            .iter()
+            .map(|pc| ViewObs {
+                object: &object,
+                image: vec![&pc[0], &pc[1]],
+            })
+            .collect();
+        // Tie fx = 1.002·fy on the left camera; all else free.
+        state.cams[0].fx = 1.002 * state.cams[0].fy;
+        let mut intr_l: IntrinsicMap = [None; N_INTR];
+        intr_l[0] = Some((0, 1.002));
+        intr_l[1] = Some((0, 1.0));
+        for (j, slot) in intr_l.iter_mut().enumerate().skip(2) {
+            *slot = Some((j - 1, 1.0));
+        }
+        let mut intr_r: IntrinsicMap = [None; N_INTR];
+        for (j, slot) in intr_r.iter_mut().enumerate() {
+            *slot = Some((8 + j, 1.0));
+        }
+        let layout = Layout {
+            intr: vec![intr_l, intr_r],
+            pose: vec![Some(17), Some(23)],
+            rig: Some(29),
+            n: 35,
+        };
+        let (_, g) = normal_equations(&state, &layout, &views).expect("in front");
+        for i in 0..layout.n {
+            // Step sizes relative to the unknown's scale (pixels for f/c, unit for distortion).
+            let h = if i < 3 || (8..12).contains(&i) {
+                1e-4
+            } else {
+                1e-7
+            };
+            let mut d = DVector::zeros(layout.n);
+            d[i] = h;
+            let cp = errors(&apply(&state, &layout, &d), &views).cost;
+            d[i] = -h;
+            let cm = errors(&apply(&state, &layout, &d), &views).cost;
+            let fd = (cp - cm) / (4.0 * h); // d(cost/2)/dx
+            let tol = 1e-5 * (1.0 + g[i].abs());
+            assert!(
+                (fd - g[i]).abs() < tol,
+                "unknown {i}: analytic {} vs finite difference {fd}",
+                g[i]
+            );
+        }
+    }
+}
