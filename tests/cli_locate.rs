@@ -400,4 +400,39 @@ fn locates_the_yellow_patch_in_middlebury_motorcycle() {
     let z_mm = v["point_left"][2].as_f64().unwrap() * 1000.0;
     assert!((z_mm - 3830.3).abs() < 20.0, "Z = {z_mm} mm");
     assert!(v["epipolar_distance_px"].as_f64().unwrap() < 0.1);
+    // calib.txt directly gives the same answer.
+    let (code, out2, err) = run(&[
+        "locate",
+        "--left",
+        &l,
+        "--right",
+        &r,
+        "--calib",
+        &format!("{mb}/calib.txt"),
+        "--range",
+        "20,120,100:35,255,255",
+        "--select",
+        "largest",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(json(&out2)["point_left"], v["point_left"]);
+    // A calib.txt without its baseline is a one-line error naming the file and key.
+    let bad = dir.join("calib.txt");
+    let text = std::fs::read_to_string(format!("{mb}/calib.txt")).unwrap();
+    std::fs::write(&bad, text.replace("baseline=193.001\n", "")).unwrap();
+    assert_one_line_error(
+        &[
+            "locate",
+            "--left",
+            &l,
+            "--right",
+            &r,
+            "--calib",
+            &bad.display().to_string(),
+            "--range",
+            "20,120,100:35,255,255",
+        ],
+        &["calib.txt", "missing key `baseline`"],
+    );
 }

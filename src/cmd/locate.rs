@@ -9,7 +9,8 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 use sightline_camera::{
-    Frame, StereoRig, TriangulateOptions, Triangulation, TriangulationMethod, triangulate,
+    Frame, MiddleburyCalib, StereoRig, TriangulateOptions, Triangulation, TriangulationMethod,
+    triangulate,
 };
 use sightline_vision::{Blob, SelectPolicy};
 
@@ -24,7 +25,8 @@ pub struct Args {
     #[arg(long, value_name = "R")]
     pub right: PathBuf,
     /// Stereo calibration: OpenCV FileStorage (.yml/.yaml/.xml) with M1 D1 M2 D2 R T
-    /// (X_right = R·X_left + T, metres), as written by `sightline calibrate` or stereoCalibrate.
+    /// (X_right = R·X_left + T, metres), as written by `sightline calibrate` or stereoCalibrate;
+    /// or a Middlebury `calib.txt` of a rectified pair (baseline in mm).
     #[arg(long, value_name = "STEREO.yml")]
     pub calib: PathBuf,
     #[command(flatten)]
@@ -102,7 +104,17 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             a.max_epipolar
         );
     }
-    let rig = StereoRig::from_file(&a.calib).context("--calib")?;
+    let is_txt = a
+        .calib
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("txt"));
+    let rig = if is_txt {
+        MiddleburyCalib::read(&a.calib)
+            .map(|c| c.stereo_rig())
+            .context("--calib")?
+    } else {
+        StereoRig::from_file(&a.calib).context("--calib")?
+    };
     let mut segmenter = a.range.segmenter()?;
     let left = read_rgb_image(&a.left)?;
     let right = read_rgb_image(&a.right)?;
