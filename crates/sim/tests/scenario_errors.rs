@@ -210,3 +210,13 @@ g = -0.5
         .to_string();
     assert!(m.contains("head_9_link"), "{m}");
 }
+
+/// `Scenario::to_toml_string` writes a file that parses back to the same spec.
+#[test]
+fn scenario_round_trips_through_toml() {
+    let sc = Scenario::paper();
+    let text = sc.to_toml_string();
+    let back = Scenario::from_toml_str(&text, Path::new(".")).unwrap();
+    assert_eq!(back.spec, sc.spec);
+    assert!(text.contains("kind = \"dismc\""), "{text}");
+}
