@@ -345,3 +345,49 @@ fn bad_board_and_window_are_rejected() {
         "extension must be",
     );
 }
+
+#[test]
+fn window_23_flags_left02_and_xml_rectified_output() {
+    // OpenCV 5.1.0 with cornerSubPix winSize (11, 11) = 23×23 window (scripts/calib_opencv.py,
+    // detect(win=11)): left02's per-view error is 1.22 px, more than twice the others' median,
+    // so the table flags pair 2. Rectification at alpha 0: OpenCV's P1[0][0] is 515.94 px
+    // (fixture rectify_alpha_0, at the 11×11 calibration; the 23×23 one differs by < 1 %).
+    let dir = tmp("w23");
+    let out = dir.join("rig.xml");
+    let (ok, stdout, stderr) = run(&[
+        "--board",
+        "9x6",
+        "--square",
+        "0.025",
+        "--left",
+        &format!("{DATA}/left*.jpg"),
+        "--right",
+        &format!("{DATA}/right*.jpg"),
+        "--out",
+        out.to_str().expect("utf8"),
+        "--subpix-window",
+        "23",
+        "--rectify",
+        "--alpha",
+        "0",
+    ]);
+    assert!(ok, "{stderr}");
+    let flagged: Vec<&str> = stdout
+        .lines()
+        .filter(|l| l.contains("<- outlier"))
+        .collect();
+    assert_eq!(flagged.len(), 1, "{stdout}");
+    assert!(flagged[0].contains("left02.jpg"), "{stdout}");
+    let xml = std::fs::read_to_string(&out).expect("xml");
+    assert!(
+        xml.starts_with("<?xml") && xml.contains("<P1 type_id=\"opencv-matrix\">"),
+        "{xml}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("rig_summary.json")).expect("json"))
+            .expect("json");
+    let f = summary["rectification"]["P1"][0][0].as_f64().expect("P1");
+    assert!((f - 515.94).abs() / 515.94 < 0.01, "{f}");
+    assert_eq!(summary["rectification"]["alpha"].as_f64(), Some(0.0));
+    std::fs::remove_dir_all(&dir).ok();
+}
