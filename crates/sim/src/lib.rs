@@ -26,7 +26,10 @@
 //! - **Target paths**: [`TargetPath`] / [`preset_path`]`(name)`; `"default"` is
 //!   [`TargetPath::Lissajous2m`], shared with the vision demo.
 //! - **Sweeps**: [`sweep`]`(&`[`SweepGrid`]`, &progress)` → [`SweepPoint`]s (rayon), and
-//!   [`write_sweep_csv`].
+//!   [`write_sweep_csv`]. Use [`SweepGrid::paper_default`] (the undisturbed regulation problem
+//!   behind Theorem 1) as the default grid: on the disturbed [`Scenario::paper`] no gain gets
+//!   within the default relative tolerance 0.1·‖e_0‖ (the paper's γ leaves a residual), so a
+//!   sweep of that scenario needs a looser `tolerance` (≈ 0.5).
 //!
 //! ## Plants
 //! - `physical` (default): `θ_{k+1} = clamp(θ_k + T (u_k + J_k⁺ γ_k))`, `A = f(θ)` exactly: only
