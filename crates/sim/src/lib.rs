@@ -9,7 +9,7 @@
 //! - **Outputs**: [`Trace::write_csv`] (header starts exactly
 //!   `k,t,theta_1,theta_2,a_x,a_y,a_z,ad_x,ad_y,ad_z,e_x,e_y,e_z,u_1,u_2`, then
 //!   `s_x,s_y,s_z,z_x,z_y,z_z,angle_error_deg`, then [`Trace::extra_columns`]; `u` empty on the
-//!   last row; never NaN/inf), [`metrics`] → [`Metrics`] (serde `Serialize`; exact definitions
+//!   last row; never NaN/inf), [`metrics()`] → [`Metrics`] (serde `Serialize`; exact definitions
 //!   in [`metrics`](mod@metrics)). For `paper-literal`, `a` is the Euler state `x₂`.
 //!   A diverged trace stops early (`rows.len() < steps + 1`, every row has `u`) and has
 //!   `diverged = true`.
