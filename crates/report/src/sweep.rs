@@ -151,8 +151,13 @@ pub fn sweep_figure(cells: &[SweepCell]) -> Figure {
             .map(|cell| (cell.g, cell.residual.max(1e-16).log10()))
             .collect();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let series = if pts.len() <= 150 {
+            Series::line_markers
+        } else {
+            Series::line
+        };
         right = right.series(
-            Series::line_markers(format!("T = {} s", fmt_num(Some(t))), pts)
+            series(format!("T = {} s", fmt_num(Some(t))), pts)
                 .color(c)
                 .width(2),
         );
