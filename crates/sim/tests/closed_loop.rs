@@ -450,3 +450,37 @@ fn ptu_fast_path_matches_generic_chain() {
         assert!((ra.e - rb.e).norm() < 1e-12);
     }
 }
+
+/// Control-analysis note: the paper's PID numbers (15, 0.5, 1) are stable in the paper's gain
+/// placement and unstable in the textbook placement (Kd/T = 4.5 on the second difference). On the
+/// undisturbed regulation problem the paper placement converges, the textbook one does not.
+#[test]
+fn pid_textbook_placement_is_unstable_with_paper_numbers() {
+    let grid = SweepGrid::paper_default();
+    let run = |placement: &str| {
+        let mut spec = grid.scenario.spec.clone();
+        spec.velocity_limits = false;
+        spec.controller = vec![ControllerSpec::Pid(PidSpec {
+            name: None,
+            kp: 15.0,
+            ki: 0.5,
+            kd: 1.0,
+            placement: if placement == "paper" {
+                sightline_sim::control::PidPlacement::Paper
+            } else {
+                sightline_sim::control::PidPlacement::Textbook
+            },
+            bumpless: false,
+            max_velocity: None,
+        })];
+        let sc = Scenario::from_spec(spec, Path::new(".")).unwrap();
+        metrics(&sc.run().unwrap()[0])
+    };
+    let paper = run("paper");
+    let textbook = run("textbook");
+    assert!(paper.rms_last_third < 0.01, "{paper:?}");
+    assert!(
+        textbook.rms_last_third > 0.1 || textbook.diverged,
+        "{textbook:?}"
+    );
+}
