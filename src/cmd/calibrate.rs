@@ -115,7 +115,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             a.out.display()
         ),
     }
-    if a.subpix_window < 3 || a.subpix_window % 2 == 0 {
+    if a.subpix_window < 3 || a.subpix_window.is_multiple_of(2) {
         bail!(
             "--subpix-window {}: must be an odd number ≥ 3",
             a.subpix_window
