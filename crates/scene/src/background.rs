@@ -91,6 +91,13 @@ fn hash3(a: i64, b: i64, c: i64, seed: u64) -> f64 {
     (x >> 11) as f64 / (1u64 << 53) as f64
 }
 
+/// `floor(x)` as an integer without a libm call (|x| < 2³¹).
+#[inline(always)]
+fn ifloor(x: f32) -> i64 {
+    let i = x as i64;
+    i - ((x < i as f32) as i64)
+}
+
 /// The solid checker's colour at unit direction `q` (`inv_cell` = 1 / cell size in radians).
 #[inline(always)]
 pub(crate) fn checker_color(
@@ -100,9 +107,9 @@ pub(crate) fn checker_color(
     variation: f32,
     seed: u64,
 ) -> [f32; 3] {
-    let a = (q[0] * inv_cell).floor() as i64;
-    let b = (q[1] * inv_cell).floor() as i64;
-    let c = (q[2] * inv_cell).floor() as i64;
+    let a = ifloor(q[0] * inv_cell);
+    let b = ifloor(q[1] * inv_cell);
+    let c = ifloor(q[2] * inv_cell);
     let col = colors[((a + b + c) & 1) as usize];
     let k = 1.0 + variation * (2.0 * hash3(a, b, c, seed) as f32 - 1.0);
     [col[0] * k, col[1] * k, col[2] * k]

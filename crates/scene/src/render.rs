@@ -282,6 +282,7 @@ fn shade_with<F: Fn([f32; 3]) -> [f32; 3] + Sync>(
     let c = pose.center;
     let cf = [c.x as f32, c.y as f32, c.z as f32];
     let rb = distance_m as f32;
+    let inv_rb = 1.0 / rb;
     let cc = cf[0] * cf[0] + cf[1] * cf[1] + cf[2] * cf[2] - rb * rb;
 
     // Target in the camera frame.
@@ -341,9 +342,12 @@ fn shade_with<F: Fn([f32; 3]) -> [f32; 3] + Sync>(
                 let q = if cc < 0.0 {
                     let b = cf[0] * db[0] + cf[1] * db[1] + cf[2] * db[2];
                     let t = -b + (b * b - cc).max(0.0).sqrt();
-                    let q = [cf[0] + t * db[0], cf[1] + t * db[1], cf[2] + t * db[2]];
-                    let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt();
-                    [q[0] / n, q[1] / n, q[2] / n]
+                    // the hit point lies on the backdrop sphere: |q| = rb
+                    [
+                        (cf[0] + t * db[0]) * inv_rb,
+                        (cf[1] + t * db[1]) * inv_rb,
+                        (cf[2] + t * db[2]) * inv_rb,
+                    ]
                 } else {
                     db
                 };
