@@ -340,15 +340,21 @@ impl ClosedLoop {
                 k: self.k,
             });
         }
-        let nd = a_d.norm();
-        if !(nd.is_finite() && nd > 1e-12) {
+        let nd2 = a_d.norm_squared();
+        if !(nd2.is_finite() && nd2 > 1e-24) {
             return Err(SimError::BadReference {
                 k: self.k,
                 value: [a_d.x, a_d.y, a_d.z],
             });
         }
-        let a_d = a_d / nd;
+        // Already unit to rounding (the usual case): keep it bit-for-bit.
+        let a_d = if (nd2 - 1.0).abs() <= 4.0 * f64::EPSILON {
+            a_d
+        } else {
+            a_d / nd2.sqrt()
+        };
         let t = self.opts.sample_time;
+        let inv_t = 1.0 / t;
         let n = self.chain.dof();
         let y = self.output();
 
@@ -365,11 +371,15 @@ impl ClosedLoop {
                 }
             }
         }
-        self.delayed.push_back(y_meas);
-        while self.delayed.len() > self.opts.delay + 1 {
-            self.delayed.pop_front();
-        }
-        let y_seen = self.delayed.front().copied().unwrap_or(y_meas);
+        let y_seen = if self.opts.delay == 0 {
+            y_meas
+        } else {
+            self.delayed.push_back(y_meas);
+            while self.delayed.len() > self.opts.delay + 1 {
+                self.delayed.pop_front();
+            }
+            self.delayed.front().copied().unwrap_or(y_meas)
+        };
 
         let limits = self.chain.limits();
         for i in 0..n {
@@ -382,8 +392,8 @@ impl ClosedLoop {
             if let Some(m) = self.opts.max_velocity {
                 vmax = vmax.min(m);
             }
-            let hi = vmax.min((l.upper - self.theta[i]) / t);
-            let lo = (-vmax).max((l.lower - self.theta[i]) / t).min(hi);
+            let hi = vmax.min((l.upper - self.theta[i]) * inv_t);
+            let lo = (-vmax).max((l.lower - self.theta[i]) * inv_t).min(hi);
             self.bounds[i] = VelocityBound {
                 lower: lo,
                 upper: hi,
