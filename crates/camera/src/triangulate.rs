@@ -334,7 +334,7 @@ fn refine(
     };
     let mut x = start;
     let mut lambda = 1e-6;
-    for _ in 0..max_iter {
+    'outer: for _ in 0..max_iter {
         let jtj = j.transpose() * j;
         let g = j.transpose() * r;
         let mut improved = false;
@@ -347,18 +347,21 @@ fn refine(
                 lambda *= 10.0;
                 continue;
             };
+            // Converged: the remaining step is at the rounding level of the point.
+            if step.norm() <= 1e-12 * (1.0 + x.norm()) {
+                break 'outer;
+            }
             let cand = x + step;
             if let Some((c2, j2, r2)) = cost_and_jac(&cand)
                 && c2 <= cost
             {
-                let small = step.norm() <= 1e-14 * (1.0 + x.norm());
                 x = cand;
-                let done = small || cost - c2 <= 1e-30 + 1e-16 * cost;
+                // Stop when the cost no longer decreases noticeably.
+                improved = cost - c2 > 1e-12 * cost + 1e-30;
                 cost = c2;
                 j = j2;
                 r = r2;
                 lambda = (lambda * 0.1).max(1e-12);
-                improved = !done;
                 break;
             }
             lambda *= 10.0;
