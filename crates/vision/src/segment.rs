@@ -70,7 +70,8 @@ struct Acc {
 /// Colour segmentation of packed 8-bit 3-channel frames with a precomputed 2²⁴-bit table.
 ///
 /// Owns the lookup table and all buffers; after the first frame of a given size, calls do not
-/// allocate (buffers only grow). One `Segmenter` per thread.
+/// allocate (buffers only grow). One `Segmenter` per thread: it is `Send` but not `Sync`
+/// (the byte mask is materialised lazily behind a `&self` accessor).
 ///
 /// ```
 /// use sightline_vision::{ColorSpec, SelectPolicy, Segmenter};

@@ -394,3 +394,19 @@ proptest! {
         prop_assert_eq!(blobs, blobs2);
     }
 }
+
+#[test]
+fn segmenter_and_detector_can_move_to_another_thread() {
+    // The tracking loop may run a detector on a worker thread (Send is required, Sync is not).
+    fn assert_send<T: Send>() {}
+    assert_send::<Segmenter>();
+    assert_send::<sightline_vision::BlobDetector>();
+    let mut s = seg(Morphology::default());
+    let h = std::thread::spawn(move || {
+        s.detect_mask(&[255, 0, 255], 3, 1, &SelectPolicy::Largest)
+            .unwrap()
+            .blobs
+            .len()
+    });
+    assert_eq!(h.join().unwrap(), 2);
+}
