@@ -225,3 +225,26 @@ fn duplicate_labels_rejected() {
     let err = build_outputs(&runs, &OutputOptions::default()).unwrap_err();
     assert!(err.to_string().contains("same"), "{err}");
 }
+
+// Expected by construction: neither run enters 5 % of ‖e_0‖ (‖e‖ stays ≥ 0.3 ‖e_0‖), so the
+// settling claim falls back to the 5° pointing band: atan(0.06) = 3.43° < 5° from k = 1 for
+// "DISMC" and from k = 3 for "PID" (atan(0.12) = 6.84° at k = 2), T = 0.1 s.
+#[test]
+fn settling_falls_back_to_pointing_band() {
+    let mut e_d = vec![0.2];
+    e_d.extend(std::iter::repeat_n(0.06, 8));
+    let e_p = [0.2, 0.15, 0.12, 0.06, 0.06, 0.06, 0.06, 0.06, 0.06];
+    let u = [0.1; 8];
+    let d = Run::new(synthetic("dismc", "dismc", &e_d, &u));
+    let p = Run::new(synthetic("pid", "pid", &e_p, &u));
+    assert_eq!((d.metrics.ts5_s, p.metrics.ts5_s), (None, None));
+    assert_eq!(d.metrics.angle_ts_5deg_s, Some(0.1));
+    assert!((p.metrics.angle_ts_5deg_s.unwrap() - 0.3).abs() < 1e-12);
+    let claims = paper_claims(&d, &p, None);
+    let c = claims
+        .iter()
+        .find(|c| c.claim.starts_with("shorter settling"))
+        .unwrap();
+    assert!(c.metric.starts_with("angle_ts_5deg_s"), "{}", c.metric);
+    assert_eq!(c.verdict, Verdict::Holds);
+}
