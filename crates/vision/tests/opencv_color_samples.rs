@@ -37,6 +37,14 @@ fn counts_moments_and_components_equal_opencv() {
             "{ctx}: centroid"
         );
 
+        // OpenCV's own channel order gives the same mask.
+        let bgr: Vec<u8> = img
+            .as_raw()
+            .chunks_exact(3)
+            .flat_map(|p| [p[2], p[1], p[0]])
+            .collect();
+        assert_eq!(seg.moments_bgr(&bgr, w, h).unwrap(), m, "{ctx}: BGR");
+
         let d = seg
             .detect_rgb(img.as_raw(), w, h, &SelectPolicy::Largest)
             .unwrap();
