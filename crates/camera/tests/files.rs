@@ -542,3 +542,33 @@ fn ros_stereo_pair_gives_back_the_rig() {
         "{msg}"
     );
 }
+
+// OpenCV's stereo_calib sample writes intrinsics.yml (M1 D1 M2 D2) and extrinsics.yml (R T ...)
+// separately: the real intrinsics.yml plus an extrinsics file with the demo rig's R, T.
+#[test]
+fn rig_from_separate_intrinsics_and_extrinsics() {
+    let demo = StereoRig::from_file(&fixture("opencv_samples_stereo.yml")).unwrap();
+    let dir = tmpdir("split");
+    let mut ext = FileStorage::new();
+    ext.set_matrix("R", &DMatrix::from_fn(3, 3, |r, c| demo.rotation[(r, c)]));
+    ext.set_matrix(
+        "T",
+        &DMatrix::from_column_slice(3, 1, demo.translation.as_slice()),
+    );
+    let ep = dir.join("extrinsics.yml");
+    ext.write(&ep).unwrap();
+    let rig = StereoRig::from_files(&data("opencv-stereo-chessboard/intrinsics.yml"), &ep).unwrap();
+    assert_eq!(rig.left.fx, 5.3480326845051309e+02);
+    assert_eq!(rig.right.distortion.k1, -1.6916358306948096e-01);
+    assert_eq!((rig.left.width, rig.left.height), (0, 0)); // the file has no image size
+    assert_eq!(rig.rotation, demo.rotation);
+    assert_eq!(rig.translation, demo.translation);
+    // Swapped arguments: the error names the file that lacks the key, and the key.
+    let msg = StereoRig::from_files(&ep, &data("opencv-stereo-chessboard/intrinsics.yml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("extrinsics.yml") && msg.contains("missing key `M1`"),
+        "{msg}"
+    );
+}
