@@ -442,6 +442,7 @@ impl Reference {
     /// The target point at time `t` (points and paths), `None` for direction references.
     pub fn point(&self, t: f64) -> Option<Vector3<f64>> {
         match self {
+            Reference::Points(v) if v.is_empty() => None,
             Reference::Points(v) => {
                 let i = v.partition_point(|p| p.0 <= t);
                 Some(if i == 0 {
