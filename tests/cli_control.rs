@@ -634,3 +634,25 @@ fn out_is_a_file() {
     }
     assert_eq!(std::fs::read_to_string(&f).unwrap(), "keep me");
 }
+
+// --plant overrides the scenario's plant (here the paper-literal Euler model 9).
+#[test]
+fn simulate_plant_override() {
+    let tmp = TempDir::new("override");
+    write(tmp.path(), "ref.csv", &reference_csv(30));
+    let sc = write(tmp.path(), "s.toml", ALL_CONTROLLERS);
+    let out = tmp.path().join("out");
+    let o = run(&[
+        "simulate",
+        sc.to_str().unwrap(),
+        "--plant",
+        "paper-literal",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("This run uses the paper-literal plant."));
+    assert!(html.contains("plant = &quot;paper-literal&quot;"));
+    assert_no_nan_inf(&out);
+}

@@ -355,12 +355,16 @@ fn fmt_tick(v: f64, decimals: usize) -> String {
     }
 }
 
+/// Largest figure accepted, in pixels (width × height): 24 Mpx, a 72 MiB RGB buffer.
+pub const MAX_PIXELS: u64 = 24_000_000;
+
 /// A grid of panels with an optional overall title.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Figure {
     /// Overall title (empty: none).
     pub title: String,
-    /// Size in pixels (SVG user units), width × height.
+    /// Size in pixels (SVG user units), width × height; each side 64..=8192 and at most
+    /// [`MAX_PIXELS`] in all.
     pub width: u32,
     /// Height in pixels.
     pub height: u32,
@@ -449,11 +453,21 @@ impl Figure {
                 ),
             });
         }
-        if self.width < 64 || self.height < 64 || self.width > 10_000 || self.height > 10_000 {
+        let pixels = u64::from(self.width) * u64::from(self.height);
+        if self.width < 64 || self.height < 64 || self.width > 8192 || self.height > 8192 {
             return Err(ReportError::InvalidFigure {
                 figure: self.name(),
                 message: format!(
-                    "size {}×{} px is outside 64..=10000",
+                    "size {}×{} px is outside 64..=8192 per side",
+                    self.width, self.height
+                ),
+            });
+        }
+        if pixels > MAX_PIXELS {
+            return Err(ReportError::InvalidFigure {
+                figure: self.name(),
+                message: format!(
+                    "size {}×{} px exceeds {MAX_PIXELS} pixels",
                     self.width, self.height
                 ),
             });
