@@ -374,11 +374,16 @@ fn points_reference_and_presets() {
         let p = TargetPath::DEFAULT.point(r.t);
         assert!((r.a_d - p.normalize()).norm() < 1e-15);
     }
-    // The default path: about 2 m away, moving tens of cm, far from the tilt singularity.
-    for i in 0..=100 {
-        let p = TargetPath::DEFAULT.point(i as f64 * 0.1);
-        assert!((1.8..2.2).contains(&p.norm()), "{p}");
-        assert!(p.normalize().z < 0.6); // ≥ 53° from e3
+    // The default path's documented envelope (path.rs): 1.9–2.12 m away, ≥ 55° from the tilt
+    // singularity A = e3, speed ≤ 0.26 m/s (central finite differences, h = 1 ms, over 40 s).
+    let h = 1e-3;
+    for i in 0..=4000 {
+        let t = i as f64 * 0.01;
+        let p = TargetPath::DEFAULT.point(t);
+        assert!((1.9..2.12).contains(&p.norm()), "{p}");
+        assert!(p.normalize().z.acos().to_degrees() >= 55.0, "t={t}");
+        let v = (TargetPath::DEFAULT.point(t + h) - TargetPath::DEFAULT.point(t - h)) / (2.0 * h);
+        assert!(v.norm() <= 0.26, "t={t}: {}", v.norm());
     }
 }
 
