@@ -82,6 +82,10 @@ pub struct TrackArgs {
     /// Output directory (created if missing).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
+    /// Also save every rendered pair of the first controller's run as
+    /// `DIR/left/NNN.png`, `DIR/right/NNN.png` (scenes only; input for `--left-dir`).
+    #[arg(long, value_name = "DIR")]
+    pub save_frames: Option<PathBuf>,
     /// Print the summary as JSON instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -281,6 +285,21 @@ fn sequence_setup(a: &TrackArgs, subtitle: String) -> anyhow::Result<Setup> {
 struct MontageFrames {
     every: usize,
     tiles: Vec<Tile>,
+    /// `--save-frames DIR`: every rendered pair as `DIR/left/NNN.png`, `DIR/right/NNN.png`.
+    save: Option<PathBuf>,
+    save_error: Option<anyhow::Error>,
+    saved: usize,
+}
+
+fn save_pair(dir: &Path, k: usize, l: &image::RgbImage, r: &image::RgbImage) -> anyhow::Result<()> {
+    for (side, img) in [("left", l), ("right", r)] {
+        let d = dir.join(side);
+        std::fs::create_dir_all(&d).with_context(|| format!("creating {}", d.display()))?;
+        let f = d.join(format!("{k:03}.png"));
+        sightline_report::write_atomic(&f, &png_bytes(img)?)
+            .with_context(|| format!("writing {}", f.display()))?;
+    }
+    Ok(())
 }
 
 fn run_job(
@@ -301,6 +320,15 @@ fn run_job(
     };
     let mut keep = keep;
     let mut observer = |ev: &sightline_track::FrameEvent<'_>| {
+        if let Some(m) = keep.as_deref_mut()
+            && let (Some(dir), Some((l, r))) = (m.save.clone(), ev.images)
+            && m.save_error.is_none()
+        {
+            match save_pair(&dir, ev.k, l, r) {
+                Ok(()) => m.saved += 1,
+                Err(e) => m.save_error = Some(e),
+            }
+        }
         if let Some(m) = keep.as_deref_mut()
             && ev.k.is_multiple_of(m.every)
         {
@@ -499,7 +527,13 @@ fn pointing_figure(runs: &[(TrackRun, Run)], synthetic: bool) -> Figure {
     Figure::new("Pointing error").size(900, 480).panel(p)
 }
 
-fn execute(setup: Setup, realtime: bool, out: &Path, json: bool) -> anyhow::Result<()> {
+fn execute(
+    setup: Setup,
+    realtime: bool,
+    out: &Path,
+    json: bool,
+    save_frames: Option<&Path>,
+) -> anyhow::Result<()> {
     let Setup {
         title,
         subtitle,
@@ -514,6 +548,9 @@ fn execute(setup: Setup, realtime: bool, out: &Path, json: bool) -> anyhow::Resu
     let mut frames = MontageFrames {
         every,
         tiles: Vec::new(),
+        save: save_frames.map(Path::to_path_buf),
+        save_error: None,
+        saved: 0,
     };
     let started = std::time::Instant::now();
     let results: Vec<TrackRun> = if realtime {
@@ -558,6 +595,9 @@ fn execute(setup: Setup, realtime: bool, out: &Path, json: bool) -> anyhow::Resu
         })?
     };
     let elapsed = started.elapsed();
+    if let Some(e) = frames.save_error.take() {
+        return Err(e.context("--save-frames"));
+    }
     if results.is_empty() {
         bail!("interrupted before the first step; nothing written");
     }
@@ -723,6 +763,11 @@ fn execute(setup: Setup, realtime: bool, out: &Path, json: bool) -> anyhow::Resu
             println!("{}: diverged", r.trace.label);
         }
     }
+    if frames.saved > 0
+        && let Some(d) = &frames.save
+    {
+        println!("saved {} stereo pairs to {}", frames.saved, d.display());
+    }
     println!(
         "pointing errors are {}; wrote {} files to {}",
         if synthetic {
@@ -765,7 +810,10 @@ pub fn track(a: TrackArgs) -> anyhow::Result<()> {
         None if a.left_dir.is_some() => sequence_setup(&a, command_line())?,
         None => bail!("give --scene SCENE.toml, or --left-dir/--right-dir/--calib/--sample-time"),
     };
-    execute(setup, a.realtime, &a.out, a.json)
+    if a.save_frames.is_some() && a.scene.is_none() {
+        bail!("--save-frames applies to --scene only");
+    }
+    execute(setup, a.realtime, &a.out, a.json, a.save_frames.as_deref())
 }
 
 /// `sightline demo [--out DIR]`: the embedded default scene (`data/scenes/demo.toml`).
@@ -773,5 +821,5 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
     let out = a.out.unwrap_or_else(|| PathBuf::from("out/demo"));
     let scene = TrackScene::demo().map_err(err1)?;
     let setup = scene_setup(scene, None, "sightline demo".into())?;
-    execute(setup, false, &out, a.json)
+    execute(setup, false, &out, a.json, None)
 }
