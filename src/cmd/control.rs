@@ -323,6 +323,13 @@ pub fn sweep_cmd(a: SweepArgs) -> anyhow::Result<()> {
          converged ⇔ inside for {agree} of {total}",
         total - conv - div
     );
+    if conv == 0 && div < total {
+        println!(
+            "note: no point converged to RMS ‖e‖ ≤ {tolerance}·‖e_0‖ over the last third; with a \
+             moving target or a disturbance the error has a floor (see the right panel), \
+             Theorem 1 is about regulation (the README's `sightline sweep` section has a regulation scenario)"
+        );
+    }
     commit(&staged, &a.out)
 }
 
