@@ -864,6 +864,30 @@ mod tests {
         assert!(err.to_string().contains("crowded"), "{err}");
     }
 
+    // Expected: rendering is deterministic (embedded font, no clock): the same figure gives
+    // byte-identical SVG and PNG, also when rendered from several threads at once.
+    #[test]
+    fn rendering_is_deterministic() {
+        let fig = Figure::new("det").size(400, 300).panel(
+            Panel::new("p")
+                .x_label("t [s]")
+                .series(Series::line("s", sine(40)))
+                .ref_line(RefLine::horizontal("r", 0.2)),
+        );
+        let (svg, png) = (fig.to_svg_string().unwrap(), fig.to_png_bytes().unwrap());
+        let handles: Vec<_> = (0..4)
+            .map(|_| {
+                let f = fig.clone();
+                std::thread::spawn(move || (f.to_svg_string().unwrap(), f.to_png_bytes().unwrap()))
+            })
+            .collect();
+        for h in handles {
+            let (s2, p2) = h.join().unwrap();
+            assert_eq!(s2, svg);
+            assert_eq!(p2, png);
+        }
+    }
+
     // Expected: tick formatting resolves a 5-step span and never prints "-0".
     #[test]
     fn tick_format() {
