@@ -175,6 +175,10 @@ impl Staged {
     }
 
     /// Creates `dir` if missing and writes every file atomically. Returns the written paths.
+    ///
+    /// Each file is either its complete new content or untouched; if the disk fails midway,
+    /// the files written before the failure keep their new content (each complete) and the
+    /// error names the file that failed.
     pub fn commit(&self, dir: impl AsRef<Path>) -> Result<Vec<PathBuf>> {
         let out = OutputDir::create(dir)?;
         self.files
