@@ -83,27 +83,29 @@ impl HueScale {
 /// ```
 #[inline(always)]
 pub fn rgb_to_hsv(r: u8, g: u8, b: u8, scale: HueScale) -> [u8; 3] {
-    let (r, g, b) = (r as i32, g as i32, b as i32);
-    let v = r.max(g).max(b);
-    let vmin = r.min(g).min(b);
-    let diff = v - vmin;
-    let s = (diff * SDIV[v as usize] + HALF) >> SHIFT;
-    let h = if v == r {
-        g - b
-    } else if v == g {
-        b - r + 2 * diff
-    } else {
-        r - g + 4 * diff
-    };
     let (hdiv, hr) = match scale {
         HueScale::Half => (&HDIV180, 180),
         HueScale::Full => (&HDIV256, 256),
     };
-    let mut h = (h * hdiv[diff as usize] + HALF) >> SHIFT;
-    if h < 0 {
-        h += hr;
-    }
-    [h.clamp(0, 255) as u8, s as u8, v as u8]
+    hsv_kernel(r as i32, g as i32, b as i32, hdiv, hr)
+}
+
+/// OpenCV's `RGB2HSV_b` with its branch-free sector selection (masks instead of branches, so
+/// natural images, whose maximum channel changes from pixel to pixel, do not mispredict).
+/// H < `hr` always (the largest positive numerator is 5·diff → H ≤ 5/6·hr, and a negative H
+/// is ≤ −1 before wrapping), so no saturation is needed.
+#[inline(always)]
+fn hsv_kernel(r: i32, g: i32, b: i32, hdiv: &[i32; 256], hr: i32) -> [u8; 3] {
+    let v = r.max(g).max(b);
+    let vmin = r.min(g).min(b);
+    let diff = v - vmin;
+    let s = (diff * SDIV[v as usize] + HALF) >> SHIFT;
+    let vr = -((v == r) as i32);
+    let vg = -((v == g) as i32);
+    let h = (vr & (g - b)) + (!vr & ((vg & (b - r + 2 * diff)) + (!vg & (r - g + 4 * diff))));
+    let h = (h * hdiv[diff as usize] + HALF) >> SHIFT;
+    let h = h + ((h >> 31) & hr);
+    [h as u8, s as u8, v as u8]
 }
 
 /// Converts one 8-bit BGR colour (OpenCV's default channel order) to 8-bit HSV.
@@ -140,12 +142,16 @@ pub fn convert_to_hsv(
             channels: 3,
         });
     }
+    let (hdiv, hr) = match scale {
+        HueScale::Half => (&HDIV180, 180),
+        HueScale::Full => (&HDIV256, 256),
+    };
     for (s, d) in src.chunks_exact(3).zip(dst.chunks_exact_mut(3)) {
-        let hsv = match order {
-            ChannelOrder::Rgb => rgb_to_hsv(s[0], s[1], s[2], scale),
-            ChannelOrder::Bgr => rgb_to_hsv(s[2], s[1], s[0], scale),
+        let (r, b) = match order {
+            ChannelOrder::Rgb => (s[0], s[2]),
+            ChannelOrder::Bgr => (s[2], s[0]),
         };
-        d.copy_from_slice(&hsv);
+        d.copy_from_slice(&hsv_kernel(r as i32, s[1] as i32, b as i32, hdiv, hr));
     }
     Ok(())
 }
@@ -188,6 +194,30 @@ pub fn rgb_to_hsv_f32(r: f32, g: f32, b: f32) -> [f32; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The image conversion equals the per-pixel one (itself checked against OpenCV on all
+    /// colours) in both channel orders and both hue scales; mismatched buffers are errors.
+    #[test]
+    fn image_conversion_equals_pixel_conversion() {
+        let src: Vec<u8> = (0..3 * 5000u32)
+            .map(|i| (i.wrapping_mul(2654435761) >> 13) as u8)
+            .collect();
+        let mut dst = vec![0u8; src.len()];
+        for scale in [HueScale::Half, HueScale::Full] {
+            convert_to_hsv(&src, &mut dst, ChannelOrder::Rgb, scale).unwrap();
+            for (s, d) in src.chunks_exact(3).zip(dst.chunks_exact(3)) {
+                assert_eq!(d, rgb_to_hsv(s[0], s[1], s[2], scale));
+            }
+            convert_to_hsv(&src, &mut dst, ChannelOrder::Bgr, scale).unwrap();
+            for (s, d) in src.chunks_exact(3).zip(dst.chunks_exact(3)) {
+                assert_eq!(d, bgr_to_hsv(s[0], s[1], s[2], scale));
+            }
+        }
+        assert!(convert_to_hsv(&src, &mut dst[3..], ChannelOrder::Rgb, HueScale::Half).is_err());
+        assert!(
+            convert_to_hsv(&src[1..], &mut dst[1..], ChannelOrder::Rgb, HueScale::Half).is_err()
+        );
+    }
 
     /// The float formula and the fixed-point one agree within one code everywhere
     /// (the notes: they differ by ±1 on ~277 k colours, never more). Sampled on a 1/8 grid.
