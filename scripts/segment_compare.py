@@ -69,6 +69,9 @@ def main():
         return cv2.connectedComponentsWithStats(m, connectivity=8)
 
     res = {"opencv": {"version": cv2.__version__}}
+    # For reference: the conversion alone (sightline's segmentation never converts pixels;
+    # its `convert_to_hsv` is timed by `cargo bench -p sightline-vision --bench segment`).
+    res["opencv"]["cvtColor_ns_per_frame"] = median_ns(lambda: cv2.cvtColor(img, cv2.COLOR_BGR2HSV), a.iterations)
     for name, f in (("threshold+moments", tm), ("threshold+moments+components", tc)):
         ns = median_ns(f, a.iterations)
         res["opencv"][name] = {"ns_per_frame": ns, "mpx_per_s": round(px / ns * 1e3, 1)}
