@@ -29,7 +29,9 @@ mod sweep;
 mod table;
 
 pub use error::{ReportError, Result};
-pub use figure::{Color, Figure, LegendPosition, Panel, RefGeometry, RefLine, Series, SeriesKind};
+pub use figure::{
+    Color, Figure, LegendPosition, MAX_PIXELS, Panel, RefGeometry, RefLine, Series, SeriesKind,
+};
 pub use font::{DEJAVU_SANS, ensure_font};
 pub use html::{Block, Report, Section, escape};
 pub use output::{OutputDir, Staged, write_atomic};
