@@ -5,7 +5,7 @@ Setup (once):
     python3 -m venv /work/venv && /work/venv/bin/pip install numpy opencv-python-headless
 
 Run from the repository root:
-    /work/venv/bin/python scripts/calib_opencv.py            # writes the fixture JSON + data/rig/opencv_samples_stereo.yml
+    /work/venv/bin/python scripts/calib_opencv.py            # writes the fixture JSON + data/rig/opencv_reference_stereo.yml
     /work/venv/bin/python scripts/calib_opencv.py --time     # also times the whole OpenCV pipeline (single thread)
     /work/venv/bin/python scripts/calib_opencv.py --check-yaml FILE   # read a stereo YAML back with cv2.FileStorage
 
@@ -28,7 +28,7 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DATA = os.path.join(ROOT, "data", "opencv-stereo-chessboard")
 FIXTURE = os.path.join(ROOT, "crates", "calib", "tests", "fixtures", "opencv_stereo_chessboard.json")
-RIG = os.path.join(ROOT, "data", "rig", "opencv_samples_stereo.yml")
+RIG = os.path.join(ROOT, "data", "rig", "opencv_reference_stereo.yml")
 W, H, SQUARE = 9, 6, 0.025
 CRIT = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 0.01)
 
