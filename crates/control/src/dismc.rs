@@ -82,6 +82,7 @@ pub struct Dismc {
     e_prev: Vector3<f64>,
     dir_prev: Vector3<f64>,
     t_prev: f64,
+    t_checked: f64,
     ju_prev: Vector3<f64>,
     jac_prev: Vec<f64>,
     diag: Diagnostics,
@@ -111,6 +112,7 @@ impl Dismc {
             e_prev: Vector3::zeros(),
             dir_prev: Vector3::zeros(),
             t_prev: sample_time,
+            t_checked: sample_time,
             ju_prev: Vector3::zeros(),
             jac_prev: Vec::new(),
             diag: Diagnostics::default(),
@@ -176,19 +178,30 @@ impl Controller for Dismc {
             return fail(u, err);
         }
         let t = input.sample_time;
-        if let Err(err) = Self::check_gains(&self.params, t) {
-            return fail(u, err);
+        // Gains were validated at construction for `t_checked`; re-check only if T changes.
+        if t != self.t_checked {
+            if let Err(err) = Self::check_gains(&self.params, t) {
+                return fail(u, err);
+            }
+            self.t_checked = t;
         }
         let g = self.params.g;
         let k_gain = self.params.k.unwrap_or_else(|| theorem1_default_k(g, t));
         let tangent = self.params.variant == DismcVariant::Tangent;
 
         // The error used by the law (tangent component for the tangent variant).
-        let y_norm = input.y.norm();
-        let dir = if y_norm > 1e-12 {
-            input.y / y_norm
+        let (y_norm, dir) = if tangent {
+            let n = input.y.norm();
+            (
+                n,
+                if n > 1e-12 {
+                    input.y / n
+                } else {
+                    Vector3::zeros()
+                },
+            )
         } else {
-            Vector3::zeros()
+            (0.0, Vector3::zeros())
         };
         let e = if tangent && y_norm > 1e-12 {
             input.e - dir * dir.dot(&input.e)
@@ -238,6 +251,9 @@ impl Controller for Dismc {
         self.e_prev = input.e;
         self.dir_prev = dir;
         self.t_prev = t;
+        if self.params.variant != DismcVariant::XuAbidi {
+            return Ok(());
+        }
         let n = u.len();
         if self.jac_prev.len() != 3 * n {
             self.jac_prev.resize(3 * n, 0.0);

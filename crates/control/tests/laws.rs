@@ -283,6 +283,35 @@ fn gains_outside_theorem1_are_rejected() {
         Dismc::new(k_bad, 0.22),
         Err(ControlError::KOutsideTheorem1 { .. })
     ));
+    // Validated at construction for T = 0.22; a step at T = 0.1 re-checks (bound −1.0526).
+    let mut c = Dismc::new(
+        DismcParams {
+            g: -1.1,
+            ..DismcParams::default()
+        },
+        0.22,
+    )
+    .unwrap();
+    let (jd, pd) = ptu_views(std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_3);
+    let a_d = Vector3::new(0.8, 0.1, 0.59).normalize();
+    let e = Vector3::new(0.01, 0.0, 0.0);
+    let mut u = [0.0; 2];
+    assert!(
+        c.step(
+            &StepInput::new(e, e + a_d, a_d, jd.columns(0, 2), pd.rows(0, 2), 0.22),
+            &mut u
+        )
+        .is_ok()
+    );
+    let err = c.step(
+        &StepInput::new(e, e + a_d, a_d, jd.columns(0, 2), pd.rows(0, 2), 0.1),
+        &mut u,
+    );
+    assert!(
+        matches!(err, Err(ControlError::GainOutsideTheorem1 { .. })),
+        "{err:?}"
+    );
+    assert_eq!(u, [0.0, 0.0]);
     let allowed = DismcParams {
         g: -2.0,
         allow_unproven_gains: true,

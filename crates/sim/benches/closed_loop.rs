@@ -85,3 +85,29 @@ fn sweep_10000(b: Bencher) {
     assert_eq!(grid.len(), 10_000);
     b.bench_local(|| black_box(sweep(&grid, &|_| {})));
 }
+
+/// One controller step alone (validation + law + saturation bookkeeping), PTU at θ0.
+#[divan::bench(args = ["dismc", "pid", "smc", "xu-abidi", "dismc-tangent"])]
+fn controller_step(b: Bencher, kind: &str) {
+    let toml = format!("kind = \"{kind}\"");
+    let spec: ControllerSpec = toml::from_str(&toml).unwrap();
+    let mut c = build_controller(&spec, 0.22).unwrap();
+    let f = ptu::evaluate(std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_3);
+    let j = nalgebra::MatrixView3xX::from_slice_generic(
+        f.jacobian.as_slice(),
+        nalgebra::U3,
+        nalgebra::Dyn(2),
+    );
+    let p = nalgebra::MatrixViewXx3::from_slice_generic(
+        f.pinv.as_slice(),
+        nalgebra::Dyn(2),
+        nalgebra::U3,
+    );
+    let ad = TargetPath::DEFAULT.point(0.0).normalize();
+    let mut u = [0.0; 2];
+    b.bench_local(|| {
+        let input = StepInput::new(f.a - ad, f.a, black_box(ad), j, p, 0.22);
+        c.step(&input, &mut u).unwrap();
+        black_box(u);
+    });
+}
