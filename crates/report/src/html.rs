@@ -146,7 +146,8 @@ th:first-child,td:first-child{text-align:left}th{background:#f2f2f2}\
 tr.ok td{background:#e8f5e9}tr.bad td{background:#fdecea}tr.na td{background:#f5f5f5}\
 pre{background:#f7f7f7;border:1px solid #ddd;padding:.8em;overflow-x:auto;font-size:.88em}\
 figure{margin:1.2em 0}figure svg{max-width:100%;height:auto;border:1px solid #eee}\
-figcaption{color:#555;font-size:.92em;margin-top:.3em}";
+figcaption{color:#555;font-size:.92em;margin-top:.3em}\
+nav ol{columns:2;color:#444;font-size:.95em}nav a{color:#1f77b4;text-decoration:none}";
 
 impl Report {
     /// An empty report.
@@ -171,7 +172,8 @@ impl Report {
         self.sections.push(s);
     }
 
-    /// The complete HTML document.
+    /// The complete HTML document (with a table of contents when there are 3 or more
+    /// sections; section `i` has the anchor `#s<i>`, 1-based).
     pub fn to_html(&self) -> String {
         let mut h = String::new();
         h.push_str("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n");
@@ -184,6 +186,17 @@ impl Report {
                 "<p class=\"subtitle\">{}</p>\n",
                 escape(&self.subtitle)
             ));
+        }
+        if self.sections.len() >= 3 {
+            h.push_str("<nav><ol>\n");
+            for (i, s) in self.sections.iter().enumerate() {
+                h.push_str(&format!(
+                    "<li><a href=\"#s{}\">{}</a></li>\n",
+                    i + 1,
+                    escape(&s.heading)
+                ));
+            }
+            h.push_str("</ol></nav>\n");
         }
         for (i, s) in self.sections.iter().enumerate() {
             h.push_str(&format!(
@@ -260,6 +273,14 @@ mod tests {
         assert!(!h.contains("<?xml"));
         assert!(h.contains("<b>raw</b>"));
         assert!(h.contains("<p class=\"subtitle\">sub</p>"));
+        assert!(!h.contains("<nav>"), "no contents for one section");
+        let three = Report::new("T")
+            .section(Section::new("a"))
+            .section(Section::new("b <c>"))
+            .section(Section::new("d"));
+        let h3 = three.to_html();
+        assert!(h3.contains("<li><a href=\"#s2\">b &lt;c&gt;</a></li>"));
+        assert!(h3.contains("<section id=\"s2\">"));
     }
 
     // Expected: escape covers the five HTML-special characters.
