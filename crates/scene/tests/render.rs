@@ -343,3 +343,37 @@ fn rendering_does_not_depend_on_the_thread_count() {
     let b = render(4);
     assert_eq!(a.as_raw(), b.as_raw());
 }
+
+#[test]
+fn photo_backdrop_loads_a_real_image_and_a_missing_one_is_named() {
+    // The backdrop photo is OpenCV's baboon sample (data/opencv-color-samples, lossless PNG);
+    // rendering it is deterministic and the image's own colours appear (not the default checker).
+    let data = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data"));
+    let spec = SceneSpec::from_toml(
+        "rig = \"r.yml\"\n[target]\nradius = 0.05\ncolor = [1,2,3]\npath = { fixed = [0,0,2] }\n\
+         [background]\nkind = \"photo\"\nimage = \"opencv-color-samples/baboon_decoded.png\"\n\
+         tile_deg = [40.0, 40.0]\n",
+        std::path::Path::new("s.toml"),
+    )
+    .unwrap();
+    let bg = spec.background(data).unwrap();
+    let mut r = coverage_renderer(0.08);
+    r.background = bg;
+    let mut a = RgbImage::new(640, 480);
+    let mut b = RgbImage::new(640, 480);
+    r.render(Side::Right, &CameraPose::identity(), None, 0, &mut a)
+        .unwrap();
+    r.render(Side::Right, &CameraPose::identity(), None, 0, &mut b)
+        .unwrap();
+    assert_eq!(a.as_raw(), b.as_raw());
+    let distinct: std::collections::HashSet<[u8; 3]> = a.pixels().map(|p| p.0).collect();
+    assert!(distinct.len() > 1000, "{} colours", distinct.len());
+    let missing = SceneSpec::from_toml(
+        "rig = \"r.yml\"\n[target]\nradius = 0.05\ncolor = [1,2,3]\npath = { fixed = [0,0,2] }\n\
+         [background]\nkind = \"photo\"\nimage = \"no_such_backdrop.png\"\n",
+        std::path::Path::new("s.toml"),
+    )
+    .unwrap();
+    let e = missing.background(data).unwrap_err().to_string();
+    assert!(e.contains("no_such_backdrop.png"), "{e}");
+}

@@ -200,3 +200,77 @@ impl ReferenceTracker {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dir(x: f64) -> Option<Vector3<f64>> {
+        Some(Vector3::new(x, 0.0, 1.0).normalize())
+    }
+
+    // Expected: with delay D the step k uses the measurement of frame k − D (definition in the
+    // issue: "an optional measurement delay of whole samples"); the first D steps have none.
+    #[test]
+    fn delay_shifts_measurements_by_whole_samples() {
+        let mut r = ReferenceTracker::new(LostPolicy::Hold, 2);
+        let a = Vector3::z();
+        let d0 = r.update(dir(0.1), a);
+        let d1 = r.update(dir(0.2), a);
+        assert_eq!((d0.mode, d1.mode), (RefMode::NoTarget, RefMode::NoTarget));
+        assert_eq!(d0.a_d, a);
+        let d2 = r.update(dir(0.3), a);
+        assert_eq!(d2.mode, RefMode::Track);
+        assert!((d2.a_d - dir(0.1).unwrap()).norm() < 1e-15);
+        let d3 = r.update(None, a);
+        assert!((d3.a_d - dir(0.2).unwrap()).norm() < 1e-15);
+        let d4 = r.update(None, a);
+        assert!((d4.a_d - dir(0.3).unwrap()).norm() < 1e-15);
+        // the lost frame 3 reaches the reference at step 5
+        let d5 = r.update(dir(0.6), a);
+        assert_eq!(d5.mode, RefMode::Hold);
+        assert!((d5.a_d - dir(0.3).unwrap()).norm() < 1e-15);
+    }
+
+    // Expected: constant-velocity extrapolation p = last + n·(last − previous), normalised.
+    #[test]
+    fn predict_extrapolates_linearly_then_holds() {
+        let mut r = ReferenceTracker::new(LostPolicy::Predict { max_frames: 2 }, 0);
+        let a = Vector3::z();
+        r.update(dir(0.0), a);
+        let last = dir(0.1).unwrap();
+        let prev = dir(0.0).unwrap();
+        r.update(Some(last), a);
+        let p1 = r.update(None, a);
+        assert!((p1.a_d - (last + (last - prev)).normalize()).norm() < 1e-15);
+        let p2 = r.update(None, a);
+        assert!((p2.a_d - (last + (last - prev) * 2.0).normalize()).norm() < 1e-15);
+        let p3 = r.update(None, a);
+        assert_eq!((p3.mode, p3.lost_frames), (RefMode::Hold, 3));
+        assert_eq!(p3.a_d, last);
+        // after a gap the velocity is re-estimated from two fresh frames, not across the gap
+        r.update(dir(0.5), a);
+        let p = r.update(None, a);
+        assert_eq!(p.mode, RefMode::Hold);
+    }
+
+    #[test]
+    fn non_finite_measurements_count_as_lost() {
+        let mut r = ReferenceTracker::new(LostPolicy::Stop, 0);
+        r.update(dir(0.0), Vector3::z());
+        let d = r.update(Some(Vector3::new(f64::NAN, 0.0, 1.0)), Vector3::z());
+        assert_eq!(d.mode, RefMode::Stop);
+        assert!(d.a_d.iter().all(|v| v.is_finite()));
+    }
+
+    #[test]
+    fn policy_parsing() {
+        assert_eq!("hold".parse::<LostPolicy>(), Ok(LostPolicy::Hold));
+        assert_eq!(
+            "predict:7".parse::<LostPolicy>(),
+            Ok(LostPolicy::Predict { max_frames: 7 })
+        );
+        assert!("predict:x".parse::<LostPolicy>().is_err());
+        assert!("coast".parse::<LostPolicy>().unwrap_err().contains("coast"));
+    }
+}

@@ -195,3 +195,26 @@ fn joint_limits_are_never_exceeded_when_the_target_goes_past_them() {
     // the scene really drives into the limit
     assert!(saturated_tilt, "tilt never reached its limit");
 }
+
+#[test]
+fn commands_stay_bounded_through_the_tilt_singularity() {
+    // The target passes through the zenith (A = e3, θ2 = 0, where J_A loses rank). Bounded:
+    // every |u| within the PTU's 5 rad/s velocity limit (sightline_kinematics::ptu), no NaN.
+    let scene = TrackScene::from_file(&Path::new(FIX).join("singularity.toml")).unwrap();
+    let r = run(&scene, 0);
+    assert_finite(&r);
+    let vmax = scene.chain.limits()[0].max_velocity;
+    let mut min_tilt = f64::INFINITY;
+    for row in &r.trace.rows {
+        for v in row.u.iter().flatten() {
+            assert!(v.abs() <= vmax + 1e-12, "k = {}: u = {v}", row.k);
+        }
+        min_tilt = min_tilt.min(row.theta[1].abs());
+    }
+    // it really went near the singularity
+    assert!(min_tilt < 0.1, "closest tilt {min_tilt}");
+    // and kept tracking through it: the target never left the view, final error < 1°
+    assert_eq!(r.summary.lost_samples, 0);
+    let last = r.trace.rows.last().unwrap().extra[col("true_error_deg")].unwrap();
+    assert!(last < 1.0, "{last}");
+}
