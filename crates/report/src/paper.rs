@@ -299,7 +299,10 @@ pub fn angle_error_figure(runs: &[&Run]) -> Figure {
         );
     }
     if let Some((_, hi)) = p.data_range(1) {
-        p = p.y_range(0.0, (hi * 1.05).max(6.0));
+        // Headroom above the data for the legend (≈ 20 px per entry in a ≈ 390 px plot).
+        let entries = runs.len() + 1;
+        let frac = ((20 * entries + 12) as f64 / 390.0).min(0.6);
+        p = p.y_range(0.0, (hi * 1.05).max(6.0) / (1.0 - frac));
     }
     Figure::new("Pointing error").size(900, 480).panel(p)
 }
