@@ -204,7 +204,7 @@ impl ClosedLoop {
             pinv,
             u: vec![0.0; n],
             bounds: vec![VelocityBound::UNBOUNDED; n],
-            delayed: VecDeque::with_capacity(opts.delay + 1),
+            delayed: VecDeque::with_capacity(opts.delay.saturating_add(1).min(1024)),
             rng,
             k: 0,
             rows: Vec::new(),
@@ -375,7 +375,7 @@ impl ClosedLoop {
             y_meas
         } else {
             self.delayed.push_back(y_meas);
-            while self.delayed.len() > self.opts.delay + 1 {
+            while self.delayed.len() > self.opts.delay.saturating_add(1) {
                 self.delayed.pop_front();
             }
             self.delayed.front().copied().unwrap_or(y_meas)

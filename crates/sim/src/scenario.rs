@@ -13,6 +13,9 @@ use std::path::{Path, PathBuf};
 /// The embedded paper scenario (`crates/sim/scenarios/paper.toml`).
 pub const PAPER_TOML: &str = include_str!("../scenarios/paper.toml");
 
+/// Largest accepted `steps` (a run keeps every row in memory).
+pub const MAX_STEPS: usize = 10_000_000;
+
 /// `[noise]`: seeded Gaussian measurement noise.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -136,8 +139,11 @@ impl Scenario {
                 format!("{} must be finite and > 0", spec.sample_time),
             ));
         }
-        if spec.steps == 0 {
-            return Err(bad("steps", "must be >= 1".into()));
+        if spec.steps == 0 || spec.steps > MAX_STEPS {
+            return Err(bad(
+                "steps",
+                format!("{} must be between 1 and {MAX_STEPS}", spec.steps),
+            ));
         }
         if spec.controller.is_empty() {
             return Err(bad(

@@ -153,7 +153,7 @@ fn simulate_point(grid: &SweepGrid, g: f64, t: f64) -> Result<(Vec<f64>, bool), 
     opts.record = false;
     let steps = sc.spec.steps;
     let mut lp = ClosedLoop::new(sc.chain().clone(), sc.spec.plant, controller, opts)?;
-    let mut norms = Vec::with_capacity(steps + 1);
+    let mut norms = Vec::with_capacity(steps.saturating_add(1).min(1 << 20));
     for k in 0..=steps {
         let a_d = sc
             .reference()

@@ -220,3 +220,24 @@ fn scenario_round_trips_through_toml() {
     assert_eq!(back.spec, sc.spec);
     assert!(text.contains("kind = \"dismc\""), "{text}");
 }
+
+/// Absurd sizes are errors, not allocation failures.
+#[test]
+fn absurd_sizes_are_rejected() {
+    let s = format!(
+        "sample_time = 0.22\nsteps = 100000000000\ntheta0 = [1.5, 1.0]\n[reference]\npreset = \"default\"\n{CTRL}"
+    );
+    let m = err(&s, Path::new("."));
+    assert!(m.contains("steps") && m.contains("100000000000"), "{m}");
+    // A delay longer than any run is legal (the controller only ever sees y_0) and costs nothing.
+    let s =
+        format!("{HEAD}delay = 18446744073709551615\n[reference]\npreset = \"default\"\n{CTRL}");
+    let t = parse(&s, Path::new(".")).unwrap().run().unwrap();
+    assert_eq!(t[0].rows.len(), 5);
+    assert!(
+        t[0].rows
+            .iter()
+            .flat_map(|r| r.u.iter().flatten())
+            .all(|u| u.is_finite())
+    );
+}
