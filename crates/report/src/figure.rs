@@ -232,6 +232,9 @@ pub struct Panel {
     pub y_range: Option<(f64, f64)>,
     /// Legend placement.
     pub legend: LegendPosition,
+    /// Extend the y range upwards so the legend fits above the data (about 20 px per entry);
+    /// panels that share a y range and have as many entries keep sharing it.
+    pub legend_headroom: bool,
 }
 
 impl Panel {
@@ -275,6 +278,11 @@ impl Panel {
     /// Sets the legend position.
     pub fn legend(mut self, p: LegendPosition) -> Self {
         self.legend = p;
+        self
+    }
+    /// Reserves room above the data for the legend (see [`Panel::legend_headroom`]).
+    pub fn with_legend_headroom(mut self) -> Self {
+        self.legend_headroom = true;
         self
     }
 
@@ -554,7 +562,17 @@ fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
 ) -> std::result::Result<(), String> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    let ((x0, x1), (y0, y1)) = p.resolved_ranges();
+    let ((x0, x1), (y0, mut y1)) = p.resolved_ranges();
+    if p.legend_headroom {
+        let entries = p.series.iter().filter(|s| !s.name.is_empty()).count()
+            + p.ref_lines.iter().filter(|r| !r.label.is_empty()).count();
+        // Plot height ≈ cell height minus caption and x label area.
+        let plot_h = (area.dim_in_pixel().1 as f64 - 90.0).max(100.0);
+        let frac = ((20 * entries + 16) as f64 / plot_h).min(0.6);
+        if entries > 0 {
+            y1 = y0 + (y1 - y0) / (1.0 - frac);
+        }
+    }
     let mut builder = ChartBuilder::on(area);
     builder
         .margin(8)
@@ -676,7 +694,12 @@ fn draw_panel<DB: DrawingBackend>(
     }
 
     let legend = if p.legend == LegendPosition::Auto {
-        auto_corner(p, (x0, x1), (y0, y1))
+        match auto_corner(p, (x0, x1), (y0, y1)) {
+            // The headroom band is empty: keep the legend at the top.
+            LegendPosition::LowerLeft if p.legend_headroom => LegendPosition::UpperLeft,
+            LegendPosition::LowerRight if p.legend_headroom => LegendPosition::UpperRight,
+            other => other,
+        }
     } else {
         p.legend
     };

@@ -120,7 +120,8 @@ pub fn orientation_figure(runs: &[&Run]) -> Figure {
             }
         ))
         .x_label("t [s]")
-        .y_label(format!("{} components [-]", output_name(tr)));
+        .y_label(format!("{} components [-]", output_name(tr)))
+        .with_legend_headroom();
         p = p.x_range(t0, t1);
         for (i, ax) in AXES.iter().enumerate() {
             p = p.series(
@@ -164,7 +165,8 @@ pub fn errors_controls_figure(runs: &[&Run]) -> Figure {
         let mut p = Panel::new(format!("{}: error{}", display_name(tr), suffix(tr)))
             .x_label("t [s]")
             .y_label("e = y − A_d [-]")
-            .x_range(t0, t1);
+            .x_range(t0, t1)
+            .with_legend_headroom();
         for (i, ax) in AXES.iter().enumerate() {
             p = p.series(
                 Series::line(
@@ -181,7 +183,8 @@ pub fn errors_controls_figure(runs: &[&Run]) -> Figure {
         let mut p = Panel::new(format!("{}: control", display_name(tr)))
             .x_label("t [s]")
             .y_label("u [rad/s]")
-            .x_range(t0, t1);
+            .x_range(t0, t1)
+            .with_legend_headroom();
         let dof = tr.joint_names.len();
         for j in 0..dof {
             let name = match tr.joint_names.get(j) {
@@ -240,7 +243,8 @@ pub fn sliding_figure(runs: &[&Run]) -> Option<Figure> {
         let mut p = Panel::new(format!("{}{}{what}", display_name(tr), suffix(tr)))
             .x_label("t [s]")
             .y_label("s, z [-]")
-            .x_range(t0, t1);
+            .x_range(t0, t1)
+            .with_legend_headroom();
         for (i, ax) in AXES.iter().enumerate() {
             if has_s {
                 p = p.series(
