@@ -410,3 +410,40 @@ fn segmenter_and_detector_can_move_to_another_thread() {
     });
     assert_eq!(h.join().unwrap(), 2);
 }
+
+#[test]
+fn ball_policy_prefers_a_disc_to_a_larger_bar() {
+    // A digital disc of radius 8 (≈ 201 px, circularity measured 0.813) vs a 6×60 bar (360 px,
+    // closed form 4π·359.5/(2·(6+60) − 4 + 2√2)² = 0.264): ball score = area·c³ picks the disc
+    // (≈ 108 vs ≈ 6.6), largest picks the bar.
+    let (w, h) = (100usize, 40usize);
+    let mut m = vec![0u8; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let disc = (x as f64 - 20.0).hypot(y as f64 - 20.0) <= 8.0;
+            let bar = (35..95).contains(&x) && (17..23).contains(&y);
+            if disc || bar {
+                m[y * w + x] = 255;
+            }
+        }
+    }
+    let mut s = seg(Morphology::default());
+    let d = s
+        .detect_mask(&m, w as u32, h as u32, &SelectPolicy::Ball)
+        .unwrap();
+    assert_eq!(d.blobs.len(), 2);
+    let ball = d.selected.unwrap();
+    assert!((ball.centroid[0] - 20.0).abs() < 1e-9 && (ball.centroid[1] - 20.0).abs() < 1e-9);
+    let bar = SelectPolicy::Largest.select(d.blobs).unwrap();
+    assert_eq!((bar.area, bar.bbox), (360, [35, 17, 60, 6]));
+    assert!(
+        bar.circularity < 0.3 && ball.circularity > 0.85,
+        "{} {}",
+        bar.circularity,
+        ball.circularity
+    );
+    let near = SelectPolicy::Nearest { x: 90.0, y: 0.0 }
+        .select(d.blobs)
+        .unwrap();
+    assert_eq!(near.area, 360);
+}
