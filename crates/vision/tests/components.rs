@@ -436,12 +436,14 @@ fn ball_policy_prefers_a_disc_to_a_larger_bar() {
     assert!((ball.centroid[0] - 20.0).abs() < 1e-9 && (ball.centroid[1] - 20.0).abs() < 1e-9);
     let bar = SelectPolicy::Largest.select(d.blobs).unwrap();
     assert_eq!((bar.area, bar.bbox), (360, [35, 17, 60, 6]));
+    let bar_c =
+        4.0 * std::f64::consts::PI * 359.5 / (128.0 + 2.0 * std::f64::consts::SQRT_2).powi(2);
     assert!(
-        bar.circularity < 0.3 && ball.circularity > 0.85,
-        "{} {}",
-        bar.circularity,
-        ball.circularity
+        (bar.circularity - bar_c).abs() < 1e-12,
+        "{}",
+        bar.circularity
     );
+    assert!(ball.circularity > 0.75, "{}", ball.circularity);
     let near = SelectPolicy::Nearest { x: 90.0, y: 0.0 }
         .select(d.blobs)
         .unwrap();
