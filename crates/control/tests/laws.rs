@@ -203,8 +203,7 @@ fn jury_bound_is_theorem1_up_to_four_thirds() {
 /// converges for G inside the bound and grows for G outside (per-axis loop of eq. 17).
 #[test]
 fn converges_inside_diverges_outside() {
-    let t = 0.22;
-    let run = |g: f64| {
+    let run = |g: f64, t: f64| {
         let p = DismcParams {
             g,
             allow_unproven_gains: true,
@@ -223,13 +222,19 @@ fn converges_inside_diverges_outside() {
         }
         e.norm()
     };
+    let t = 0.22;
     let lo = 2.0 / (t - 2.0);
     for g in [-0.2, -0.5, -1.0, lo + 0.02] {
-        assert!(run(g) < 1e-3, "G={g} should converge: {}", run(g));
+        assert!(run(g, t) < 1e-3, "G={g} should converge: {}", run(g, t));
     }
     for g in [lo - 0.02, -2.0, 0.05] {
-        assert!(run(g) > 1.0, "G={g} should diverge: {}", run(g));
+        assert!(run(g, t) > 1.0, "G={g} should diverge: {}", run(g, t));
     }
+    // T = 1.5 > 4/3: Theorem 1 admits −4 < G < 0, but the loop is stable only for −2 < G < 0
+    // (|λ|² = G(1−T) = 1.1 at G = −2.2).
+    assert!(run(-1.5, 1.5) < 1e-3, "{}", run(-1.5, 1.5));
+    assert!(run(-2.2, 1.5) > 1.0, "{}", run(-2.2, 1.5));
+    assert!(run(-3.5, 1.5) > 1.0, "{}", run(-3.5, 1.5));
 }
 
 /// Theorem 1 is enforced with a typed error naming the bound, unless allowed.

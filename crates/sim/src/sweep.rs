@@ -5,7 +5,7 @@ use crate::spec::{ControllerSpec, DismcSpec, build_controller};
 use crate::{Scenario, SimError};
 use rayon::prelude::*;
 use serde::Serialize;
-use sightline_control::{PerAxisLoop, theorem1_bounds};
+use sightline_control::{PerAxisLoop, stability_bounds, theorem1_bounds};
 use std::io::Write;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -85,7 +85,11 @@ pub struct SweepPoint {
     pub sample_time: f64,
     /// `2/(T−2) < G < 0` and `T < 2` (Theorem 1).
     pub inside_theorem1: bool,
-    /// Spectral radius of the nominal per-axis loop (linear analysis; < 1 iff inside).
+    /// Inside the exact stability interval of the nominal loop
+    /// ([`sightline_control::stability_bounds`]; differs from Theorem 1 only for T > 4/3).
+    pub inside_stability_bounds: bool,
+    /// Spectral radius of the nominal per-axis loop (linear analysis; < 1 iff
+    /// `inside_stability_bounds`).
     pub spectral_radius: f64,
     /// Not diverged and `rms_last_third ≤ tolerance · ‖e_0‖`.
     pub converged: bool,
@@ -104,10 +108,12 @@ pub struct SweepPoint {
 fn run_point(grid: &SweepGrid, g: f64, t: f64) -> SweepPoint {
     let lin = PerAxisLoop::theorem1(g, t);
     let inside = theorem1_bounds(t).is_some_and(|(lo, hi)| g > lo && g < hi);
+    let stable = stability_bounds(t).is_some_and(|(lo, hi)| g > lo && g < hi);
     let mut p = SweepPoint {
         g,
         sample_time: t,
         inside_theorem1: inside,
+        inside_stability_bounds: stable,
         spectral_radius: {
             let r = lin.spectral_radius();
             if r.is_finite() { r } else { f64::MAX }
@@ -184,7 +190,7 @@ fn simulate_point(grid: &SweepGrid, g: f64, t: f64) -> Result<(Vec<f64>, bool), 
 /// let mut grid = SweepGrid::paper_default();
 /// grid.g = vec![-0.5, -2.0];
 /// let pts = sweep(&grid, &|_| {});
-/// assert!(pts[0].inside_theorem1 && pts[0].converged);
+/// assert!(pts[0].inside_theorem1 && pts[0].inside_stability_bounds && pts[0].converged);
 /// assert!(!pts[1].inside_theorem1 && !pts[1].converged);
 /// ```
 pub fn sweep(grid: &SweepGrid, progress: &(dyn Fn(usize) + Sync)) -> Vec<SweepPoint> {
@@ -206,7 +212,7 @@ pub fn sweep(grid: &SweepGrid, progress: &(dyn Fn(usize) + Sync)) -> Vec<SweepPo
 }
 
 /// Write sweep points as CSV:
-/// `g,sample_time,inside_theorem1,spectral_radius,converged,diverged,final_error,rms_last_third,max_error`.
+/// `g,sample_time,inside_theorem1,spectral_radius,converged,diverged,final_error,rms_last_third,max_error,inside_stability_bounds`.
 pub fn write_sweep_csv<W: std::io::Write>(points: &[SweepPoint], w: W) -> Result<(), SimError> {
     let mut out = std::io::BufWriter::new(w);
     let io = |source| SimError::Write {
@@ -215,13 +221,13 @@ pub fn write_sweep_csv<W: std::io::Write>(points: &[SweepPoint], w: W) -> Result
     };
     writeln!(
         out,
-        "g,sample_time,inside_theorem1,spectral_radius,converged,diverged,final_error,rms_last_third,max_error"
+        "g,sample_time,inside_theorem1,spectral_radius,converged,diverged,final_error,rms_last_third,max_error,inside_stability_bounds"
     )
     .map_err(io)?;
     for p in points {
         writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{}",
             p.g,
             p.sample_time,
             p.inside_theorem1,
@@ -230,7 +236,8 @@ pub fn write_sweep_csv<W: std::io::Write>(points: &[SweepPoint], w: W) -> Result
             p.diverged,
             p.final_error,
             p.rms_last_third,
-            p.max_error
+            p.max_error,
+            p.inside_stability_bounds
         )
         .map_err(io)?;
     }

@@ -489,3 +489,41 @@ fn pid_textbook_placement_is_unstable_with_paper_numbers() {
         "{textbook:?}"
     );
 }
+
+/// Sweep points: the nominal spectral radius is < 1 exactly inside the stability interval, which
+/// equals Theorem 1's for T ≤ 4/3 and is narrower above (control-analysis + Jury); CSV columns.
+#[test]
+fn sweep_points_and_csv() {
+    let mut grid = SweepGrid::paper_default();
+    grid.g = SweepGrid::linspace(-4.0, 0.5, 46);
+    grid.sample_times = vec![0.22, 1.5];
+    let calls = std::sync::atomic::AtomicUsize::new(0);
+    let pts = sweep(&grid, &|_| {
+        calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    });
+    assert_eq!(pts.len(), 92);
+    assert_eq!(calls.into_inner(), 92);
+    for p in &pts {
+        assert_eq!(p.spectral_radius < 1.0, p.inside_stability_bounds, "{p:?}");
+        if p.sample_time < 4.0 / 3.0 {
+            assert_eq!(p.inside_theorem1, p.inside_stability_bounds);
+        }
+        // At T = 0.22 the PTU follows the linear analysis exactly; at T = 1.5 the head turns up
+        // to ≈ 0.3 rad per sample and the nonlinear loop can still settle for slightly
+        // unstable linear gains (G = −2.2, ρ = 1.049, does: see docs/control.md).
+        if p.converged && p.sample_time == 0.22 {
+            assert!(p.inside_stability_bounds, "{p:?}");
+        }
+    }
+    // At T = 1.5: G = −3 is inside Theorem 1 (−4 < G < 0) but unstable.
+    let p = pts
+        .iter()
+        .find(|p| p.sample_time == 1.5 && (p.g + 3.0).abs() < 1e-9)
+        .unwrap();
+    assert!(p.inside_theorem1 && !p.inside_stability_bounds && !p.converged);
+    let mut csv = Vec::new();
+    write_sweep_csv(&pts, &mut csv).unwrap();
+    let text = String::from_utf8(csv).unwrap();
+    assert!(text.starts_with("g,sample_time,inside_theorem1,spectral_radius,converged,"));
+    assert_eq!(text.lines().count(), 93);
+}
