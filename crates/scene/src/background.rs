@@ -78,24 +78,28 @@ impl Default for Lighting {
     }
 }
 
-#[inline]
-fn hash3(a: i64, b: i64, c: i64, seed: u64) -> f64 {
-    // SplitMix64 of the cell index: deterministic, platform independent.
-    let mut x = seed
-        ^ (a as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        ^ (b as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
-        ^ (c as u64).wrapping_mul(0x1656_67B1_9E37_79F9);
-    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    x ^= x >> 31;
-    (x >> 11) as f64 / (1u64 << 53) as f64
+#[inline(always)]
+fn hash3(a: i32, b: i32, c: i32, seed: u64) -> f32 {
+    // A 32-bit integer hash (lowbias32 finaliser) of the cell index: deterministic, platform
+    // independent, cheap (no 64-bit integer → float conversion), uniform in [0, 1).
+    let mut x = (a as u32).wrapping_mul(0x9E37_79B1)
+        ^ (b as u32).wrapping_mul(0x85EB_CA77)
+        ^ (c as u32).wrapping_mul(0xC2B2_AE3D)
+        ^ (seed as u32)
+        ^ ((seed >> 32) as u32).rotate_left(13);
+    x ^= x >> 16;
+    x = x.wrapping_mul(0x7FEB_352D);
+    x ^= x >> 15;
+    x = x.wrapping_mul(0x846C_A68B);
+    x ^= x >> 16;
+    (x >> 8) as i32 as f32 * (1.0 / 16_777_216.0)
 }
 
 /// `floor(x)` as an integer without a libm call (|x| < 2³¹).
 #[inline(always)]
-fn ifloor(x: f32) -> i64 {
-    let i = x as i64;
-    i - ((x < i as f32) as i64)
+fn ifloor(x: f32) -> i32 {
+    let i = x as i32;
+    i - ((x < i as f32) as i32)
 }
 
 /// The solid checker's colour at unit direction `q` (`inv_cell` = 1 / cell size in radians).
@@ -111,7 +115,7 @@ pub(crate) fn checker_color(
     let b = ifloor(q[1] * inv_cell);
     let c = ifloor(q[2] * inv_cell);
     let col = colors[((a + b + c) & 1) as usize];
-    let k = 1.0 + variation * (2.0 * hash3(a, b, c, seed) as f32 - 1.0);
+    let k = 1.0 + variation * (2.0 * hash3(a, b, c, seed) - 1.0);
     [col[0] * k, col[1] * k, col[2] * k]
 }
 

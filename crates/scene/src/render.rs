@@ -221,7 +221,9 @@ impl StereoRenderer {
             .zip(buf.par_chunks(4096))
             .for_each(|(d, s)| {
                 for (dst, src) in d.iter_mut().zip(s) {
-                    *dst = src.round().clamp(0.0, 255.0) as u8;
+                    // round half up (values are ≥ 0 after clamping; `as` saturates, NaN → 0);
+                    // avoids a libm `roundf` call per channel on baseline x86-64
+                    *dst = (src.clamp(0.0, 255.0) + 0.5) as u8;
                 }
             });
         self.scratch = buf;
@@ -402,10 +404,21 @@ fn gaussian_blur(buf: &mut [f32], tmp: &mut Vec<f32>, w: usize, h: usize, sigma:
         .for_each(|(orow, row)| {
             for x in 0..wi {
                 let mut acc = [0.0f32; 3];
-                for (j, kv) in k.iter().enumerate() {
-                    let xx = (x + j as isize - r).clamp(0, wi - 1) as usize;
-                    for c in 0..3 {
-                        acc[c] += kv * row[3 * xx + c];
+                if x >= r && x + r < wi {
+                    // interior: no border clamping
+                    let base = 3 * (x - r) as usize;
+                    for (j, kv) in k.iter().enumerate() {
+                        let p = &row[base + 3 * j..base + 3 * j + 3];
+                        acc[0] += kv * p[0];
+                        acc[1] += kv * p[1];
+                        acc[2] += kv * p[2];
+                    }
+                } else {
+                    for (j, kv) in k.iter().enumerate() {
+                        let xx = (x + j as isize - r).clamp(0, wi - 1) as usize;
+                        for (c, a) in acc.iter_mut().enumerate() {
+                            *a += kv * row[3 * xx + c];
+                        }
                     }
                 }
                 orow[3 * x as usize..3 * x as usize + 3].copy_from_slice(&acc);
