@@ -15,6 +15,28 @@
 //!    perimeter, circularity), and a [`SelectPolicy`] picks one. No allocation per frame once
 //!    the buffers have grown to the frame size.
 //!
+//! # Example: the yellow ball of a real RoboCup photo
+//!
+//! ```
+//! use sightline_vision::{ColorSpec, Morphology, SegmenterOptions, SelectPolicy, Segmenter};
+//!
+//! let spec = ColorSpec::parse(&["20,100,100:35,255,255"], false).unwrap(); // yellow
+//! let opts = SegmenterOptions { morphology: Morphology { open: 0, close: 2 }, min_area: 0 };
+//! let mut seg = Segmenter::with_options(spec, opts).unwrap(); // builds the 2²⁴-bit table
+//! let path = concat!(
+//!     env!("CARGO_MANIFEST_DIR"),
+//!     "/../../data/robocup-msl-yellow-ball/20260503_r3_cam0_20260503_191935.jpg"
+//! );
+//! let img = image::open(path).unwrap().to_rgb8();
+//! let (w, h) = img.dimensions();
+//! let d = seg.detect_rgb(img.as_raw(), w, h, &SelectPolicy::Ball).unwrap();
+//! let ball = d.selected.unwrap();
+//! // The hand-made label of this photo puts the ball centre at (88.5, 436.4).
+//! assert!((ball.centroid[0] - 88.5).hypot(ball.centroid[1] - 436.4) < 12.0);
+//! // The blobs partition the mask; the whole-mask moments are those of cv2.moments.
+//! assert_eq!(d.blobs.iter().map(|b| b.area as u64).sum::<u64>(), d.moments.count);
+//! ```
+//!
 //! # Conventions
 //! Images are packed, row-major, 3 bytes per pixel, RGB (the `_rgb` methods) or BGR (the
 //! `_bgr` methods, OpenCV's order). Pixel coordinates: x right, y down, the centre of the
