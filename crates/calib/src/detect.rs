@@ -69,6 +69,10 @@ impl Default for DetectOptions {
                     downsample: 2,
                     sigma: 1.6,
                 },
+                Pass {
+                    downsample: 4,
+                    sigma: 1.5,
+                },
             ],
             min_response: 0.02,
             max_seeds: 40,
@@ -76,12 +80,13 @@ impl Default for DetectOptions {
     }
 }
 
-/// One detection pass: the response is computed on the image reduced by `downsample` (1 or 2;
-/// 2 = mean of 2×2 blocks, 4× less work) and smoothed with `sigma` pixels *of that image*. The
-/// corners are always refined on the full-resolution image.
+/// One detection pass: the response is computed on the image reduced by `downsample` (1, 2 or
+/// 4; 2 = mean of 2×2 blocks, 4× less work; 4 = halved twice, for large or very blurred boards)
+/// and smoothed with `sigma` pixels *of that image*. The corners are always refined on the
+/// full-resolution image.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pass {
-    /// 1 (full resolution) or 2 (half resolution).
+    /// 1 (full resolution), 2 (half) or 4 (quarter); other values are rounded to these.
     pub downsample: u32,
     /// Gaussian σ in pixels of the (reduced) image.
     pub sigma: f32,
@@ -514,14 +519,23 @@ pub fn find_chessboard(
     // larger (and rejected) instead of yielding a sub-grid.
     let max_dim = 2 * board.width.max(board.height) + 2;
     for pass in &opts.passes {
-        let scale = pass.downsample.clamp(1, 2) as usize;
+        let scale = match pass.downsample {
+            0 | 1 => 1usize,
+            2 | 3 => 2,
+            _ => 4,
+        };
         let sigma = pass.sigma.max(0.5);
-        let halved;
-        let work = if scale == 2 {
-            halved = halve(img);
-            &halved
-        } else {
-            img
+        let reduced;
+        let work = match scale {
+            1 => img,
+            2 => {
+                reduced = halve(img);
+                &reduced
+            }
+            _ => {
+                reduced = halve(&halve(img));
+                &reduced
+            }
         };
         if work.width < 16 || work.height < 16 {
             continue;
@@ -555,9 +569,20 @@ pub fn find_chessboard(
                 continue;
             }
             let mut p = canonical_order(pts, w, h, &|p| square_levels(&smooth, p, w, h));
-            if scale == 2 {
-                p.iter_mut()
-                    .for_each(|q| *q = [2.0 * q[0] + 0.5, 2.0 * q[1] + 0.5]);
+            // Coarse to fine: refine where the junction is compact, then map to full resolution
+            // (halving maps x to 2x + 0.5, twice to 4x + 1.5).
+            if scale > 1 {
+                corner_subpix(
+                    work,
+                    &mut p,
+                    &SubpixOptions {
+                        half_window: 2,
+                        max_iterations: 15,
+                        epsilon: 0.05,
+                    },
+                );
+                let (k, o) = (scale as f64, (scale as f64 - 1.0) / 2.0);
+                p.iter_mut().for_each(|q| *q = [k * q[0] + o, k * q[1] + o]);
             }
             corner_subpix(
                 img,

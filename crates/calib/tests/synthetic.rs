@@ -589,3 +589,46 @@ fn finds_a_strongly_distorted_board_at_the_true_corners() {
         errs[errs.len() - 1]
     );
 }
+
+#[test]
+fn finds_a_large_blurred_board_in_a_big_image() {
+    // left05 upscaled 4× (bilinear, 2560×1920) and blurred by σ = 4 px: squares of ~120 px with
+    // soft edges. Truth: the corners of the original image (from our detection there, itself
+    // within 0.011 px of OpenCV's) mapped by x' = 4x + 1.5; within 0.5 px after refinement with
+    // a window scaled like the image (41×41: an 11×11 window inside a σ = 4 px blur sees no
+    // junction structure and cornerSubPix drifts, in OpenCV as here: OpenCV 5.1.0 on the same
+    // construction — cv2.resize INTER_LINEAR ×4, GaussianBlur σ 4, from its own corners ×4 + 1.5
+    // — moves up to 6.2 px with 11×11 and 0.16 px median / 0.43 px max with 41×41).
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/opencv-stereo-chessboard/left05.jpg"
+    );
+    let img = sightline_calib::load_gray(std::path::Path::new(path)).expect("image");
+    let mut small = find_chessboard(&img, BOARD, &DetectOptions::default()).expect("found");
+    corner_subpix(&img, &mut small, &SubpixOptions::default());
+    let (w, h) = (img.width * 4, img.height * 4);
+    let mut big = GrayF32 {
+        width: w,
+        height: h,
+        data: vec![0.0; w * h],
+    };
+    for y in 0..h {
+        for x in 0..w {
+            let sx = ((x as f64 - 1.5) / 4.0).clamp(0.0, img.width as f64 - 1.001);
+            let sy = ((y as f64 - 1.5) / 4.0).clamp(0.0, img.height as f64 - 1.001);
+            let (x0, y0) = (sx.floor() as usize, sy.floor() as usize);
+            let (ax, ay) = ((sx - x0 as f64) as f32, (sy - y0 as f64) as f32);
+            let at = |xx: usize, yy: usize| img.data[yy * img.width + xx];
+            big.data[y * w + x] = (1.0 - ay) * ((1.0 - ax) * at(x0, y0) + ax * at(x0 + 1, y0))
+                + ay * ((1.0 - ax) * at(x0, y0 + 1) + ax * at(x0 + 1, y0 + 1));
+        }
+    }
+    let big = degrade(&big, 4.0, 0.0);
+    let mut c =
+        find_chessboard(&big, BOARD, &DetectOptions::default()).expect("found in the big image");
+    corner_subpix(&big, &mut c, &SubpixOptions::with_window(41));
+    for (p, q) in c.iter().zip(&small) {
+        let d = (p[0] - (4.0 * q[0] + 1.5)).hypot(p[1] - (4.0 * q[1] + 1.5));
+        assert!(d < 0.5, "{p:?} vs 4·{q:?}+1.5: {d} px");
+    }
+}
