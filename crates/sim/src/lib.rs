@@ -15,7 +15,9 @@
 //!   `diverged = true`.
 //! - **Step by step** (vision in the loop): [`ClosedLoop::new`]`(chain, plant, controller,
 //!   `[`LoopOptions`]`)`, then per sample [`ClosedLoop::forward`] (kinematics at θ_k, for
-//!   rendering the cameras), [`ClosedLoop::step`]`(a_d, `[`StepMode`]`)` → `&TraceRow`
+//!   rendering the cameras; on the PTU it is evaluated lazily, so prefer
+//!   [`ClosedLoop::camera_center`] / [`ClosedLoop::output`] when that is all you need),
+//!   [`ClosedLoop::step`]`(a_d, `[`StepMode`]`)` → `&TraceRow`
 //!   ([`StepMode::Hold`] = target lost, integral frozen; [`StepMode::Stop`] = `u = 0`),
 //!   optionally [`ClosedLoop::set_extra_columns`] (once, before the first step) and
 //!   [`ClosedLoop::set_row_extra`] (after each step), and finally [`ClosedLoop::finish`]`(a_d_N)`
