@@ -139,7 +139,7 @@ fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<Option<f64>>>) {
 /// this crate (`REGENERATE=1 cargo test -p sightline-sim --test metrics_golden` rewrites them)
 /// after the equations were checked by the other tests; the cross-check against an independent
 /// implementation is `scripts/closed_loop_numpy.py` (numpy 2.4.6), which reproduces θ, e and u of
-/// the physical-plant traces to 4.4e-15.
+/// the physical-plant traces to 4.0e-15.
 /// Compared cell by cell to 1e-9 (libm differences across platforms are far smaller).
 #[test]
 fn golden_paper_traces() {
