@@ -70,7 +70,8 @@ struct Acc {
 /// Colour segmentation of packed 8-bit 3-channel frames with a precomputed 2²⁴-bit table.
 ///
 /// Owns the lookup table and all buffers; after the first frame of a given size, calls do not
-/// allocate (buffers only grow). One `Segmenter` per thread: it is `Send` but not `Sync`
+/// allocate (buffers only grow). `clone()` shares the (immutable, 2 MiB) table, so a second
+/// camera's segmenter costs no second build. One `Segmenter` per thread: it is `Send` but not `Sync`
 /// (the byte mask is materialised lazily behind a `&self` accessor).
 ///
 /// ```
@@ -91,7 +92,7 @@ struct Acc {
 #[derive(Debug, Clone)]
 pub struct Segmenter {
     spec: ColorSpec,
-    lut: ColorLut,
+    lut: std::sync::Arc<ColorLut>,
     options: SegmenterOptions,
     /// The byte mask of the last frame, materialised from `bits` on first request.
     mask: std::cell::OnceCell<Vec<u8>>,
@@ -129,7 +130,7 @@ impl Segmenter {
     }
 
     fn build(spec: ColorSpec, options: SegmenterOptions) -> Segmenter {
-        let lut = ColorLut::new(&spec);
+        let lut = std::sync::Arc::new(ColorLut::new(&spec));
         Segmenter {
             spec,
             lut,

@@ -449,3 +449,11 @@ fn ball_policy_prefers_a_disc_to_a_larger_bar() {
         .unwrap();
     assert_eq!(near.area, 360);
 }
+
+#[test]
+fn clones_share_the_table() {
+    // A clone for the second camera reuses the table (same address) and segments alike.
+    let a = cached("20,100,100:40,255,255");
+    let b = a.clone();
+    assert!(std::ptr::eq(a.lut(), b.lut()));
+}
