@@ -25,6 +25,8 @@
 //! println!("baseline {:.4} m, stereo RMS {:.3} px", result.stereo.rig.baseline(), result.stereo.rms);
 //! result.write_files(std::path::Path::new("stereo.yml")).unwrap();
 //! ```
+#![deny(missing_docs)]
+
 pub mod detect;
 mod lm;
 pub mod pipeline;

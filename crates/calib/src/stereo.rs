@@ -306,6 +306,14 @@ pub fn stereo_rectify(rig: &StereoRig, alpha: Option<f64>) -> Result<Rectificati
             what: "rectification needs the image size".into(),
         });
     }
+    if !(rig.translation.norm() > 0.0 && rig.translation.iter().all(|v| v.is_finite())) {
+        return Err(CalibError::Numerical {
+            what: format!(
+                "rectification needs a non-zero, finite baseline (T = {:?})",
+                rig.translation.as_slice()
+            ),
+        });
+    }
     let om = Rotation3::from_matrix_unchecked(rig.rotation).scaled_axis() * -0.5;
     let r_r = Rotation3::new(om).into_inner();
     let t = r_r * rig.translation;

@@ -632,3 +632,43 @@ fn finds_a_large_blurred_board_in_a_big_image() {
         assert!(d < 0.5, "{p:?} vs 4·{q:?}+1.5: {d} px");
     }
 }
+
+#[test]
+fn rectification_rejects_a_zero_baseline_and_makes_rows_agree() {
+    // Zero baseline: no epipolar geometry, a typed error instead of infinities.
+    let (l, r) = truth_cameras();
+    let (rs, ts) = truth_rig();
+    let rig0 = sightline_camera::StereoRig {
+        left: l,
+        right: r,
+        rotation: rs,
+        translation: Vector3::zeros(),
+    };
+    assert!(matches!(
+        sightline_calib::stereo_rectify(&rig0, None),
+        Err(CalibError::Numerical { .. })
+    ));
+    // Closed form: after rectification a 3D point has the same row in both rectified images
+    // (P1·R1·X_l and P2·R2·X_r have equal v), and Q maps (u, v, disparity) back to R1·X_l.
+    let rig = sightline_camera::StereoRig {
+        left: l,
+        right: r,
+        rotation: rs,
+        translation: ts,
+    };
+    let rect = sightline_calib::stereo_rectify(&rig, None).expect("rectify");
+    for p in [Vector3::new(0.1, -0.05, 0.8), Vector3::new(-0.2, 0.1, 1.5)] {
+        // P1, P2 act on the rectified *left* frame (P2 = K'·[I | t']); the same right pixel is
+        // K'·R2·X_r with X_r = R·X_l + T.
+        let a = rect.p1 * (rect.r1 * p).push(1.0);
+        let b = rect.p2 * (rect.r1 * p).push(1.0);
+        let k_rect = rect.p2.fixed_view::<3, 3>(0, 0).into_owned();
+        let b2 = k_rect * (rect.r2 * (rs * p + ts));
+        let (ua, va, ub, vb) = (a.x / a.z, a.y / a.z, b.x / b.z, b.y / b.z);
+        assert!((ub - b2.x / b2.z).abs() < 1e-9 && (vb - b2.y / b2.z).abs() < 1e-9);
+        assert!((va - vb).abs() < 1e-9, "rows {va} vs {vb}");
+        let x = rect.q * nalgebra::Vector4::new(ua, va, ua - ub, 1.0);
+        let back = Vector3::new(x.x / x.w, x.y / x.w, x.z / x.w);
+        assert!((back - rect.r1 * p).norm() < 1e-9, "{back:?}");
+    }
+}
