@@ -381,6 +381,22 @@ pub fn calibrate_camera(
     opts: &CalibrateOptions,
 ) -> Result<CameraCalibration, CalibError> {
     check_views(views)?;
+    if let Some(a) = opts.fix_aspect_ratio
+        && !(a > 0.0 && a.is_finite())
+    {
+        return Err(CalibError::Option {
+            name: "fix_aspect_ratio",
+            value: a.to_string(),
+            why: "the ratio fx/fy must be positive".into(),
+        });
+    }
+    if width == 0 || height == 0 {
+        return Err(CalibError::Option {
+            name: "image size",
+            value: format!("{width}x{height}"),
+            why: "must be non-zero".into(),
+        });
+    }
     let (w, h) = (width as f64, height as f64);
     let mut hs = Vec::with_capacity(views.len());
     for (i, v) in views.iter().enumerate() {
