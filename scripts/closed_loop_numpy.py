@@ -10,8 +10,11 @@ Run:             /work/venv/bin/python scripts/closed_loop_numpy.py
 Everything follows docs/control.md: PTU A = [s1 s2, -c1 s2, c2], J from Section 4, J+ in closed
 form with the kinematics crate's adaptive damping near sin(theta2) = 0 (eps = lambda_max = 0.05),
 e-reading DISMC (z0 = -e0, dhat0 = 0, K = (T-1)G), the paper's PID, the paper's gamma_k acting as
-J+ gamma, joint limits (pan +-pi, tilt +-pi/2, 5 rad/s) with the controller's per-step velocity
-bounds and anti-windup, and the default target path `lissajous-2m`.
+J+ gamma, and the default target path `lissajous-2m`. Like `crates/sim/scenarios/paper.toml`
+(`position_limits = false`, `velocity_limits = false`: the paper's PTU has no joint limits) the
+joints are not limited; the per-step bounds, clamping and anti-windup of the Rust loop are
+modelled anyway (they reduce to +-inf here), so setting POSITION_LIMITS / VELOCITY_LIMITS to True
+models the PTU preset's limits (pan +-pi, tilt +-pi/2, 5 rad/s).
 """
 
 import math
@@ -24,7 +27,12 @@ T = 0.22
 STEPS = 45
 G = -0.5
 KP, KI, KD = 15.0, 0.5, 1.0
-LIMITS = [(-math.pi, math.pi, 5.0), (-math.pi / 2, math.pi / 2, 5.0)]
+POSITION_LIMITS = False   # paper.toml: position_limits = false
+VELOCITY_LIMITS = False   # paper.toml: velocity_limits = false
+PTU_LIMITS = [(-math.pi, math.pi, 5.0), (-math.pi / 2, math.pi / 2, 5.0)]
+INF = math.inf
+LIMITS = [(lo if POSITION_LIMITS else -INF, hi if POSITION_LIMITS else INF,
+           v if VELOCITY_LIMITS else INF) for lo, hi, v in PTU_LIMITS]
 EPS, LMAX = 0.05, 0.05
 
 

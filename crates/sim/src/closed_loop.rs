@@ -39,7 +39,8 @@ pub struct NoiseOptions {
 pub struct LoopOptions {
     /// Sample time `T` (s), finite and > 0.
     pub sample_time: f64,
-    /// Initial joint angles `θ_0` (rad), inside the chain's position limits.
+    /// Initial joint angles `θ_0` (rad), inside the chain's position limits when
+    /// [`LoopOptions::position_limits`] is on (any finite values otherwise).
     pub theta0: Vec<f64>,
     /// Disturbance `γ_k`.
     pub disturbance: Disturbance,
@@ -51,6 +52,12 @@ pub struct LoopOptions {
     pub label: String,
     /// Apply the chain's per-joint velocity limits (default true).
     pub velocity_limits: bool,
+    /// Apply the chain's per-joint position limits (default true): θ is clamped into
+    /// `[lower, upper]` after every plant update and the controller's per-step velocity bounds
+    /// include what keeps θ inside over one sample. With `false` θ moves freely (the paper's
+    /// PTU has no joint limits); velocity limits still follow
+    /// [`LoopOptions::velocity_limits`].
+    pub position_limits: bool,
     /// An extra symmetric velocity cap (rad/s) for every joint.
     pub max_velocity: Option<f64>,
     /// Keep every row (default true). With `false` only the current row is kept (no allocation
@@ -59,8 +66,8 @@ pub struct LoopOptions {
 }
 
 impl LoopOptions {
-    /// Defaults: no disturbance, no noise, no delay, chain velocity limits on, recording on,
-    /// label `"run"`.
+    /// Defaults: no disturbance, no noise, no delay, chain velocity and position limits on,
+    /// recording on, label `"run"`.
     pub fn new(sample_time: f64, theta0: Vec<f64>) -> LoopOptions {
         LoopOptions {
             sample_time,
@@ -70,6 +77,7 @@ impl LoopOptions {
             delay: 0,
             label: "run".into(),
             velocity_limits: true,
+            position_limits: true,
             max_velocity: None,
             record: true,
         }
@@ -86,9 +94,9 @@ pub const DIVERGED_U: f64 = 1e6;
 pub const DIVERGED_X2: f64 = 1e3;
 
 /// The closed loop, one sample at a time. The plant is either model of [`PlantKind`]; joint
-/// positions are clamped into the chain's limits and the controller is told, via per-step
-/// velocity bounds, how far each joint can still move (so its anti-windup sees position limits
-/// as well as velocity limits).
+/// positions are clamped into the chain's limits (when [`LoopOptions::position_limits`]) and the
+/// controller is told, via per-step velocity bounds, how far each joint can still move (so its
+/// anti-windup sees position limits as well as velocity limits).
 ///
 /// Per step `k` ([`ClosedLoop::step`]): measure `y_k` (plus noise/delay) → `e_k = y − A_{d,k}` →
 /// `J_k`, `J_k⁺` (closed form for 2 joints, damped near singularities; SVD otherwise) →
@@ -112,6 +120,11 @@ pub struct ClosedLoop {
     pinv: OMatrix<f64, Dyn, U3>,
     u: Vec<f64>,
     bounds: Vec<VelocityBound>,
+    /// Effective per-joint limits for this run (±∞ where an option switches a limit off):
+    /// position lower, position upper, speed (rad/s).
+    pos_lower: Vec<f64>,
+    pos_upper: Vec<f64>,
+    vmax: Vec<f64>,
     delayed: VecDeque<Vector3<f64>>,
     rng: Option<Pcg64>,
     k: usize,
@@ -136,7 +149,8 @@ impl std::fmt::Debug for ClosedLoop {
 
 impl ClosedLoop {
     /// A loop at `θ_0`. Errors: a sample time that is not finite and positive, a `θ_0` of the
-    /// wrong length, non-finite or outside the limits, a non-finite noise sigma.
+    /// wrong length, non-finite or (with position limits on) outside the limits, a non-finite
+    /// noise sigma.
     pub fn new(
         chain: Chain,
         plant: PlantKind,
@@ -165,10 +179,30 @@ impl ClosedLoop {
                 message: format!("{v} must be finite and > 0"),
             });
         }
-        chain
-            .check_limits(&opts.theta0)
-            .map_err(|source| SimError::Theta0 { source })?;
+        if opts.position_limits {
+            chain.check_limits(&opts.theta0)
+        } else {
+            chain.check_theta(&opts.theta0)
+        }
+        .map_err(|source| SimError::Theta0 { source })?;
         let n = chain.dof();
+        let limits = chain.limits();
+        let (pos_lower, pos_upper): (Vec<f64>, Vec<f64>) = if opts.position_limits {
+            limits.iter().map(|l| (l.lower, l.upper)).unzip()
+        } else {
+            (vec![f64::NEG_INFINITY; n], vec![f64::INFINITY; n])
+        };
+        let vmax: Vec<f64> = limits
+            .iter()
+            .map(|l| {
+                let v = if opts.velocity_limits {
+                    l.max_velocity
+                } else {
+                    f64::INFINITY
+                };
+                opts.max_velocity.map_or(v, |m| v.min(m))
+            })
+            .collect();
         let fwd = chain.forward(&opts.theta0)?;
         let fast_ptu = is_ptu(&chain);
         let rng = opts.noise.map(|n| Pcg64::seed_from_u64(n.seed));
@@ -204,6 +238,9 @@ impl ClosedLoop {
             pinv,
             u: vec![0.0; n],
             bounds: vec![VelocityBound::UNBOUNDED; n],
+            pos_lower,
+            pos_upper,
+            vmax,
             delayed: VecDeque::with_capacity(opts.delay.saturating_add(1).min(1024)),
             rng,
             k: 0,
@@ -381,19 +418,12 @@ impl ClosedLoop {
             self.delayed.front().copied().unwrap_or(y_meas)
         };
 
-        let limits = self.chain.limits();
         for i in 0..n {
-            let l = limits[i];
-            let mut vmax = if self.opts.velocity_limits {
-                l.max_velocity
-            } else {
-                f64::INFINITY
-            };
-            if let Some(m) = self.opts.max_velocity {
-                vmax = vmax.min(m);
-            }
-            let hi = vmax.min((l.upper - self.theta[i]) * inv_t);
-            let lo = (-vmax).max((l.lower - self.theta[i]) * inv_t).min(hi);
+            let vmax = self.vmax[i];
+            let hi = vmax.min((self.pos_upper[i] - self.theta[i]) * inv_t);
+            let lo = (-vmax)
+                .max((self.pos_lower[i] - self.theta[i]) * inv_t)
+                .min(hi);
             self.bounds[i] = VelocityBound {
                 lower: lo,
                 upper: hi,
@@ -467,16 +497,15 @@ impl ClosedLoop {
                     let w = self.pinv[(i, 0)] * gamma.x
                         + self.pinv[(i, 1)] * gamma.y
                         + self.pinv[(i, 2)] * gamma.z;
-                    let l = limits[i];
-                    self.theta_next[i] =
-                        (self.theta[i] + t * (self.u[i] + w)).clamp(l.lower, l.upper);
+                    self.theta_next[i] = (self.theta[i] + t * (self.u[i] + w))
+                        .clamp(self.pos_lower[i], self.pos_upper[i]);
                 }
             }
             PlantKind::PaperLiteral => {
                 let mut dx = Vector3::zeros();
                 for i in 0..n {
-                    let l = limits[i];
-                    let next = (self.theta[i] + t * self.u[i]).clamp(l.lower, l.upper);
+                    let next =
+                        (self.theta[i] + t * self.u[i]).clamp(self.pos_lower[i], self.pos_upper[i]);
                     let applied = next - self.theta[i];
                     for r in 0..3 {
                         dx[r] += self.jac[(r, i)] * applied;

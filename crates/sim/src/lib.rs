@@ -39,10 +39,12 @@
 //! - `paper-literal`: the Euler model (9), `θ_{k+1} = clamp(θ_k + T u_k)`,
 //!   `x₂_{k+1} = x₂_k + T J_k Δθ_k/T + T γ_k`; the controller sees `x₂`, which leaves the sphere.
 //!
-//! `clamp` keeps θ inside the chain's position limits; before each step the controller is
-//! given per-joint velocity bounds `[max(−v_max, (lower−θ)/T), min(v_max, (upper−θ)/T)]`
-//! (v_max = the chain's velocity limit if `velocity_limits`, capped by a controller's
-//! `max_velocity`), so its anti-windup sees both kinds of limit.
+//! `clamp` keeps θ inside the chain's position limits (if `position_limits`, the default;
+//! otherwise `[lower, upper] = (−∞, ∞)`); before each step the controller is given per-joint
+//! velocity bounds `[max(−v_max, (lower−θ)/T), min(v_max, (upper−θ)/T)]` (v_max = the chain's
+//! velocity limit if `velocity_limits`, else ∞, capped by a controller's `max_velocity`), so its
+//! anti-windup sees both kinds of limit. The embedded paper scenario switches both limits off:
+//! the paper's PTU has none.
 //!
 //! ## Measurement
 //! The controller sees `y_{k−delay}` plus optional seeded Gaussian noise (PCG-64); the trace

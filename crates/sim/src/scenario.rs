@@ -38,6 +38,7 @@ pub struct NoiseSpec {
 /// disturbance = "paper"     # or "none" (default), or { csv = "g.csv" } (k,g_x,g_y,g_z)
 /// delay = 0                 # measurement delay (samples)
 /// velocity_limits = true    # clamp commands to the chain's joint velocity limits
+/// position_limits = true    # clamp θ into the chain's joint position limits
 /// # [noise]
 /// # sigma = 0.001
 /// # seed = 7
@@ -74,6 +75,11 @@ pub struct ScenarioSpec {
     /// Clamp to the chain's velocity limits (default true).
     #[serde(default = "yes")]
     pub velocity_limits: bool,
+    /// Clamp θ into the chain's position limits, and bound each step's command so θ stays
+    /// inside (default true). `false`: joints move freely (see
+    /// [`LoopOptions::position_limits`]).
+    #[serde(default = "yes")]
+    pub position_limits: bool,
     /// Measurement noise (default none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise: Option<NoiseSpec>,
@@ -182,9 +188,12 @@ impl Scenario {
                 ),
             ));
         }
-        chain
-            .check_limits(&spec.theta0)
-            .map_err(|source| SimError::Theta0 { source })?;
+        if spec.position_limits {
+            chain.check_limits(&spec.theta0)
+        } else {
+            chain.check_theta(&spec.theta0)
+        }
+        .map_err(|source| SimError::Theta0 { source })?;
         let disturbance = Disturbance::load(&spec.disturbance, base_dir)?;
         if let Disturbance::Samples(v) = &disturbance
             && v.len() < spec.steps
@@ -220,7 +229,8 @@ impl Scenario {
 
     /// The paper's experiment (Section 4): PTU, `T = 0.22 s`, 45 steps, `θ0 = (π/2, π/3)`,
     /// the paper's γ_k, the default target path, DISMC `G = −0.5` and PID `15, 0.5, 1`
-    /// (paper placement), physical plant.
+    /// (paper placement), physical plant, no joint position or velocity limits (the paper's
+    /// PTU has none).
     pub fn paper() -> Scenario {
         // The embedded file is checked by the crate's tests; failing here is a build defect.
         Scenario::from_toml_str(PAPER_TOML, Path::new("."))
@@ -261,6 +271,7 @@ impl Scenario {
             delay: self.spec.delay,
             label: label.to_owned(),
             velocity_limits: self.spec.velocity_limits,
+            position_limits: self.spec.position_limits,
             max_velocity: None,
             record: true,
         }

@@ -21,7 +21,7 @@ fn scenario(extra: &str, controllers: &str) -> Scenario {
 /// Control-analysis note: under the e-reading DISMC is
 /// u_k = J⁺[−((1−G)/T) e_k + G Σ_{j<k} e_j + e_0/T + d̂_k/T] (d̂_k = A_{d,k} − A_{d,k−1}), and
 /// z_k = −e_0 − T G Σ_{j<k} e_j (eq. 13). Reconstructed from the paper run's trace with J⁺ from
-/// the kinematics crate, to 1e-12 (no saturation occurs: max |u| < 5 rad/s).
+/// the kinematics crate, to 1e-12 (the paper scenario has no joint limits, so no saturation).
 #[test]
 fn paper_run_dismc_equals_pi_feedforward_bias() {
     let traces = Scenario::paper().run().unwrap();
@@ -57,12 +57,15 @@ fn paper_run_dismc_equals_pi_feedforward_bias() {
     }
 }
 
-/// Physical plant: θ_{k+1} = clamp(θ_k + T (u_k + J_k⁺ γ_k)) with the paper's γ_k (clamped into
-/// the PTU's position limits: the paper's γ pushes the tilt at ≈ 2.85 rad/s, into its π/2 limit
-/// during the first steps), A = f(θ) exactly.
+/// Physical plant: θ_{k+1} = θ_k + T (u_k + J_k⁺ γ_k) with the paper's γ_k, A = f(θ) exactly.
+/// The paper scenario has `position_limits = false` and `velocity_limits = false` (the paper's
+/// PTU has no limits): nothing is clamped, and the tilt passes the preset's π/2 limit at k = 1
+/// (γ's tangent part pushes it at ≈ 2.85 rad/s from π/3; 0.22 s × 2.675 rad/s at θ0 = 0.5885 rad).
 #[test]
 fn physical_plant_integrates_joints() {
-    let traces = Scenario::paper().run().unwrap();
+    let sc = Scenario::paper();
+    assert!(!sc.spec.position_limits && !sc.spec.velocity_limits);
+    let traces = sc.run().unwrap();
     let chain = Chain::ptu();
     for tr in &traces {
         for w in tr.rows.windows(2) {
@@ -78,13 +81,18 @@ fn physical_plant_integrates_joints() {
             let pg = &p * gamma;
             let u = r0.u.as_ref().unwrap();
             for j in 0..2 {
-                let l = chain.limits()[j];
-                let expect = (r0.theta[j] + PAPER_T * (u[j] + pg[j])).clamp(l.lower, l.upper);
+                let expect = r0.theta[j] + PAPER_T * (u[j] + pg[j]);
                 assert!((r1.theta[j] - expect).abs() < 1e-12);
             }
             let a = chain.forward(&r1.theta).unwrap().a;
             assert!((r1.a - a).norm() < 1e-15 && (r1.e - (r1.a - r1.a_d)).norm() < 1e-15);
         }
+        assert!(
+            tr.rows[1].theta[1] > std::f64::consts::FRAC_PI_2 + 0.06,
+            "{}: tilt at k = 1 is {}",
+            tr.label,
+            tr.rows[1].theta[1]
+        );
     }
 }
 
@@ -264,6 +272,51 @@ fn position_limits_clamp_and_freeze_integral() {
     for w in zs.windows(2) {
         assert_eq!(w[0], w[1]);
     }
+}
+
+/// `position_limits = false`: the same below-horizon target as above is reached (tilt past π/2,
+/// final pointing error < 0.5°), and the velocity limit still acts (every |u| ≤ the PTU's
+/// 5 rad/s, `ptu::TILT_LIMITS`) unless `velocity_limits = false` too. A θ0 outside the preset's
+/// limits is accepted only with position limits off.
+#[test]
+fn position_limits_can_be_switched_off() {
+    let reference = "[reference]\nconstant = [0.9, 0.0, -0.436]";
+    let sc = scenario(
+        &format!("position_limits = false\n{reference}"),
+        "[[controller]]\nkind = \"dismc\"\ng = -1.0",
+    );
+    let tr = &sc.run().unwrap()[0];
+    let last = tr.rows.last().unwrap();
+    // Target at tilt = acos(−0.436) ≈ 1.9318 rad (closed form: A_z = cos θ2).
+    let want_tilt = (-0.436f64 / (0.9f64.hypot(0.436))).acos();
+    assert!(
+        (last.theta[1] - want_tilt).abs() < 0.01,
+        "tilt {}",
+        last.theta[1]
+    );
+    assert!(last.angle_error_deg < 0.5, "{}", last.angle_error_deg);
+    let vmax = sightline_kinematics::ptu::TILT_LIMITS.max_velocity;
+    let m = metrics(tr);
+    assert!(m.max_abs_u <= vmax + 1e-12, "{}", m.max_abs_u);
+    // With the paper's γ (≈ 2.85 rad/s on the tilt) the 5 rad/s velocity limit binds in the
+    // first step of a large-gain law; with velocity_limits = false it does not.
+    let run = |vel: bool| {
+        let sc = scenario(
+            &format!(
+                "position_limits = false\nvelocity_limits = {vel}\ndisturbance = \"paper\"\n{reference}"
+            ),
+            "[[controller]]\nkind = \"pid\"",
+        );
+        metrics(&sc.run().unwrap()[0]).max_abs_u
+    };
+    let (limited, free) = (run(true), run(false));
+    assert!(limited <= vmax + 1e-12, "{limited}");
+    assert!(free > vmax, "{free}");
+    // θ0 outside the tilt limit: rejected with limits on, accepted with them off.
+    let base = "sample_time = 0.22\nsteps = 5\ntheta0 = [0.0, 2.0]\n[reference]\nconstant = [0.0, 0.0, 1.0]\n[[controller]]\nkind = \"dismc\"";
+    assert!(Scenario::from_toml_str(base, Path::new(".")).is_err());
+    let free = format!("position_limits = false\n{base}");
+    assert!(Scenario::from_toml_str(&free, Path::new(".")).is_ok());
 }
 
 /// Seeded noise is deterministic; different seeds differ; delay d means the controller acts on
