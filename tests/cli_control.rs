@@ -209,6 +209,8 @@ fn paper_writes_all_outputs() {
     let text = stdout(&o);
     assert!(text.lines().next().unwrap().starts_with("metric"), "{text}");
     assert!(text.contains("tv_u") && text.contains("dismc") && text.contains("pid"));
+    assert_eq!(text.matches("paper's claim").count(), 1, "{text}");
+    assert_eq!(text.matches("smoother convergence").count(), 1, "{text}");
 }
 
 // The paper-literal plant (Euler model 9) runs too and never writes NaN/inf (its x₂ leaves the

@@ -172,28 +172,6 @@ fn run_and_write(
         println!();
         print!("{}", t.to_text());
     }
-    if let Some((d, p, smc)) = pick_claim_runs(&refs) {
-        let claims = paper_claims(refs[d], refs[p], smc.map(|i| refs[i]));
-        let mut t = Table::new([
-            "paper's claim",
-            "decided by",
-            "DISMC",
-            "baseline",
-            "verdict",
-        ]);
-        for c in &claims {
-            let metric = c.metric.split(" (").next().unwrap_or(c.metric);
-            t.row([
-                c.claim.to_string(),
-                metric.to_string(),
-                c.dismc.clone(),
-                c.baseline.clone(),
-                c.verdict.as_str().to_string(),
-            ]);
-        }
-        println!();
-        print!("{}", t.to_text());
-    }
     println!("wrote {} files to {}", written.len(), out.display());
     Ok(())
 }
