@@ -339,6 +339,20 @@ pub(crate) fn validate(input: &StepInput<'_>, u: &[f64]) -> Result<(), ControlEr
             value: input.sample_time,
         });
     }
+    // Fast path: one branch-free pass (independent `is_finite` tests AND-ed together, no
+    // dependency chain); only a failing input pays for finding the first offender.
+    let mut ok = true;
+    for v in [&input.e, &input.y, &input.a_d] {
+        ok &= v.x.is_finite() & v.y.is_finite() & v.z.is_finite();
+    }
+    let (j, p) = (&input.jacobian, &input.pinv);
+    for c in 0..j.ncols() {
+        ok &= j[(0, c)].is_finite() & j[(1, c)].is_finite() & j[(2, c)].is_finite();
+        ok &= p[(c, 0)].is_finite() & p[(c, 1)].is_finite() & p[(c, 2)].is_finite();
+    }
+    if ok {
+        return Ok(());
+    }
     let checks: [(&'static str, Option<f64>); 5] = [
         ("e", first_non_finite(input.e.iter().copied())),
         ("y", first_non_finite(input.y.iter().copied())),

@@ -12,14 +12,19 @@ fn main() {
     divan::main();
 }
 
-/// One full step of the generic loop on the PTU: FK + J (GA rotors), closed-form damped J⁺,
-/// DISMC, physical plant with the paper's γ, no recording.
+/// One full `ClosedLoop::step` on the PTU: A, J, J⁺ (closed-form fast path), per-step velocity
+/// bounds, DISMC, trace row with the pointing angle, physical plant with the paper's γ, no
+/// recording. The PTU preset's joint limits are on (unlike the paper scenario): this loop runs
+/// for millions of samples with a constant reference, and without position limits the paper's
+/// DISMC eventually winds up (its integral also sums the radial error the joints cannot remove).
 #[divan::bench]
 fn step_closed_loop(b: Bencher) {
     let sc = Scenario::paper();
     let ctrl = build_controller(&ControllerSpec::paper_dismc(), 0.22).unwrap();
     let mut opts = sc.loop_options("bench");
     opts.record = false;
+    opts.position_limits = true;
+    opts.velocity_limits = true;
     let mut lp = ClosedLoop::new(sc.chain().clone(), PlantKind::Physical, ctrl, opts).unwrap();
     let ad = TargetPath::DEFAULT.point(0.0).normalize();
     b.bench_local(|| {

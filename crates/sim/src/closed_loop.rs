@@ -1,7 +1,7 @@
 //! The step-by-step closed loop: kinematics + pseudo-inverse + controller + plant.
 
 use crate::spec::{Disturbance, PlantKind};
-use crate::trace::angle_error_deg;
+use crate::trace::{angle_error_deg, unit_angle_deg};
 use crate::{SimError, Trace, TraceRow};
 use nalgebra::{Dyn, Matrix3x2, OMatrix, U3, Vector3};
 use rand::{Rng, SeedableRng};
@@ -256,6 +256,14 @@ impl ClosedLoop {
         })
     }
 
+    /// Reserve room for `additional` more recorded rows (e.g. `steps + 1` before a run of known
+    /// length), so recording does not reallocate the row table. No effect without recording.
+    pub fn reserve_rows(&mut self, additional: usize) {
+        if self.opts.record {
+            self.rows.reserve(additional);
+        }
+    }
+
     /// Current joint angles `θ_k` (rad).
     pub fn theta(&self) -> &[f64] {
         &self.theta
@@ -348,7 +356,10 @@ impl ClosedLoop {
             self.a = f.a;
             self.jac.copy_from(&f.jacobian);
             copy_pinv(&f.pinv, &mut self.pinv);
-            self.lazy.take();
+            // Only touch the cell when `forward()` filled it (take() moves a whole Forward).
+            if self.lazy.get().is_some() {
+                self.lazy.take();
+            }
         } else {
             self.chain.forward_into(&self.theta, &mut self.fwd)?;
             self.a = self.fwd.a;
@@ -462,21 +473,23 @@ impl ClosedLoop {
         let row = &mut self.current;
         row.k = self.k;
         row.t = self.k as f64 * t;
-        row.theta.clear();
-        row.theta.extend_from_slice(&self.theta);
+        copy_into(&mut row.theta, &self.theta);
         row.a = y;
         row.a_d = a_d;
-        row.e = y - a_d;
+        let e = y - a_d;
+        row.e = e;
         match row.u.as_mut() {
-            Some(v) => {
-                v.clear();
-                v.extend_from_slice(&self.u);
-            }
+            Some(v) => copy_into(v, &self.u),
             None => row.u = Some(self.u.clone()),
         }
         row.s = diag.s;
         row.z = diag.z;
-        row.angle_error_deg = angle_error_deg(&y, &a_d);
+        // The physical plant's y = A(θ) is a unit vector (as is a_d): the angle follows from
+        // ‖e‖ alone (`unit_angle_deg`), cheaper than the general atan2 form.
+        row.angle_error_deg = match self.plant {
+            PlantKind::Physical => unit_angle_deg(&y, &a_d, &e),
+            PlantKind::PaperLiteral => angle_error_deg(&y, &a_d),
+        };
         for c in row.extra.iter_mut() {
             *c = None;
         }
@@ -596,6 +609,20 @@ fn is_ptu(chain: &Chain) -> bool {
         && chain.home_optical_axis() == reference.home_optical_axis()
         && chain.home_camera_center() == reference.home_camera_center()
         && chain.home_camera() == reference.home_camera()
+}
+
+/// `dst ← src` without reallocating when the lengths agree (the usual case); small loops
+/// instead of a `memcpy` call.
+#[inline]
+fn copy_into(dst: &mut Vec<f64>, src: &[f64]) {
+    if dst.len() == src.len() {
+        for (d, s) in dst.iter_mut().zip(src) {
+            *d = *s;
+        }
+    } else {
+        dst.clear();
+        dst.extend_from_slice(src);
+    }
 }
 
 fn copy_pinv(p: &nalgebra::Matrix2x3<f64>, out: &mut OMatrix<f64, Dyn, U3>) {

@@ -284,6 +284,7 @@ impl Scenario {
         let mut opts = self.loop_options(&c.label());
         opts.max_velocity = c.max_velocity();
         let mut lp = ClosedLoop::new(self.chain.clone(), self.spec.plant, controller, opts)?;
+        lp.reserve_rows(self.spec.steps.saturating_add(1));
         for k in 0..self.spec.steps {
             let a_d = self.reference_at(k, &lp)?;
             lp.step(a_d, StepMode::Track)?;

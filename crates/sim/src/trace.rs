@@ -75,6 +75,25 @@ pub fn angle_error_deg(y: &Vector3<f64>, a_d: &Vector3<f64>) -> f64 {
     y.cross(a_d).norm().atan2(y.dot(a_d)).to_degrees()
 }
 
+/// [`angle_error_deg`] for two vectors that are unit (to rounding), given `e = y − a_d`:
+/// `2·asin(‖e‖/2)` up to 90°, `π − 2·asin(‖y + a_d‖/2)` beyond (the asin argument stays
+/// ≤ 1/√2, where it is well conditioned, and both forms are accurate at tiny angles like the
+/// atan2 form). Falls back to [`angle_error_deg`] when `y` or `a_d` is not unit within 1e-12.
+#[inline]
+pub(crate) fn unit_angle_deg(y: &Vector3<f64>, a_d: &Vector3<f64>, e: &Vector3<f64>) -> f64 {
+    let (ny2, nd2) = (y.norm_squared(), a_d.norm_squared());
+    if !((ny2 - 1.0).abs() <= 1e-12 && (nd2 - 1.0).abs() <= 1e-12) {
+        return angle_error_deg(y, a_d);
+    }
+    let d2 = e.norm_squared();
+    let rad = if d2 <= 2.0 {
+        2.0 * (0.5 * d2.sqrt()).asin()
+    } else {
+        std::f64::consts::PI - 2.0 * (0.5 * (y + a_d).norm()).asin()
+    };
+    rad.to_degrees()
+}
+
 impl Trace {
     /// The CSV header: `k,t,theta_1..theta_n,a_x,a_y,a_z,ad_x,ad_y,ad_z,e_x,e_y,e_z,u_1..u_n,
     /// s_x,s_y,s_z,z_x,z_y,z_z,angle_error_deg`, then the extra columns.
@@ -161,5 +180,39 @@ fn push_cell(line: &mut String, v: Option<f64>) {
     line.push(',');
     if let Some(v) = v {
         push_num(line, v);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The ‖e‖ form equals the atan2 form (`angle_error_deg`, itself checked against acos in
+    /// its doc test) on a spiral of unit directions from 1e-9° to 180°, to 1e-12°.
+    #[test]
+    fn unit_angle_matches_atan2_form() {
+        let a_d = Vector3::new(0.3, -0.5, 0.8).normalize();
+        let p = a_d.cross(&Vector3::x()).normalize();
+        let q = a_d.cross(&p);
+        let mut worst = 0.0f64;
+        for i in 0..2000 {
+            let ang = if i < 100 {
+                1e-9f64.to_radians() * 1.2f64.powi(i)
+            } else {
+                std::f64::consts::PI * (i - 100) as f64 / 1899.0
+            };
+            let phi = 0.37 * i as f64;
+            let dir = p * phi.cos() + q * phi.sin();
+            let y = (a_d * ang.cos() + dir * ang.sin()).normalize();
+            let e = y - a_d;
+            let fast = unit_angle_deg(&y, &a_d, &e);
+            let slow = angle_error_deg(&y, &a_d);
+            worst = worst.max((fast - slow).abs());
+        }
+        assert!(worst < 1e-12, "worst {worst}");
+        // Non-unit input falls back to the general form.
+        let y = Vector3::new(2.0, 0.0, 0.0);
+        let ad = Vector3::new(1.0, 1.0, 0.0).normalize();
+        assert!((unit_angle_deg(&y, &ad, &(y - ad)) - 45.0).abs() < 1e-12);
     }
 }
