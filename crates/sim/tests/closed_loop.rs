@@ -580,3 +580,43 @@ fn sweep_points_and_csv() {
     assert!(text.starts_with("g,sample_time,inside_theorem1,spectral_radius,converged,"));
     assert_eq!(text.lines().count(), 93);
 }
+
+/// Radial windup of the paper's DISMC over long runs (the control-analysis note: the e-reading
+/// integral also sums the radial part of e, which no joint velocity can remove). Paper γ,
+/// constant reference 4° from A0, no joint limits, 20 000 samples (73 min at T = 0.22 s):
+/// the paper's ‖z‖ keeps growing until the loop diverges (k ≈ 13 000 here), while the
+/// tangent-projected variant keeps ‖z‖ bounded and keeps tracking. (The paper's 45-sample
+/// run is far from this; see docs/control.md.)
+#[test]
+fn long_run_radial_windup_paper_dismc_vs_tangent() {
+    let run = |kind: &str| {
+        let s = format!(
+            "sample_time = 0.22\nsteps = 20000\ntheta0 = [1.5707963267948966, 1.0471975511965976]\ndisturbance = \"paper\"\nposition_limits = false\nvelocity_limits = false\n[reference]\nconstant = [0.8679, 0.1, 0.4865]\n[[controller]]\nkind = \"{kind}\"\n"
+        );
+        let sc = Scenario::from_toml_str(&s, Path::new(".")).unwrap();
+        sc.run().unwrap().remove(0)
+    };
+    let paper = run("dismc");
+    assert!(
+        paper.diverged,
+        "the paper's DISMC should wind up and diverge"
+    );
+    assert_all_finite(&paper);
+    let z = |tr: &Trace, k: usize| tr.rows[k].z.unwrap().norm();
+    assert!(z(&paper, 10_000) > 1.4 * z(&paper, 1000), "‖z‖ should grow");
+    let tangent = run("dismc-tangent");
+    assert!(!tangent.diverged && tangent.rows.len() == 20_001);
+    let zmax = tangent
+        .rows
+        .iter()
+        .filter_map(|r| r.z)
+        .map(|v| v.norm())
+        .fold(0.0, f64::max);
+    assert!(zmax < 0.7, "tangent ‖z‖ max {zmax}");
+    let worst_late = tangent.rows[1000..]
+        .iter()
+        .map(|r| r.angle_error_deg)
+        .fold(0.0, f64::max);
+    // γ leaves a residual of a few degrees (1.6–3.9° here), as in the 45-sample run.
+    assert!(worst_late < 5.0, "tangent pointing error {worst_late}°");
+}
