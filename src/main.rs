@@ -1,6 +1,10 @@
 //! `sightline`: the command-line front end. Glue only: parsing, files, printing.
 //! Every algorithm lives in a library crate under `crates/`.
 
+// The clap doc comments double as `--help` text and use interval notation such as `[0,255]`,
+// which rustdoc would otherwise read as intra-doc links.
+#![allow(rustdoc::broken_intra_doc_links)]
+
 use clap::{Parser, Subcommand};
 
 mod cmd;
