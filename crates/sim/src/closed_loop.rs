@@ -3,7 +3,7 @@
 use crate::spec::{Disturbance, PlantKind};
 use crate::trace::{angle_error_deg, unit_angle_deg};
 use crate::{SimError, Trace, TraceRow};
-use nalgebra::{Dyn, Matrix3x2, OMatrix, U3, Vector3};
+use nalgebra::{Dyn, Matrix2x3, Matrix3x2, MatrixView3xX, MatrixViewXx3, OMatrix, U3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use sightline_control::{ControlError, Controller, StepInput, VelocityBound};
@@ -114,7 +114,11 @@ pub struct ClosedLoop {
     fast_ptu: bool,
     lazy: std::cell::OnceCell<Forward>,
     a: Vector3<f64>,
+    /// `J_k`, `J_k⁺` of the generic path (stale on the PTU fast path).
     jac: nalgebra::Matrix3xX<f64>,
+    /// `J_k`, `J_k⁺` of the PTU fast path (fixed size; unused on the generic path).
+    ptu_jac: Matrix3x2<f64>,
+    ptu_pinv: Matrix2x3<f64>,
     camera_center: Vector3<f64>,
     x2: Vector3<f64>,
     pinv: OMatrix<f64, Dyn, U3>,
@@ -220,9 +224,11 @@ impl ClosedLoop {
             extra: Vec::new(),
         };
         let mut pinv = OMatrix::<f64, Dyn, U3>::zeros(n);
+        let (mut ptu_jac, mut ptu_pinv) = (Matrix3x2::zeros(), Matrix2x3::zeros());
         if fast_ptu {
             let f = ptu::evaluate(opts.theta0[0], opts.theta0[1]);
             copy_pinv(&f.pinv, &mut pinv);
+            (ptu_jac, ptu_pinv) = (f.jacobian, f.pinv);
         } else {
             pinv = pseudo_inverse(&fwd.jacobian, PinvMethod::Auto);
         }
@@ -230,6 +236,8 @@ impl ClosedLoop {
             x2: fwd.a,
             a: fwd.a,
             jac: fwd.jacobian.clone(),
+            ptu_jac,
+            ptu_pinv,
             camera_center: fwd.camera_center,
             fast_ptu,
             lazy: std::cell::OnceCell::new(),
@@ -354,8 +362,8 @@ impl ClosedLoop {
         if self.fast_ptu {
             let f = ptu::evaluate(self.theta[0], self.theta[1]);
             self.a = f.a;
-            self.jac.copy_from(&f.jacobian);
-            copy_pinv(&f.pinv, &mut self.pinv);
+            self.ptu_jac = f.jacobian;
+            self.ptu_pinv = f.pinv;
             // Only touch the cell when `forward()` filled it (take() moves a whole Forward).
             if self.lazy.get().is_some() {
                 self.lazy.take();
@@ -444,8 +452,16 @@ impl ClosedLoop {
             e: y_seen - a_d,
             y: y_seen,
             a_d,
-            jacobian: self.jac.columns(0, n),
-            pinv: self.pinv.rows(0, n),
+            jacobian: if self.fast_ptu {
+                MatrixView3xX::from_slice_generic(self.ptu_jac.as_slice(), U3, Dyn(2))
+            } else {
+                self.jac.columns(0, n)
+            },
+            pinv: if self.fast_ptu {
+                MatrixViewXx3::from_slice_generic(self.ptu_pinv.as_slice(), Dyn(2), U3)
+            } else {
+                self.pinv.rows(0, n)
+            },
             sample_time: t,
             hold: mode != StepMode::Track,
             bounds: &self.bounds,
@@ -505,6 +521,13 @@ impl ClosedLoop {
             .ok_or(SimError::DisturbanceTooShort { k: self.k })?;
         let mut bad = self.u.iter().any(|u| !(u.abs() <= DIVERGED_U));
         match self.plant {
+            PlantKind::Physical if self.fast_ptu => {
+                let w = self.ptu_pinv * gamma;
+                for i in 0..2 {
+                    self.theta_next[i] = (self.theta[i] + t * (self.u[i] + w[i]))
+                        .clamp(self.pos_lower[i], self.pos_upper[i]);
+                }
+            }
             PlantKind::Physical => {
                 for i in 0..n {
                     let w = self.pinv[(i, 0)] * gamma.x
@@ -521,7 +544,12 @@ impl ClosedLoop {
                         (self.theta[i] + t * self.u[i]).clamp(self.pos_lower[i], self.pos_upper[i]);
                     let applied = next - self.theta[i];
                     for r in 0..3 {
-                        dx[r] += self.jac[(r, i)] * applied;
+                        let j = if self.fast_ptu {
+                            self.ptu_jac[(r, i)]
+                        } else {
+                            self.jac[(r, i)]
+                        };
+                        dx[r] += j * applied;
                     }
                     self.theta_next[i] = next;
                 }
