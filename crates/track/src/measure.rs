@@ -3,7 +3,9 @@
 use image::RgbImage;
 use nalgebra::Vector3;
 use sightline_camera::{StereoRig, TriangulateOptions, Triangulation, triangulate};
-use sightline_vision::{Blob, ColorSpec, Segmenter, SegmenterOptions, SelectPolicy};
+use sightline_vision::{
+    Blob, BlobDetector, ColorSpec, Detector, Segmenter, SegmenterOptions, SelectPolicy,
+};
 
 use crate::error::{Result, TrackError};
 
@@ -65,20 +67,20 @@ impl Measurement {
     }
 }
 
-/// The vision front end of the loop: segment both images, select a blob in each, triangulate
-/// the two centroids (refined, through the full distortion model) and return `V_s`.
+/// The vision front end of the loop: detect the target in both images (any
+/// [`sightline_vision::Detector`]; by default HSV segmentation with a blob selection policy),
+/// triangulate the two centroids (refined, through the full distortion model) and return `V_s`.
 pub struct Localizer {
     /// The stereo rig.
     pub rig: StereoRig,
-    segmenter: Segmenter,
-    /// Blob selection policy (default: most ball-like).
-    pub policy: SelectPolicy,
+    detector: Box<dyn Detector + Send>,
     /// Triangulation options (default: refined, 2 px epipolar gate).
     pub options: TriangulateOptions,
 }
 
 impl Localizer {
-    /// A localiser for a colour spec (blobs smaller than `min_area` pixels are ignored).
+    /// A localiser segmenting `spec` and selecting a blob with `policy` (blobs smaller than
+    /// `min_area` pixels are ignored).
     pub fn new(
         rig: StereoRig,
         spec: ColorSpec,
@@ -96,22 +98,24 @@ impl Localizer {
             what: "colour ranges".into(),
             source,
         })?;
-        Ok(Self {
+        Ok(Self::with_detector(
             rig,
-            segmenter,
-            policy,
+            Box::new(BlobDetector { segmenter, policy }),
+        ))
+    }
+
+    /// A localiser with any detector (the same detector is applied to both images).
+    pub fn with_detector(rig: StereoRig, detector: Box<dyn Detector + Send>) -> Self {
+        Self {
+            rig,
+            detector,
             options: TriangulateOptions::default(),
-        })
+        }
     }
 
     fn blob(&mut self, img: &RgbImage) -> Option<Blob> {
-        let (w, h) = img.dimensions();
-        let policy = self.policy;
-        // An image the segmenter rejects (wrong buffer size) has no blob.
-        self.segmenter
-            .detect_rgb(img.as_raw(), w, h, &policy)
-            .ok()
-            .and_then(|d| d.selected)
+        // A detector error (e.g. an image of the wrong size) means no blob in this frame.
+        self.detector.detect(img).ok().flatten()
     }
 
     /// Measures one pair.
