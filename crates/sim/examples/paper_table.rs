@@ -36,13 +36,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let sc = Scenario::from_spec(sp, std::path::Path::new("."))?;
         println!("\nplant = {}", plant.as_str());
         println!(
-            "| controller | overshoot % | peak ratio | rms last third | IAE | max abs u (rad/s) | TV u | Δu sign changes | angle rms last third (°) | angle ts 5° (s) |"
+            "| controller | overshoot % | peak ratio | rms last third | IAE | max abs u (rad/s) | TV u | Δu sign changes | angle rms last third (°) | angle ts 5° (s) | diverged |"
         );
-        println!("|---|---|---|---|---|---|---|---|---|---|");
+        println!("|---|---|---|---|---|---|---|---|---|---|---|");
         for t in sc.run()? {
             let m = metrics(&t);
             println!(
-                "| {} | {:.1} | {:.2} | {:.4} | {:.3} | {:.2} | {:.2} | {} | {:.2} | {} |",
+                "| {} | {:.1} | {:.2} | {:.4} | {:.3} | {:.2} | {:.2} | {} | {:.2} | {} | {} |",
                 t.label,
                 m.overshoot_pct,
                 m.peak_ratio,
@@ -52,7 +52,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 m.tv_u,
                 m.du_sign_changes,
                 m.angle_rms_last_third_deg,
-                opt(m.angle_ts_5deg_s)
+                opt(m.angle_ts_5deg_s),
+                if m.diverged {
+                    format!("k = {}", t.rows.len() - 1)
+                } else {
+                    "no".into()
+                }
             );
         }
     }

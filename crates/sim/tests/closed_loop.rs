@@ -60,7 +60,7 @@ fn paper_run_dismc_equals_pi_feedforward_bias() {
 /// Physical plant: θ_{k+1} = θ_k + T (u_k + J_k⁺ γ_k) with the paper's γ_k, A = f(θ) exactly.
 /// The paper scenario has `position_limits = false` and `velocity_limits = false` (the paper's
 /// PTU has no limits): nothing is clamped, and the tilt passes the preset's π/2 limit at k = 1
-/// (γ's tangent part pushes it at ≈ 2.85 rad/s from π/3; 0.22 s × 2.675 rad/s at θ0 = 0.5885 rad).
+/// (γ's tangent part moves it at (J⁺γ_0)_2 = 2.675 rad/s from π/3: 0.22 s × 2.675 = 0.5885 rad).
 #[test]
 fn physical_plant_integrates_joints() {
     let sc = Scenario::paper();
@@ -298,8 +298,8 @@ fn position_limits_can_be_switched_off() {
     let vmax = sightline_kinematics::ptu::TILT_LIMITS.max_velocity;
     let m = metrics(tr);
     assert!(m.max_abs_u <= vmax + 1e-12, "{}", m.max_abs_u);
-    // With the paper's γ (≈ 2.85 rad/s on the tilt) the 5 rad/s velocity limit binds in the
-    // first step of a large-gain law; with velocity_limits = false it does not.
+    // With the paper's γ and this distant target the PID asks for more than 5 rad/s: held to
+    // the limit with velocity_limits = true, not with false (both asserted).
     let run = |vel: bool| {
         let sc = scenario(
             &format!(
@@ -574,6 +574,14 @@ fn sweep_points_and_csv() {
         .find(|p| p.sample_time == 1.5 && (p.g + 3.0).abs() < 1e-9)
         .unwrap();
     assert!(p.inside_theorem1 && !p.inside_stability_bounds && !p.converged);
+    // At T = 1.5: G = −2.2 is linearly unstable (ρ = 1.049 from the per-axis matrix) but the PTU
+    // on the regulation problem still settles (the nonlinear note in docs/control.md).
+    let p = pts
+        .iter()
+        .find(|p| p.sample_time == 1.5 && (p.g + 2.2).abs() < 1e-9)
+        .unwrap();
+    assert!(!p.inside_stability_bounds && p.converged, "{p:?}");
+    assert!((p.spectral_radius - 1.049).abs() < 5e-4, "{p:?}");
     let mut csv = Vec::new();
     write_sweep_csv(&pts, &mut csv).unwrap();
     let text = String::from_utf8(csv).unwrap();
