@@ -391,3 +391,89 @@ fn window_23_flags_left02_and_xml_rectified_output() {
     assert_eq!(summary["rectification"]["alpha"].as_f64(), Some(0.0));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn overlays_of_same_named_left_and_right_images_do_not_collide() {
+    // cam0/imgNN.jpg and cam1/imgNN.jpg (a common rig layout): 6 distinct overlays, prefixed by
+    // side and pair index; each one draws row 0 in red (255, 0, 0) like drawChessboardCorners.
+    let dir = tmp("samename");
+    for (side, cam) in [("left", "cam0"), ("right", "cam1")] {
+        std::fs::create_dir_all(dir.join(cam)).expect("dir");
+        for p in ["01", "02", "03"] {
+            std::fs::copy(
+                format!("{DATA}/{side}{p}.jpg"),
+                dir.join(cam).join(format!("img{p}.jpg")),
+            )
+            .expect("copy");
+        }
+    }
+    let overlays = dir.join("ov");
+    let (ok, _, stderr) = run(&[
+        "--board",
+        "9x6",
+        "--square",
+        "0.025",
+        "--left",
+        &format!("{}/cam0/*.jpg", dir.display()),
+        "--right",
+        &format!("{}/cam1/*.jpg", dir.display()),
+        "--out",
+        dir.join("rig.yml").to_str().expect("utf8"),
+        "--corners-out",
+        overlays.to_str().expect("utf8"),
+    ]);
+    assert!(ok, "{stderr}");
+    let mut names: Vec<String> = std::fs::read_dir(&overlays)
+        .expect("overlay dir")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "left_01_img01_corners.png",
+            "left_02_img02_corners.png",
+            "left_03_img03_corners.png",
+            "right_01_img01_corners.png",
+            "right_02_img02_corners.png",
+            "right_03_img03_corners.png"
+        ]
+    );
+    let img = image::open(overlays.join("right_02_img02_corners.png"))
+        .expect("png")
+        .to_rgb8();
+    assert!(img.pixels().any(|p| p.0 == [255, 0, 0]));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn unusable_corners_out_fails_before_any_output_is_written() {
+    // --corners-out naming an existing file: one-line error, and neither the existing --out file
+    // nor its companions are touched (the check happens before the calibration).
+    let dir = tmp("ovfile");
+    copy_pairs(&dir, &["01", "02", "03"]);
+    let out = dir.join("o.yml");
+    std::fs::write(&out, "precious").expect("write");
+    let blocker = dir.join("ov.png");
+    std::fs::write(&blocker, "x").expect("write");
+    assert_fails(
+        &[
+            "--board",
+            "9x6",
+            "--square",
+            "0.025",
+            "--left",
+            &format!("{}/left*.jpg", dir.display()),
+            "--right",
+            &format!("{}/right*.jpg", dir.display()),
+            "--out",
+            out.to_str().expect("utf8"),
+            "--corners-out",
+            blocker.to_str().expect("utf8"),
+        ],
+        "--corners-out",
+    );
+    assert_eq!(std::fs::read_to_string(&out).expect("read"), "precious");
+    assert!(!dir.join("o_summary.json").exists());
+    std::fs::remove_dir_all(&dir).ok();
+}

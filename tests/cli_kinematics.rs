@@ -273,6 +273,43 @@ fn bad_input_is_one_clear_line() {
             .concat(),
             "optical axis",
         ),
+        // An empty list is not a PTU pose.
+        (
+            vec!["--chain", "ptu", "--theta", ""],
+            "--theta is empty",
+        ),
+        (vec!["--chain", "ptu", "--theta", "1,,2"], "entry 2"),
+        // A directory instead of a file.
+        (
+            vec![
+                "--urdf",
+                "data/urdf",
+                "--base",
+                "a",
+                "--tip",
+                "b",
+                "--theta",
+                "0",
+            ],
+            "cannot read URDF file `data/urdf`",
+        ),
+        (
+            [
+                &tiago[..],
+                &[
+                    "--base",
+                    "torso_lift_link",
+                    "--tip",
+                    "xtion_rgb_optical_frame",
+                    "--axis",
+                    "nan,0,1",
+                    "--theta",
+                    "0,0",
+                ],
+            ]
+            .concat(),
+            "optical axis [NaN, 0, 1]",
+        ),
     ];
     for (args, needle) in cases {
         fails(&args, needle);
@@ -282,4 +319,25 @@ fn bad_input_is_one_clear_line() {
     }
     // clap usage errors: missing chain source.
     fails(&["--theta", "0"], "--chain");
+}
+
+#[test]
+fn zero_joint_chain_takes_an_empty_theta() {
+    // base = tip: no joints, so A is the optical axis (ROS default +z) and the camera centre the
+    // base origin (closed form); the Jacobian has three empty rows.
+    let v = json(&[
+        "--urdf",
+        "data/urdf/tiago.urdf",
+        "--base",
+        "xtion_rgb_optical_frame",
+        "--tip",
+        "xtion_rgb_optical_frame",
+        "--theta",
+        "",
+        "--json",
+    ]);
+    assert_eq!(floats(&v["a"]), [0.0, 0.0, 1.0]);
+    assert_eq!(floats(&v["camera_center"]), [0.0, 0.0, 0.0]);
+    assert_eq!(v["jacobian"], serde_json::json!([[], [], []]));
+    assert_eq!(v["joint_names"], serde_json::json!([]));
 }

@@ -37,7 +37,9 @@ pub struct Args {
     /// Print the JSON summary on stdout instead of the table (no progress bar).
     #[arg(long)]
     pub json: bool,
-    /// Write PNG overlays of the detected corners into this directory.
+    /// Write PNG overlays of the detected corners into this directory (created if missing):
+    /// STEM_corners.png, or left_NN_STEM_corners.png / right_NN_STEM_corners.png when
+    /// left and right images share file names.
     #[arg(long)]
     pub corners_out: Option<PathBuf>,
     /// Also compute the rectification (R1 R2 P1 P2 Q, like stereoRectify with CALIB_ZERO_DISPARITY).
@@ -165,6 +167,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         );
         b
     };
+    // Fail before the work (and before any output is written) if the overlay directory is unusable.
+    if let Some(dir) = &a.corners_out {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("--corners-out {}: cannot create directory", dir.display()))?;
+    }
     let progress = |p: &Path| {
         bar.set_message(
             p.file_name()
@@ -272,7 +279,27 @@ fn write_overlays(r: &StereoResult, dir: &Path) -> anyhow::Result<()> {
         [0, 0, 255],
         [255, 0, 255],
     ];
-    for det in r.left_detections.iter().chain(&r.right_detections) {
+    let stem_of = |p: &Path| {
+        p.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "image".into())
+    };
+    let names = overlay_names(
+        &r.left_detections
+            .iter()
+            .map(|d| stem_of(&d.path))
+            .collect::<Vec<_>>(),
+        &r.right_detections
+            .iter()
+            .map(|d| stem_of(&d.path))
+            .collect::<Vec<_>>(),
+    );
+    for (det, file_name) in r
+        .left_detections
+        .iter()
+        .chain(&r.right_detections)
+        .zip(names)
+    {
         let g = load_gray(&det.path)?;
         let mut img = image::RgbImage::from_fn(g.width as u32, g.height as u32, |x, y| {
             let v = g.data[y as usize * g.width + x as usize].clamp(0.0, 255.0) as u8;
@@ -314,12 +341,7 @@ fn write_overlays(r: &StereoResult, dir: &Path) -> anyhow::Result<()> {
                 }
             }
         }
-        let stem = det
-            .path
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "image".into());
-        let out = dir.join(format!("{stem}_corners.png"));
+        let out = dir.join(file_name);
         let mut bytes = Vec::new();
         img.write_to(
             &mut std::io::Cursor::new(&mut bytes),
@@ -329,4 +351,49 @@ fn write_overlays(r: &StereoResult, dir: &Path) -> anyhow::Result<()> {
         sightline_camera::write_atomic(&out, &bytes)?;
     }
     Ok(())
+}
+
+/// Overlay file names, left images first then right: `STEM_corners.png` when all stems are
+/// distinct, else `left_NN_STEM_corners.png` / `right_NN_STEM_corners.png` (NN = 1-based pair
+/// index), so that e.g. `cam0/img01.png` and `cam1/img01.png` do not overwrite each other.
+fn overlay_names(left: &[String], right: &[String]) -> Vec<String> {
+    let all: Vec<&String> = left.iter().chain(right).collect();
+    let distinct = all.len() == all.iter().collect::<std::collections::HashSet<_>>().len();
+    if distinct {
+        return all.iter().map(|s| format!("{s}_corners.png")).collect();
+    }
+    let side = |tag: &str, v: &[String]| -> Vec<String> {
+        v.iter()
+            .enumerate()
+            .map(|(i, s)| format!("{tag}_{:02}_{s}_corners.png", i + 1))
+            .collect()
+    };
+    let mut out = side("left", left);
+    out.extend(side("right", right));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::overlay_names;
+
+    #[test]
+    fn overlay_names_never_collide() {
+        // Distinct stems keep the plain names (OpenCV sample layout left01/right01).
+        let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+        assert_eq!(
+            overlay_names(&s(&["left01"]), &s(&["right01"])),
+            ["left01_corners.png", "right01_corners.png"]
+        );
+        // cam0/img01 + cam1/img01: prefixed by side and pair index.
+        assert_eq!(
+            overlay_names(&s(&["img01", "img02"]), &s(&["img01", "img02"])),
+            [
+                "left_01_img01_corners.png",
+                "left_02_img02_corners.png",
+                "right_01_img01_corners.png",
+                "right_02_img02_corners.png"
+            ]
+        );
+    }
 }

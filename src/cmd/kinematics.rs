@@ -105,7 +105,12 @@ fn load(a: &Args) -> anyhow::Result<(Chain, String)> {
 
 pub fn run(a: Args) -> anyhow::Result<()> {
     let (chain, label) = load(&a)?;
-    let theta = parse_list("theta", &a.theta)?;
+    // An empty --theta is the (only) valid input for a chain without joints (base = tip).
+    let theta = if a.theta.trim().is_empty() && chain.dof() == 0 {
+        Vec::new()
+    } else {
+        parse_list("theta", &a.theta)?
+    };
     let f = chain.forward(&theta)?;
     // The PTU's σ_min is |sin θ2| in closed form (the generic 3×2 formula can be 1 ulp off).
     let sigma = match a.chain {
