@@ -10,13 +10,15 @@ use std::path::PathBuf;
 #[non_exhaustive]
 pub enum CameraError {
     /// The file could not be read or written.
-    #[error("{path}: {source}")]
+    ///
+    /// The I/O error is part of the message and deliberately not a [`std::error::Error::source`]:
+    /// a chain printer (`anyhow`'s `{:#}`) would otherwise print it twice.
+    #[error("{}: {error}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
         /// The underlying I/O error.
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The file is not syntactically valid YAML / XML / text of the expected format.
     #[error("{file}: cannot parse {format}: {message}")]
@@ -85,7 +87,7 @@ impl CameraError {
     pub(crate) fn io(path: &std::path::Path, source: std::io::Error) -> Self {
         CameraError::Io {
             path: path.to_path_buf(),
-            source,
+            error: source,
         }
     }
     pub(crate) fn invalid(file: &str, key: &str, message: impl Into<String>) -> Self {

@@ -124,6 +124,37 @@ impl std::fmt::Display for InvalidReason {
 }
 
 /// The result of [`triangulate`].
+///
+/// Invariants: when `valid` is true every number in it is finite and both points have depth
+/// `> min_depth`. When it is false the fields still hold what was computed, so they may be NaN
+/// (all of them when an input pixel is not finite, reason [`InvalidReason::NonFinite`]) or finite
+/// but rejected (behind a camera, epipolar check); `reprojection_error_px` is NaN for a camera the
+/// point is behind. Callers that must never see a NaN or a rejected point use the checked
+/// accessors [`Triangulation::valid_vector`] and [`Triangulation::valid_direction`].
+///
+/// ```
+/// use sightline_camera::{triangulate, CameraModel, Frame, InvalidReason, StereoRig, TriangulateOptions};
+/// use nalgebra::{Matrix3, Vector3};
+/// let cam = CameraModel::pinhole(500.0, 500.0, 320.0, 240.0, 640, 480);
+/// let rig = StereoRig { left: cam, right: cam, rotation: Matrix3::identity(),
+///                       translation: Vector3::new(-0.1, 0.0, 0.0) };
+/// // A NaN pixel: not valid, reason NonFinite, the raw point is NaN, the checked accessors None.
+/// let t = triangulate(&rig, [f64::NAN, 240.0], [300.0, 240.0], &TriangulateOptions::default());
+/// assert!(!t.valid && t.reason == Some(InvalidReason::NonFinite));
+/// assert!(t.point_right.x.is_nan());
+/// assert!(t.valid_vector(Frame::Right).is_none() && t.valid_direction(Frame::Right).is_none());
+/// // Crossed rays (the right pixel is on the wrong side): finite point behind both cameras,
+/// // rejected, NaN reprojection errors, checked accessors None.
+/// let t = triangulate(&rig, [300.0, 240.0], [340.0, 240.0], &TriangulateOptions::default());
+/// assert!(matches!(t.reason, Some(InvalidReason::BehindLeft { .. })));
+/// assert!(t.point_left.z < 0.0 && t.reprojection_error_px[0].is_nan());
+/// assert!(t.valid_vector(Frame::Left).is_none());
+/// // A valid one: everything finite.
+/// let t = triangulate(&rig, [345.0, 240.0], [320.0, 240.0], &TriangulateOptions::default());
+/// assert!(t.valid);
+/// assert!((t.valid_vector(Frame::Right).unwrap().z - 2.0).abs() < 1e-9); // Z = f·B/d = 500·0.1/25
+/// assert!(t.reprojection_error_px.iter().all(|e| e.is_finite()));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Triangulation {
     /// The point in the left camera frame (metres).
@@ -157,8 +188,25 @@ impl Triangulation {
         }
     }
 
+    /// [`vector`](Self::vector) when the triangulation is [`valid`](Self::valid), else `None`:
+    /// never NaN, never a rejected point.
+    pub fn valid_vector(&self, frame: Frame) -> Option<Vector3<f64>> {
+        self.valid.then(|| self.vector(frame))
+    }
+
+    /// [`direction`](Self::direction) when the triangulation is [`valid`](Self::valid), else
+    /// `None`.
+    pub fn valid_direction(&self, frame: Frame) -> Option<Unit<Vector3<f64>>> {
+        if self.valid {
+            self.direction(frame)
+        } else {
+            None
+        }
+    }
+
     /// The unit direction `V_s/|V_s|` in the chosen frame (`None` for a zero or non-finite
-    /// vector).
+    /// vector). Not checked against [`valid`](Self::valid): a rejected but finite point still
+    /// has a direction; use [`valid_direction`](Self::valid_direction) to drop it.
     pub fn direction(&self, frame: Frame) -> Option<Unit<Vector3<f64>>> {
         let v = self.vector(frame);
         if !v.iter().all(|c| c.is_finite()) {
@@ -242,6 +290,10 @@ pub fn triangulate(
         Some(InvalidReason::BehindRight {
             depth: point_right.z,
         })
+    } else if !reprojection_error_px.iter().all(|e| e.is_finite()) {
+        // In front of both cameras but the distortion model is degenerate there (e.g. a rational
+        // denominator at zero): the point cannot be checked against the pixels.
+        Some(InvalidReason::NonFinite)
     } else if epipolar > opts.max_epipolar_px {
         Some(InvalidReason::Epipolar {
             distance_px: epipolar,

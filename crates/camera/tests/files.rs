@@ -341,6 +341,16 @@ const T_OK: &str =
 #[test]
 fn bad_calibration_files_give_clear_errors() {
     let dir = tmpdir("bad");
+    // A directory or a missing file: the path and the OS reason, once. The I/O error is in the
+    // message and not also a `source()`, so chain printers (anyhow's `{:#}`) do not repeat it.
+    for p in [dir.clone(), dir.join("absent.yml")] {
+        let e = StereoRig::from_file(&p).unwrap_err();
+        let msg = e.to_string();
+        assert!(matches!(e, CameraError::Io { .. }), "{e:?}");
+        assert!(msg.starts_with(&p.display().to_string()), "{msg}");
+        assert!(msg.contains("os error"), "{msg}");
+        assert!(std::error::Error::source(&e).is_none(), "{msg}");
+    }
     let ok = write_text(&dir, "ok.yml", &rig_yaml(R_OK, T_OK));
     let rig = StereoRig::from_file(&ok).unwrap();
     assert_eq!(rig.translation, Vector3::new(-0.1, 0.0, 0.0));

@@ -204,6 +204,39 @@ fn invalid_verdicts() {
         },
     );
     assert!(matches!(t.reason, Some(InvalidReason::BehindLeft { .. })));
+    assert!(t.valid_vector(Frame::Left).is_none() && t.valid_direction(Frame::Right).is_none());
+
+    // The checked accessors drop every rejected or non-finite result, and a valid result is
+    // finite throughout (the invariant documented on `Triangulation`).
+    for (pl, pr) in [
+        ([f64::NAN, 240.0], [300.0, 240.0]),
+        ([300.0, f64::INFINITY], [300.0, 240.0]),
+        ([300.0, 240.0], [340.0, 240.0]),
+        ([300.0, 240.0], [300.0, 240.0]),
+        ([345.0, 240.0], [320.0, 250.0]),
+    ] {
+        let t = triangulate(&simple, pl, pr, &opts);
+        assert!(!t.valid, "{pl:?} {pr:?}: {t:?}");
+        assert!(t.valid_vector(Frame::Right).is_none());
+        assert!(t.valid_direction(Frame::Left).is_none());
+    }
+    // Z = f·B/d = 500·0.1/25 = 2 m for a 25 px disparity on the simple rig.
+    let t = triangulate(&simple, [345.0, 240.0], [320.0, 240.0], &opts);
+    assert!(t.valid);
+    assert!((t.valid_vector(Frame::Left).unwrap().z - 2.0).abs() < 1e-9);
+    assert!(
+        t.point_left
+            .iter()
+            .chain(t.point_right.iter())
+            .chain(t.reprojection_error_px.iter())
+            .chain([t.epipolar_distance_px].iter())
+            .all(|v| v.is_finite())
+    );
+    assert_eq!(
+        t.valid_direction(Frame::Right),
+        t.direction(Frame::Right),
+        "valid: the checked direction is the plain one"
+    );
 }
 
 // OpenCV's 5-iteration undistortion is inexact in the corners of a strongly distorted camera;
