@@ -17,7 +17,9 @@ fn main() {
 /// recording. The PTU preset's joint limits are on (unlike the paper scenario): this loop runs
 /// for millions of samples with a constant reference, and without position limits the paper's
 /// DISMC eventually winds up (its integral also sums the radial error the joints cannot remove).
-#[divan::bench]
+// Fixed sampling: with divan's automatic sample size a slow first call (page faults) can make
+// it time single iterations, below the timer's precision.
+#[divan::bench(sample_count = 2000, sample_size = 500)]
 fn step_closed_loop(b: Bencher) {
     let sc = Scenario::paper();
     let ctrl = build_controller(&ControllerSpec::paper_dismc(), 0.22).unwrap();
@@ -36,7 +38,7 @@ fn step_closed_loop(b: Bencher) {
 /// The bare step on the PTU's fixed-size fast path (`sightline_kinematics::ptu::evaluate`):
 /// A, J, J⁺ in closed form, DISMC, θ ← clamp(θ + T (u + J⁺γ_k)) with the paper's γ_k; no trace
 /// row, no pointing angle, no bounds.
-#[divan::bench]
+#[divan::bench(sample_count = 2000, sample_size = 500)]
 fn step_ptu_fast_path(b: Bencher) {
     let t = 0.22;
     let mut c = Dismc::new(DismcParams::default(), t).unwrap();
@@ -92,7 +94,7 @@ fn sweep_10000(b: Bencher) {
 }
 
 /// One controller step alone (validation + law + saturation bookkeeping), PTU at θ0.
-#[divan::bench(args = ["dismc", "pid", "smc", "xu-abidi", "dismc-tangent"])]
+#[divan::bench(args = ["dismc", "pid", "smc", "xu-abidi", "dismc-tangent"], sample_count = 1000, sample_size = 1000)]
 fn controller_step(b: Bencher, kind: &str) {
     let toml = format!("kind = \"{kind}\"");
     let spec: ControllerSpec = toml::from_str(&toml).unwrap();
