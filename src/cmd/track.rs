@@ -344,6 +344,7 @@ fn run_job(
                 image,
                 blob,
                 radius,
+                label: Some(ev.k),
             });
         }
     };
@@ -695,8 +696,9 @@ fn execute(
         let bytes = png_bytes(img)?;
         report.push(Section::new("Rendered frames (right camera)").html(format!(
             "<figure><img alt=\"montage\" style=\"max-width:100%\" src=\"data:image/png;base64,{}\"/>\
-             <figcaption>Every {every}th right image of the first controller's run, in order; \
-             the green ring marks the detected blob, a red border a frame without one.\
+             <figcaption>Every {every}th right image of the first controller's run, labelled with \
+             its frame index k; the green ring marks the detected blob, a red border a frame \
+             without one.\
              </figcaption></figure>",
             base64(&bytes)
         )));

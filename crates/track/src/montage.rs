@@ -11,16 +11,62 @@ pub struct Tile {
     pub blob: Option<[f64; 2]>,
     /// Blob radius estimate (px) for the ring, e.g. `sqrt(area/π)`.
     pub radius: f64,
+    /// A number printed in the tile's top-left corner (e.g. the frame index), if any.
+    pub label: Option<usize>,
+}
+
+/// 3×5 pixel digits, one row per 3-bit line, top to bottom.
+const DIGITS: [[u8; 5]; 10] = [
+    [0b111, 0b101, 0b101, 0b101, 0b111],
+    [0b010, 0b110, 0b010, 0b010, 0b111],
+    [0b111, 0b001, 0b111, 0b100, 0b111],
+    [0b111, 0b001, 0b111, 0b001, 0b111],
+    [0b101, 0b101, 0b111, 0b001, 0b001],
+    [0b111, 0b100, 0b111, 0b001, 0b111],
+    [0b111, 0b100, 0b111, 0b101, 0b111],
+    [0b111, 0b001, 0b010, 0b010, 0b010],
+    [0b111, 0b101, 0b111, 0b101, 0b111],
+    [0b111, 0b101, 0b111, 0b001, 0b111],
+];
+
+/// Draws `n` at `(x, y)` with 3×5 digits scaled by `s`, white on a dark box.
+fn draw_number(img: &mut RgbImage, x: u32, y: u32, n: usize, s: u32) {
+    let text = n.to_string();
+    let w = (text.len() as u32 * 4 + 1) * s;
+    let h = 7 * s;
+    for yy in y..(y + h).min(img.height()) {
+        for xx in x..(x + w).min(img.width()) {
+            img.put_pixel(xx, yy, Rgb([0, 0, 0]));
+        }
+    }
+    for (i, ch) in text.bytes().enumerate() {
+        let g = DIGITS[(ch - b'0') as usize];
+        for (r, bits) in g.iter().enumerate() {
+            for c in 0..3u32 {
+                if bits & (0b100 >> c) != 0 {
+                    for dy in 0..s {
+                        for dx in 0..s {
+                            let px = x + (1 + i as u32 * 4 + c) * s + dx;
+                            let py = y + (1 + r as u32) * s + dy;
+                            if px < img.width() && py < img.height() {
+                                img.put_pixel(px, py, Rgb([255, 255, 255]));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// Tiles `tiles` row by row, `cols` per row, each downscaled by an integer `downscale ≥ 1`
 /// (box filter), with a 4-px dark gutter. A detected blob gets a green ring and cross; a frame
-/// without one gets a red border.
+/// without one gets a red border; a label is printed in the top-left corner.
 ///
 /// ```
 /// use image::RgbImage;
 /// use sightline_track::{Tile, montage};
-/// let t = Tile { image: RgbImage::new(64, 48), blob: Some([32.0, 24.0]), radius: 5.0 };
+/// let t = Tile { image: RgbImage::new(64, 48), blob: Some([32.0, 24.0]), radius: 5.0, label: Some(7) };
 /// let m = montage(&[t.clone(), t.clone(), t], 2, 2);
 /// assert_eq!(m.dimensions(), (4 + 2 * (32 + 4), 4 + 2 * (24 + 4)));
 /// ```
@@ -102,6 +148,9 @@ pub fn montage(tiles: &[Tile], cols: usize, downscale: u32) -> RgbImage {
                     }
                 }
             }
+        }
+        if let Some(n) = t.label {
+            draw_number(&mut out, ox + 3, oy + 3, n, 2);
         }
     }
     out
