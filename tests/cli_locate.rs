@@ -280,6 +280,62 @@ fn bad_input_gives_one_clear_line() {
         ],
         &["small.png", "320x240", "calibration", "640x480"],
     );
+    // Malformed option values: one line naming the option and the value, exit code non-zero.
+    assert_one_line_error(
+        &[
+            "locate", "--left", &l, "--right", &l, "--calib", RIG, "--range", YELLOW, "--select",
+            "bogus",
+        ],
+        &["--select", "bogus", "expected largest, ball or nearest:X,Y"],
+    );
+    assert_one_line_error(
+        &[
+            "locate",
+            "--left",
+            &l,
+            "--right",
+            &l,
+            "--calib",
+            RIG,
+            "--range",
+            YELLOW,
+            "--method",
+            "nonlinear",
+        ],
+        &["--method", "nonlinear", "expected refined or linear"],
+    );
+    assert_one_line_error(
+        &[
+            "locate",
+            "--left",
+            &l,
+            "--right",
+            &l,
+            "--calib",
+            RIG,
+            "--range",
+            YELLOW,
+            "--max-epipolar",
+            "-1",
+        ],
+        &["--max-epipolar must be a positive number of pixels, got -1"],
+    );
+    assert_one_line_error(
+        &["locate", "--left", &l, "--calib", RIG, "--range", YELLOW],
+        &["required", "--right"],
+    );
+    // A directory as calibration: the path and the OS reason, said once.
+    let dir_s = dir.display().to_string();
+    let (_, _, err) = run(&[
+        "locate", "--left", &l, "--right", &r, "--calib", &dir_s, "--range", YELLOW,
+    ]);
+    assert_one_line_error(
+        &[
+            "locate", "--left", &l, "--right", &r, "--calib", &dir_s, "--range", YELLOW,
+        ],
+        &["--calib", &dir_s],
+    );
+    assert_eq!(err.matches("os error").count(), 1, "{err}");
     // Truncated, missing and zero-byte images.
     let bytes = std::fs::read(&l).unwrap();
     let trunc = dir.join("trunc.png");
@@ -435,4 +491,37 @@ fn locates_the_yellow_patch_in_middlebury_motorcycle() {
         ],
         &["calib.txt", "missing key `baseline`"],
     );
+}
+
+// Swapped images: the rays meet behind the cameras (negative disparity). Expected verdict from
+// the closed form: the disparity changes sign, so the depth Z = f·B/d is negative. No NaN may
+// reach the output: the reprojection error (undefined behind a camera) is null in JSON and
+// "none" in the text.
+#[test]
+fn swapped_images_are_behind_the_cameras_without_nan() {
+    let dir = tmpdir("swap");
+    let (l, r) = render_pair(&dir, Vector3::new(0.04, -0.02, 0.9), 0.03, [0.0, 0.0]);
+    let (code, out, err) = run(&[
+        "locate", "--left", &r, "--right", &l, "--calib", RIG, "--range", YELLOW, "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v = json(&out);
+    assert_eq!(v["valid"], false, "{out}");
+    assert!(
+        v["reason"]
+            .as_str()
+            .unwrap()
+            .contains("not in front of the left camera"),
+        "{out}"
+    );
+    assert!(v["point_left"][2].as_f64().unwrap() < 0.0, "{out}");
+    assert_eq!(v["reprojection_error_px"], serde_json::Value::Null, "{out}");
+    assert!(!out.contains("NaN") && !out.contains("inf"), "{out}");
+    let (code, text, err) = run(&[
+        "locate", "--left", &r, "--right", &l, "--calib", RIG, "--range", YELLOW,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!text.contains("NaN") && !text.contains("inf"), "{text}");
+    assert!(text.contains("reprojection error:  left none"), "{text}");
+    assert!(text.contains("not valid: point is not in front"), "{text}");
 }

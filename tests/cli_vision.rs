@@ -197,6 +197,66 @@ fn bad_input_is_one_clear_line_and_nonzero_exit() {
             ],
             "trunc.png",
         ),
+        // A directory instead of an image.
+        (
+            vec![
+                "hsv".into(),
+                d.display().to_string(),
+                "--range".into(),
+                RED_LO.into(),
+            ],
+            "cannot read image",
+        ),
+        // Malformed option values are one line too (clap's message without the usage block),
+        // and a negative number reaches our own parser instead of "unexpected argument".
+        (
+            vec![
+                "hsv".into(),
+                SMARTIES.into(),
+                "--range".into(),
+                RED_LO.into(),
+                "--select".into(),
+                "bogus".into(),
+            ],
+            "expected largest, ball or nearest:X,Y",
+        ),
+        (
+            vec![
+                "hsv".into(),
+                SMARTIES.into(),
+                "--range".into(),
+                "-5,100,100:10,255,255".into(),
+            ],
+            "low H",
+        ),
+        (
+            vec!["hsv".into(), "--range".into(), RED_LO.into()],
+            "<IMAGE>",
+        ),
+        (
+            vec![
+                "bench".into(),
+                "segment".into(),
+                SMARTIES.into(),
+                "--range".into(),
+                RED_LO.into(),
+                "--iterations".into(),
+                "0".into(),
+            ],
+            "--iterations",
+        ),
+        (
+            vec![
+                "bench".into(),
+                "segment".into(),
+                SMARTIES.into(),
+                "--range".into(),
+                RED_LO.into(),
+                "--resize".into(),
+                "100000x100000".into(),
+            ],
+            "at most 16384 per side",
+        ),
     ];
     for (args, needle) in cases {
         let a: Vec<&str> = args.iter().map(|s| s.as_str()).collect();

@@ -39,7 +39,12 @@ pub struct Args {
     #[arg(long, default_value = "refined", value_parser = parse_method)]
     pub method: TriangulationMethod,
     /// Largest accepted epipolar distance between the two centroids, in pixels.
-    #[arg(long, default_value_t = 2.0, value_name = "PX")]
+    #[arg(
+        long,
+        default_value_t = 2.0,
+        value_name = "PX",
+        allow_hyphen_values = true
+    )]
     pub max_epipolar: f64,
     /// Print one JSON object instead of text.
     #[arg(long)]
@@ -206,7 +211,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     };
     show_blob("left", &bl);
     show_blob("right", &br);
-    if let Some(t) = &tri {
+    if let Some(t) = tri
+        .as_ref()
+        .filter(|t| finite(&t.point_left) && finite(&t.point_right))
+    {
         let p = t.point_left;
         let q = t.point_right;
         println!(
@@ -223,9 +231,19 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         if let Some(d) = t.direction(Frame::Right) {
             println!("direction V_s/|V_s|: ({:.5}, {:.5}, {:.5})", d.x, d.y, d.z);
         }
+        // NaN for a camera the point is behind or cannot be projected into.
+        let px = |v: f64, none: &str| {
+            if v.is_finite() {
+                format!("{v:.3} px")
+            } else {
+                none.to_string()
+            }
+        };
         println!(
-            "reprojection error:  left {:.3} px, right {:.3} px; epipolar distance {:.3} px",
-            t.reprojection_error_px[0], t.reprojection_error_px[1], t.epipolar_distance_px
+            "reprojection error:  left {}, right {}; epipolar distance {}",
+            px(t.reprojection_error_px[0], "none (point not projectable)"),
+            px(t.reprojection_error_px[1], "none (point not projectable)"),
+            px(t.epipolar_distance_px, "none")
         );
     }
     match &reason {

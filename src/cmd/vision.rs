@@ -17,16 +17,26 @@ pub struct RangeArgs {
     /// Inclusive HSV box `H,S,V:H,S,V` (OpenCV 8-bit units: H in [0,180), S and V in [0,255]);
     /// repeat for a union; low H > high H wraps through 0 (reds). Required (for `hsv`, unless
     /// `--learn` is given).
-    #[arg(long = "range", value_name = "H,S,V:H,S,V")]
+    #[arg(long = "range", value_name = "H,S,V:H,S,V", allow_hyphen_values = true)]
     pub ranges: Vec<String>,
     /// Use OpenCV's `_FULL` hue scale (H in [0,256)) for the ranges and `--hsv-out`.
     #[arg(long)]
     pub full_hue: bool,
     /// Radius of a square morphological opening applied to the mask (0 = none).
-    #[arg(long, default_value_t = 0, value_name = "R")]
+    #[arg(
+        long,
+        default_value_t = 0,
+        value_name = "R",
+        allow_hyphen_values = true
+    )]
     pub open: u32,
     /// Radius of a square morphological closing applied after the opening (0 = none).
-    #[arg(long, default_value_t = 0, value_name = "R")]
+    #[arg(
+        long,
+        default_value_t = 0,
+        value_name = "R",
+        allow_hyphen_values = true
+    )]
     pub close: u32,
 }
 
@@ -73,7 +83,7 @@ pub struct HsvArgs {
     /// Learn a range from the rectangle X,Y,W,H of the image (5th/95th percentiles per
     /// channel, margins H 5, S 30, V 30; hue around its circular mean) and add it to the
     /// `--range`s; the learned range is reported on stderr.
-    #[arg(long, value_name = "X,Y,W,H", value_parser = parse_rect)]
+    #[arg(long, value_name = "X,Y,W,H", value_parser = parse_rect, allow_hyphen_values = true)]
     pub learn: Option<[u32; 4]>,
     /// Print one JSON object instead of text.
     #[arg(long)]
@@ -109,7 +119,8 @@ pub struct BenchSegmentArgs {
     #[command(flatten)]
     pub range: RangeArgs,
     /// Timed iterations per measurement (after 3 warm-up runs).
-    #[arg(long, default_value_t = 200)]
+    #[arg(long, default_value_t = 200, allow_hyphen_values = true,
+          value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub iterations: u32,
     /// Upscale the image to WxH by nearest neighbour first (the benchmark frame of
     /// `docs/vision.md` is the baboon at 1024x768).
@@ -127,6 +138,10 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let h: u32 = h.trim().parse().map_err(|_| bad())?;
     if w == 0 || h == 0 {
         return Err(bad());
+    }
+    // A benchmark frame, not a poster: bound the allocation (3 bytes a pixel, plus the mask).
+    if w > 16384 || h > 16384 || u64::from(w) * u64::from(h) > 64 << 20 {
+        return Err(format!("{s:?}: at most 16384 per side and 64 Mpx in total"));
     }
     Ok((w, h))
 }
