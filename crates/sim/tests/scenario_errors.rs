@@ -241,3 +241,24 @@ fn absurd_sizes_are_rejected() {
             .all(|u| u.is_finite())
     );
 }
+
+/// `position_limits` takes a boolean (default true, like `velocity_limits`); a wrong type is
+/// named with its line and column; a θ0 outside the chain's limits names the joint and the
+/// limits (the PTU's tilt limit is ±π/2, `sightline_kinematics::ptu::TILT_LIMITS`).
+#[test]
+fn position_limits_key() {
+    let s = format!("{HEAD}position_limits = \"yes\"\n[reference]\npreset = \"default\"\n{CTRL}");
+    let m = err(&s, Path::new("."));
+    assert!(
+        m.contains("line 5, column 19") && m.contains("expected a boolean"),
+        "{m}"
+    );
+    let ok = format!("{HEAD}[reference]\npreset = \"default\"\n{CTRL}");
+    assert!(parse(&ok, Path::new(".")).unwrap().spec.position_limits);
+    let outside =
+        "sample_time = 0.22\nsteps = 4\ntheta0 = [0.0, 2.0]\n[reference]\npreset = \"default\"\n";
+    let m = err(&format!("{outside}{CTRL}"), Path::new("."));
+    assert!(m.contains("tilt") && m.contains('2'), "{m}");
+    let free = format!("position_limits = false\n{outside}{CTRL}");
+    assert!(!parse(&free, Path::new(".")).unwrap().spec.position_limits);
+}
