@@ -591,28 +591,43 @@ fn sweep_points_and_csv() {
 
 /// Radial windup of the paper's DISMC over long runs (the control-analysis note: the e-reading
 /// integral also sums the radial part of e, which no joint velocity can remove). Paper γ,
-/// constant reference 4° from A0, no joint limits, 20 000 samples (73 min at T = 0.22 s):
-/// the paper's ‖z‖ keeps growing until the loop diverges (k ≈ 13 000 here), while the
-/// tangent-projected variant keeps ‖z‖ bounded and keeps tracking. (The paper's 45-sample
-/// run is far from this; see docs/control.md.)
+/// constant reference 5.8° from A0, 20 000 samples (73 min at T = 0.22 s). Without joint limits
+/// the paper's ‖z‖ keeps growing (0.65 at k = 1000, 0.98 at k = 10 000) until the loop diverges
+/// (k ≈ 13 000); with the PTU preset's limits it cannot diverge but ends ≈ 17° off. The
+/// tangent-projected variant keeps ‖z‖ ≤ 0.65 and keeps tracking. The values are this
+/// simulation's (quoted in docs/control.md); the qualitative claim is the note's.
 #[test]
 fn long_run_radial_windup_paper_dismc_vs_tangent() {
-    let run = |kind: &str| {
+    let run = |kind: &str, limits: bool| {
         let s = format!(
-            "sample_time = 0.22\nsteps = 20000\ntheta0 = [1.5707963267948966, 1.0471975511965976]\ndisturbance = \"paper\"\nposition_limits = false\nvelocity_limits = false\n[reference]\nconstant = [0.8679, 0.1, 0.4865]\n[[controller]]\nkind = \"{kind}\"\n"
+            "sample_time = 0.22\nsteps = 20000\ntheta0 = [1.5707963267948966, 1.0471975511965976]\ndisturbance = \"paper\"\nposition_limits = {limits}\nvelocity_limits = {limits}\n[reference]\nconstant = [0.8679, 0.1, 0.4865]\n[[controller]]\nkind = \"{kind}\"\n"
         );
         let sc = Scenario::from_toml_str(&s, Path::new(".")).unwrap();
         sc.run().unwrap().remove(0)
     };
-    let paper = run("dismc");
+    let paper = run("dismc", false);
     assert!(
         paper.diverged,
         "the paper's DISMC should wind up and diverge"
     );
+    assert!(
+        (12_000..14_000).contains(&paper.rows.len()),
+        "{}",
+        paper.rows.len()
+    );
     assert_all_finite(&paper);
     let z = |tr: &Trace, k: usize| tr.rows[k].z.unwrap().norm();
-    assert!(z(&paper, 10_000) > 1.4 * z(&paper, 1000), "‖z‖ should grow");
-    let tangent = run("dismc-tangent");
+    assert!((z(&paper, 1000) - 0.65).abs() < 0.01, "{}", z(&paper, 1000));
+    assert!(
+        (z(&paper, 10_000) - 0.98).abs() < 0.01,
+        "{}",
+        z(&paper, 10_000)
+    );
+    let limited = run("dismc", true);
+    assert!(!limited.diverged && limited.rows.len() == 20_001);
+    let end = limited.rows.last().unwrap().angle_error_deg;
+    assert!((15.0..19.0).contains(&end), "{end}");
+    let tangent = run("dismc-tangent", false);
     assert!(!tangent.diverged && tangent.rows.len() == 20_001);
     let zmax = tangent
         .rows
@@ -620,11 +635,11 @@ fn long_run_radial_windup_paper_dismc_vs_tangent() {
         .filter_map(|r| r.z)
         .map(|v| v.norm())
         .fold(0.0, f64::max);
-    assert!(zmax < 0.7, "tangent ‖z‖ max {zmax}");
+    assert!(zmax < 0.66, "tangent ‖z‖ max {zmax}");
     let worst_late = tangent.rows[1000..]
         .iter()
         .map(|r| r.angle_error_deg)
         .fold(0.0, f64::max);
     // γ leaves a residual of a few degrees (1.6–3.9° here), as in the 45-sample run.
-    assert!(worst_late < 5.0, "tangent pointing error {worst_late}°");
+    assert!(worst_late < 4.0, "tangent pointing error {worst_late}°");
 }
