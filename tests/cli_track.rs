@@ -308,3 +308,72 @@ fn missing_folder_bad_rig_and_bad_scene_key_fail_with_one_line_naming_the_culpri
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(!out.exists());
 }
+
+#[test]
+fn held_head_scene_and_its_saved_frames_give_the_same_run() {
+    // The offline mode on synthetic data: `--scene --capture-theta θ0` renders every frame from
+    // the held head; replaying the saved PNGs (lossless) as a sequence captured at θ0 must give
+    // the same references and the same closed loop (to rounding, 1e-12).
+    let tmp = TempDir::new("held");
+    let frames = tmp.0.join("frames");
+    let t0 = "1.5707963267948966,1.0471975511965976";
+    let o = run(&[
+        "track",
+        "--scene",
+        OCCLUDED,
+        "--steps",
+        "6",
+        "--capture-theta",
+        t0,
+        "--controller",
+        "dismc",
+        "--save-frames",
+        frames.to_str().unwrap(),
+        "--out",
+        tmp.0.join("a").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(text(&o.stdout).contains("saved 7 stereo pairs"));
+    let o = run(&[
+        "track",
+        "--left-dir",
+        frames.join("left").to_str().unwrap(),
+        "--right-dir",
+        frames.join("right").to_str().unwrap(),
+        "--calib",
+        RIG,
+        "--range",
+        RANGE,
+        "--sample-time",
+        "0.22",
+        "--controller",
+        "dismc",
+        "--lost",
+        "predict",
+        "--out",
+        tmp.0.join("b").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let read = |d: &str| -> Vec<Vec<String>> {
+        std::fs::read_to_string(tmp.0.join(d).join("trace_dismc.csv"))
+            .unwrap()
+            .lines()
+            .map(|l| l.split(',').map(str::to_string).collect())
+            .collect()
+    };
+    let (a, b) = (read("a"), read("b"));
+    assert_eq!(a.len(), 8);
+    assert_eq!(a.len(), b.len());
+    // columns 2..=14: theta, a, ad, e, u
+    for (ra, rb) in a.iter().zip(&b).skip(1) {
+        for c in 2..15 {
+            let (x, y) = (&ra[c], &rb[c]);
+            if x.is_empty() || y.is_empty() {
+                assert_eq!(x, y);
+                continue;
+            }
+            let (x, y): (f64, f64) = (x.parse().unwrap(), y.parse().unwrap());
+            assert!((x - y).abs() < 1e-12, "column {c}: {x} vs {y}");
+        }
+    }
+}

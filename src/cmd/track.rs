@@ -43,7 +43,8 @@ pub struct TrackArgs {
     /// Sample time T in seconds (image sequences).
     #[arg(long, value_name = "SECONDS")]
     pub sample_time: Option<f64>,
-    /// Head pose the images were captured at, `pan,tilt` in rad (default: θ0).
+    /// Head pose the images were captured at, `pan,tilt` in rad (sequences: default θ0; with
+    /// --scene: render every frame from this fixed pose, the offline mode on synthetic data).
     #[arg(
         long,
         value_delimiter = ',',
@@ -187,6 +188,24 @@ fn scene_setup(
         });
     }
     let description = scene.to_toml_string();
+    let mut opts = scene.options();
+    if let Some(a) = a
+        && !a.capture_theta.is_empty()
+    {
+        // The offline mode on a synthetic scene: frames rendered from a fixed head pose.
+        if a.capture_theta.len() != scene.chain.dof() {
+            bail!(
+                "--capture-theta {:?}: needs {} joint angles",
+                a.capture_theta,
+                scene.chain.dof()
+            );
+        }
+        scene
+            .chain
+            .check_limits(&a.capture_theta)
+            .map_err(|e| anyhow::anyhow!("--capture-theta: {e}"))?;
+        opts.capture = sightline_track::Capture::Fixed(a.capture_theta.clone());
+    }
     Ok(Setup {
         title: scene
             .spec
@@ -195,7 +214,7 @@ fn scene_setup(
             .unwrap_or_else(|| format!("Scene {}", scene.file.display())),
         subtitle,
         description,
-        opts: scene.options(),
+        opts,
         sample_time: scene.spec.sample_time,
         plant: scene.spec.plant.as_str().to_string(),
         synthetic: true,
@@ -795,9 +814,6 @@ fn command_line() -> String {
 pub fn track(a: TrackArgs) -> anyhow::Result<()> {
     let setup = match &a.scene {
         Some(path) => {
-            if !a.capture_theta.is_empty() {
-                bail!("--capture-theta applies to image sequences (--left-dir/--right-dir) only");
-            }
             let scene = TrackScene::from_file(path).map_err(|e| {
                 let m = one_line(&e.to_string());
                 let shown = path.display().to_string();
