@@ -156,37 +156,38 @@ pub fn convert_to_hsv(
     Ok(())
 }
 
-/// Float HSV of an RGB colour with channels in [0, 1]: H in degrees [0, 360), S, V in [0, 1].
+/// Float HSV of an RGB colour with channels in [0, 1]: H in degrees [0, 360], S, V in [0, 1].
 ///
-/// Same formula as OpenCV's float `cvtColor(RGB2HSV)`: V = max, S = (V − min)/V (0 when V = 0),
-/// H = 60° · (sector offset + (difference)/(V − min)), H = 0 for greys.
+/// Bit-exact with OpenCV's float `cvtColor(COLOR_RGB2HSV)` on `CV_32FC3` (checked against
+/// OpenCV 5.1.0 in `tests/hsv_opencv.rs`), including its guards against division by zero:
+/// V = max, S = (V − min)/(|V| + ε), H = 60°·(sector difference)/(V − min + ε) (+120° or +240°,
+/// a fused multiply–add as in OpenCV's SIMD path, via [`f32::mul_add`]), ε = [`f32::EPSILON`];
+/// H = 0 for greys. Because of ε, S is 1 − 2⁻²³ (not 1) for a fully saturated colour; and a hue
+/// just below 360° rounds to exactly 360.0, as in OpenCV.
 ///
 /// ```
 /// use sightline_vision::rgb_to_hsv_f32;
 /// let [h, s, v] = rgb_to_hsv_f32(1.0, 0.5, 0.0);
-/// assert!((h - 30.0).abs() < 1e-4 && (s - 1.0).abs() < 1e-6 && (v - 1.0).abs() < 1e-6);
+/// assert!((h - 30.0).abs() < 1e-4 && (s - 1.0).abs() < 1e-6 && v == 1.0);
+/// assert_eq!(rgb_to_hsv_f32(0.3, 0.3, 0.3), [0.0, 0.0, 0.3]); // grey: no hue, no saturation
+/// // OpenCV's ε guard: a saturated colour has S = 1/(1 + ε), the largest f32 below 1 but one.
+/// assert_eq!(rgb_to_hsv_f32(1.0, 0.0, 0.0)[1], 1.0 / (1.0 + f32::EPSILON));
 /// ```
 pub fn rgb_to_hsv_f32(r: f32, g: f32, b: f32) -> [f32; 3] {
     let v = r.max(g).max(b);
     let vmin = r.min(g).min(b);
     let diff = v - vmin;
-    let s = if v > 0.0 { diff / v } else { 0.0 };
-    if diff <= 0.0 {
-        return [0.0, s, v];
-    }
-    let d = 60.0 / diff;
+    let s = diff / (v.abs() + f32::EPSILON);
+    let d = 60.0 / (diff + f32::EPSILON);
     let mut h = if v == r {
         (g - b) * d
     } else if v == g {
-        (b - r) * d + 120.0
+        (b - r).mul_add(d, 120.0)
     } else {
-        (r - g) * d + 240.0
+        (r - g).mul_add(d, 240.0)
     };
     if h < 0.0 {
         h += 360.0;
-    }
-    if h >= 360.0 {
-        h -= 360.0;
     }
     [h, s, v]
 }

@@ -112,3 +112,30 @@ fn digest_detects_the_float_formula() {
     let differing = (0..256).filter(|&r| want[r] != float[r]).count();
     assert!(differing > 200, "only {differing} red values differ");
 }
+
+/// Float HSV: OpenCV 5.1.0's `cvtColor(COLOR_RGB2HSV)` on `CV_32FC3` (fixture
+/// `opencv_hsv_float.txt` from `scripts/hsv_fixture.py float`: 1200 random colours, 1200 8-bit
+/// colours / 255, 16 edge cases incl. greys, pure primaries and a hue that rounds to 360°),
+/// compared bit for bit. (The same formula without OpenCV's ε guards and fused multiply–add
+/// differs in H on about 6 % of random colours, so this can fail.)
+#[test]
+fn float_hsv_matches_opencv_bit_for_bit() {
+    let text = include_str!("fixtures/opencv_hsv_float.txt");
+    let mut n = 0;
+    for line in text.lines().filter(|l| !l.starts_with('#')) {
+        let v: Vec<f32> = line
+            .split_whitespace()
+            .map(|t| f32::from_bits(u32::from_str_radix(t, 16).unwrap()))
+            .collect();
+        let got = sightline_vision::rgb_to_hsv_f32(v[0], v[1], v[2]);
+        assert_eq!(
+            got.map(f32::to_bits),
+            [v[3], v[4], v[5]].map(f32::to_bits),
+            "rgb {:?}: ours {got:?}, OpenCV {:?}",
+            &v[..3],
+            &v[3..]
+        );
+        n += 1;
+    }
+    assert_eq!(n, 2416);
+}
