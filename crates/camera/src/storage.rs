@@ -129,8 +129,10 @@ impl FileStorage {
         }
     }
 
-    /// Reads a file; the format is chosen by extension: `.yml`/`.yaml` → YAML, `.xml` → XML
-    /// (case-insensitive). Other extensions: sniffed (`<` first → XML, else YAML).
+    /// Reads a file. Like OpenCV's `FileStorage`, the content decides when it is unambiguous:
+    /// text starting with `<?xml` or `<opencv_storage` is XML and text starting with `%YAML` is
+    /// YAML, whatever the extension. Otherwise the extension: `.xml` → XML, anything else
+    /// (`.yml`, `.yaml`, ...) → YAML (case-insensitive).
     pub fn read(path: &Path) -> Result<Self, CameraError> {
         let text = std::fs::read_to_string(path).map_err(|e| CameraError::io(path, e))?;
         let name = path.display().to_string();
@@ -138,10 +140,14 @@ impl FileStorage {
             .extension()
             .and_then(|e| e.to_str())
             .map(|e| e.to_ascii_lowercase());
+        let head = text.trim_start_matches('\u{feff}').trim_start();
+        let xml = head.starts_with("<?xml") || head.starts_with("<opencv_storage");
+        let yaml = head.starts_with("%YAML");
         let mut fs = match ext.as_deref() {
-            Some("yml") | Some("yaml") => Self::from_yaml_str(&text),
+            _ if xml => Self::from_xml_str(&text),
+            _ if yaml => Self::from_yaml_str(&text),
             Some("xml") => Self::from_xml_str(&text),
-            _ if text.trim_start().starts_with('<') => Self::from_xml_str(&text),
+            _ if head.starts_with('<') => Self::from_xml_str(&text),
             _ => Self::from_yaml_str(&text),
         }
         .map_err(|e| relabel(e, &name))?;

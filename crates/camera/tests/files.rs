@@ -265,6 +265,18 @@ fn writers_match_golden_files_and_round_trip() {
     ));
 }
 
+// OpenCV picks the format from the content when it starts with `<?xml` / `%YAML`: a rig saved
+// as XML under a `.yml` name (or the reverse) reads back identically.
+#[test]
+fn format_is_sniffed_from_the_content() {
+    let rig = StereoRig::from_file(&fixture("opencv_samples_stereo.yml")).unwrap();
+    let dir = tmpdir("sniff");
+    let as_yml = write_text(&dir, "xml_inside.yml", &rig.to_storage().to_xml_string());
+    let as_xml = write_text(&dir, "yaml_inside.xml", &rig.to_storage().to_yaml_string());
+    assert_eq!(StereoRig::from_file(&as_yml).unwrap(), rig);
+    assert_eq!(StereoRig::from_file(&as_xml).unwrap(), rig);
+}
+
 // Rational (8-coefficient) cameras are written with 8 coefficients and read back exactly.
 #[test]
 fn rational_camera_round_trip() {
