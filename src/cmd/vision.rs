@@ -345,7 +345,7 @@ fn time_it(
         ns.push(t.elapsed().as_nanos() as f64);
     }
     ns.sort_by(f64::total_cmp);
-    let median = ns[ns.len() / 2];
+    let median = ns[ns.len() / 2].max(1.0); // never a zero divisor
     Ok(Timing {
         ns_per_frame: median.round(),
         mpx_per_s: (pixels / median * 1e3 * 10.0).round() / 10.0,
