@@ -74,6 +74,20 @@ fn parse_plant(s: &str) -> anyhow::Result<PlantKind> {
         .map_err(|e| anyhow::anyhow!("--plant {s:?}: {e}"))
 }
 
+/// Writes terminal output; a closed pipe (`sightline paper … | head`) is not an error, the
+/// files are already written.
+fn emit(text: &str) {
+    use std::io::Write;
+    let _ = std::io::stdout().lock().write_all(text.as_bytes());
+}
+
+/// `println!` through [`emit`].
+macro_rules! emitln {
+    ($($arg:tt)*) => {
+        emit(&format!("{}\n", format_args!($($arg)*)))
+    };
+}
+
 /// Fails early (before any work) when `--out` exists and is not a directory.
 fn check_out(out: &Path) -> anyhow::Result<()> {
     if out.exists() && !out.is_dir() {
@@ -115,7 +129,7 @@ fn commit(staged: &Staged, out: &Path) -> anyhow::Result<()> {
     let written = staged
         .commit(out)
         .with_context(|| format!("writing outputs to {}", out.display()))?;
-    println!("wrote {} files to {}", written.len(), out.display());
+    emitln!("wrote {} files to {}", written.len(), out.display());
     Ok(())
 }
 
@@ -140,10 +154,10 @@ fn run_and_write(
         .commit(out)
         .with_context(|| format!("writing outputs to {}", out.display()))?;
     let refs: Vec<&Run> = runs.iter().collect();
-    print!("{}", metrics_table(&refs).to_text());
+    emit(&metrics_table(&refs).to_text());
     for r in &runs {
         if r.trace.diverged {
-            println!(
+            emitln!(
                 "note: `{}` diverged at k = {}",
                 r.trace.label,
                 r.trace.rows.len().saturating_sub(1)
@@ -169,10 +183,10 @@ fn run_and_write(
                 c.verdict.as_str().to_string(),
             ]);
         }
-        println!();
-        print!("{}", t.to_text());
+        emit("\n");
+        emit(&t.to_text());
     }
-    println!("wrote {} files to {}", written.len(), out.display());
+    emitln!("wrote {} files to {}", written.len(), out.display());
     Ok(())
 }
 
@@ -296,13 +310,13 @@ pub fn sweep_cmd(a: SweepArgs) -> anyhow::Result<()> {
         .iter()
         .filter(|p| p.inside_theorem1 == p.converged)
         .count();
-    println!(
+    emitln!(
         "{total} points: {conv} converged, {div} diverged, {} bounded; {inside} inside Theorem 1; \
          converged ⇔ inside for {agree} of {total}",
         total - conv - div
     );
     if conv == 0 && div < total {
-        println!(
+        emitln!(
             "note: no point converged to RMS ‖e‖ ≤ {tolerance}·‖e_0‖ over the last third; with a \
              moving target or a disturbance the error has a floor (see the right panel), \
              Theorem 1 is about regulation (the README's `sightline sweep` section has a regulation scenario)"
