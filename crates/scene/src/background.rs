@@ -71,7 +71,10 @@ pub struct Lighting {
 impl Default for Lighting {
     fn default() -> Self {
         Self {
-            to_light: Vector3::new(-0.3, -0.4, 0.866).normalize(),
+            // From behind and above-left of a PTU looking along its initial axis
+            // A0 = (0.866, 0, 0.5): the side of the target facing the cameras is lit
+            // (n·l ≈ 0.73 at the facing point), with a visible shading gradient.
+            to_light: Vector3::new(-0.8, -0.35, 0.1).normalize(),
             ambient: 0.45,
             diffuse: 0.6,
         }

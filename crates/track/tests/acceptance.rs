@@ -218,3 +218,21 @@ fn commands_stay_bounded_through_the_tilt_singularity() {
     let last = r.trace.rows.last().unwrap().extra[col("true_error_deg")].unwrap();
     assert!(last < 1.0, "{last}");
 }
+
+#[test]
+fn photo_backdrop_scene_tracks_the_ball_through_its_occlusion() {
+    // data/scenes/photo_backdrop.toml: a magenta ball over OpenCV's baboon photo (which has 4
+    // pixels in the magenta range), hidden in frames 20..=24. Expected: 5 lost samples, the
+    // measured direction within the 0.2° median / 0.5° worst of the truth.
+    let path = Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/scenes/photo_backdrop.toml"
+    ));
+    let mut scene = TrackScene::from_file(path).unwrap();
+    scene.spec.steps = 30;
+    let r = run(&scene, 0);
+    assert_finite(&r);
+    assert_eq!(r.summary.lost_samples, 5);
+    assert!(r.summary.loc_error_median_deg.unwrap() < 0.2);
+    assert!(r.summary.loc_error_max_deg.unwrap() < 0.5);
+}
