@@ -70,3 +70,61 @@ fn counts_moments_and_components_equal_opencv() {
     }
     assert!(cases >= 12 && images.len() == 3, "{cases} cases");
 }
+
+/// Morphology on real masks against OpenCV: `fixtures/opencv_morphology.txt` (OpenCV 5.1.0,
+/// `scripts/hsv_fixture.py morph`): `morphologyEx(MORPH_OPEN)` then `MORPH_CLOSE` with
+/// (2R+1)² squares of ones and OpenCV's default border, for every range above and four
+/// (open, close) pairs: pixel count, m10, m01, number of components, largest area and an exact
+/// digest of the mask (Σ index² over set pixels), so a single differing pixel fails.
+#[test]
+fn morphology_equals_opencv_morphology_ex() {
+    use sightline_vision::{Morphology, SegmenterOptions};
+    let fixture = include_str!("fixtures/opencv_morphology.txt");
+    let mut cases = 0;
+    let mut tables: std::collections::HashMap<String, Segmenter> = Default::default();
+    for line in fixture.lines().filter(|l| l.starts_with("morph ")) {
+        let f: Vec<&str> = line.split_whitespace().collect();
+        let img = image::open(format!("{DATA}{}", f[1])).unwrap().to_rgb8();
+        let (w, h) = img.dimensions();
+        let ranges: Vec<&str> = f[2].split('+').collect();
+        let (open, close): (u32, u32) = (f[3].parse().unwrap(), f[4].parse().unwrap());
+        let options = SegmenterOptions {
+            morphology: Morphology { open, close },
+            min_area: 0,
+        };
+        // One table per range (clones share it); only the morphology changes.
+        let base = tables
+            .entry(f[2].to_string())
+            .or_insert_with(|| Segmenter::new(ColorSpec::parse(&ranges, false).unwrap()));
+        let mut seg = base.clone();
+        seg.set_options(options);
+        let ctx = format!("{} {} open {open} close {close}", f[1], f[2]);
+        let d = seg
+            .detect_rgb(img.as_raw(), w, h, &SelectPolicy::Largest)
+            .unwrap();
+        assert_eq!(
+            d.moments.count,
+            f[5].parse::<u64>().unwrap(),
+            "{ctx}: count"
+        );
+        assert_eq!(d.moments.m10, f[6].parse::<f64>().unwrap(), "{ctx}: m10");
+        assert_eq!(d.moments.m01, f[7].parse::<f64>().unwrap(), "{ctx}: m01");
+        assert_eq!(
+            d.blobs.len(),
+            f[8].parse::<usize>().unwrap(),
+            "{ctx}: components"
+        );
+        let largest = d.selected.map_or(0, |b| b.area);
+        assert_eq!(largest, f[9].parse::<u32>().unwrap(), "{ctx}: largest area");
+        let digest: u128 = seg
+            .mask()
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| **v != 0)
+            .map(|(i, _)| (i as u128) * (i as u128))
+            .sum();
+        assert_eq!(digest, f[10].parse::<u128>().unwrap(), "{ctx}: mask digest");
+        cases += 1;
+    }
+    assert_eq!(cases, 52);
+}
