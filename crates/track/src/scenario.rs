@@ -273,6 +273,17 @@ impl TrackScene {
         }
         chain.check_limits(&spec.theta0)?;
         let disturbance = Disturbance::load(&spec.disturbance, base_dir)?;
+        if let Some(k) = (0..spec.steps).find(|&k| disturbance.gamma(k, spec.sample_time).is_none())
+        {
+            return Err(bad(
+                "disturbance",
+                format!("{:?}", spec.disturbance),
+                &format!(
+                    "has no sample for k = {k}; the run needs k = 0..{}",
+                    spec.steps
+                ),
+            ));
+        }
         let rig = match rig {
             Some(r) => r,
             None => {
