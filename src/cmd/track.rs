@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, bail};
 use sightline_report::paper::{
-    Run, claims_table, equations_section, errors_controls_figure, metrics_json, metrics_table,
+    Run, claims_table, equations_section_at, errors_controls_figure, metrics_json, metrics_table,
     orientation_figure, paper_claims, pick_claim_runs,
 };
 use sightline_report::{Color, Figure, Panel, RefLine, Report, Section, Series, Staged, Table};
@@ -733,7 +733,7 @@ fn execute(
     }
     report.push(Section::new("Metrics").table(metrics_table(&refs)));
     report.push(fig_sec);
-    report.push(equations_section(&plant));
+    report.push(equations_section_at(&plant, sample_time));
     let mut names: Vec<String> = staged.names().map(str::to_string).collect();
     names.push("report.html".into());
     report.push(Section::new("Files").list(names));
