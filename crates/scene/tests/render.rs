@@ -70,6 +70,7 @@ fn ellipse(c: Vector3<f64>, r: f64) -> ([f64; 2], f64) {
 
 #[test]
 fn silhouette_centroid_and_area_match_the_cone_section() {
+    // Expected: the closed-form cone–plane ellipse of `ellipse()` above.
     let mut r = coverage_renderer(0.08);
     let mut img = RgbImage::new(640, 480);
     for c in [
@@ -140,6 +141,7 @@ fn camera_pose_moves_the_image() {
 
 #[test]
 fn rendering_is_deterministic_per_seed_and_frame() {
+    // Expected (the renderer's contract): bytes depend only on pose, target, frame and seed.
     let mut r = coverage_renderer(0.08);
     r.background = Background::default();
     r.lighting = Lighting::default();
@@ -200,6 +202,8 @@ fn noise_has_the_requested_sigma() {
 
 #[test]
 fn blur_preserves_the_centroid_and_the_total_coverage() {
+    // Expected: a normalised symmetric kernel preserves mass and first moments (away from the
+    // borders), so m0 and the centroid are unchanged up to 8-bit rounding.
     let mut r = coverage_renderer(0.08);
     let s = Sphere {
         center: Vector3::new(0.2, 0.1, 2.0),
@@ -233,6 +237,7 @@ fn blur_preserves_the_centroid_and_the_total_coverage() {
 
 #[test]
 fn hidden_target_leaves_only_the_backdrop() {
+    // Expected: target = None draws the (black) backdrop only.
     let mut r = coverage_renderer(0.08);
     let mut img = RgbImage::new(640, 480);
     r.render(Side::Right, &CameraPose::identity(), None, 0, &mut img)
@@ -242,6 +247,7 @@ fn hidden_target_leaves_only_the_backdrop() {
 
 #[test]
 fn wrong_buffer_size_is_an_error() {
+    // Expected: a typed error naming both sizes, never a panic.
     let mut r = coverage_renderer(0.08);
     let mut img = RgbImage::new(320, 240);
     let e = r
@@ -275,6 +281,7 @@ fn lambert_shading_is_exact_at_the_sphere_centre_pixel() {
 
 #[test]
 fn scene_file_errors_name_the_key() {
+    // Expected (issue 6, bad input): the message names the file and the key or value.
     let e = SceneSpec::from_toml(
         "rig = \"r.yml\"\n[target]\nradius = 0.05\ncolor = [1,2,3]\npath = { fixed = [0,0,2] }\nshiny = true\n",
         std::path::Path::new("s.toml"),
@@ -293,6 +300,7 @@ fn scene_file_errors_name_the_key() {
 
 #[test]
 fn points_csv_errors_name_the_line() {
+    // Expected: file:line and the offending cell; a valid file interpolates linearly in t.
     let p = std::path::Path::new("p.csv");
     let e = TargetPath::parse_csv("t,x,y,z\n0,0,0,1\n0.5,0,zz,1\n", p)
         .unwrap_err()

@@ -50,6 +50,7 @@ fn wall_clock_counts_steps_and_a_stop_flag_ends_the_run_with_the_trace_so_far() 
 #[test]
 #[ignore = "timing property: needs an idle machine and a release build"]
 fn realtime_at_50_ms_for_100_steps_misses_no_deadline() {
+    // Expected (issue 6 acceptance): no missed deadline at T = 0.05 s over 100 steps.
     let s = scene(100, 0.05);
     let mut clock = WallClock::new(0.05);
     let mut src = s.source();

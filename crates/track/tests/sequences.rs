@@ -114,6 +114,7 @@ fn offline_sequence_reference_matches_the_rendered_truth_and_survives_a_bad_fram
 
 #[test]
 fn left_right_count_mismatch_names_both_folders() {
+    // Expected (issue 6, bad input): a count mismatch is an error naming both folders and counts.
     let dir = tmp("mismatch");
     write_sequence(&dir, 3);
     std::fs::remove_file(dir.join("right/frame_002.png")).unwrap();
@@ -146,6 +147,7 @@ fn left_right_count_mismatch_names_both_folders() {
 
 #[test]
 fn missing_folder_and_empty_folder_are_errors_naming_the_folder() {
+    // Expected (issue 6, bad input): a missing or empty folder is an error naming it.
     let dir = tmp("missing");
     let e = sightline_track::DirSource::new(&dir.join("nope"), &dir, None)
         .err()
@@ -199,6 +201,8 @@ fn invalid_rig_file_is_named() {
 
 #[test]
 fn scene_file_errors_name_the_key() {
+    // Expected: unknown keys and invalid values name the file and key; an out-of-bound DISMC
+    // gain reports Theorem 1's interval 2/(T−2) < G < 0 (sightline-control).
     let text = std::fs::read_to_string(Path::new(FIX).join("occluded.toml")).unwrap();
     let p = Path::new(FIX).join("x.toml");
     let e = TrackScene::from_toml(&format!("{text}\n[extra]\nfoo = 1\n"), Path::new(FIX), &p)
