@@ -344,6 +344,44 @@ fn bad_board_and_window_are_rejected() {
         ],
         "extension must be",
     );
+    // Odd values a user may type: each is one clear line and a non-zero exit, never a panic or
+    // an endless run (a 4001-px window cannot fit in 640×480: OpenCV 5.1.0's cornerSubPix
+    // asserts cols, rows ≥ 2·half + 5).
+    let out_s = out.to_str().expect("utf8").to_string();
+    for (board, square, extra, needle) in [
+        (
+            "99999999999x6",
+            "0.025",
+            None,
+            "at most 1000 inner corners per side",
+        ),
+        ("-9x6", "0.025", None, "bad board width"),
+        (
+            "9x6",
+            "-0.025",
+            None,
+            "--square -0.025: must be a positive length",
+        ),
+        ("9x6", "1e309", None, "--square inf"),
+        (
+            "9x6",
+            "0.025",
+            Some("4001"),
+            "a 4001×4001 window needs an image of at least 4005×4005 px, got 640×480",
+        ),
+    ] {
+        let mut args = vec![
+            "--board", board, "--square", square, "--left", &l, "--right", &r, "--out", &out_s,
+        ];
+        if let Some(w) = extra {
+            args.extend(["--subpix-window", w]);
+        }
+        let (ok, _, stderr) = run(&args);
+        assert!(!ok && stderr.contains(needle), "{args:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+        assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    }
+    assert!(!out.exists());
 }
 
 #[test]

@@ -17,10 +17,10 @@ Convention: X_right = R·X_left + T (OpenCV's stereoCalibrate), T in the unit of
 )]
 pub struct Args {
     /// Inner corners per row x rows, e.g. 9x6 (OpenCV's patternSize).
-    #[arg(long, value_parser = parse_board)]
+    #[arg(long, value_parser = parse_board, allow_hyphen_values = true)]
     pub board: BoardSize,
     /// Side of one square, metres (T comes out in this unit).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub square: f64,
     /// Glob of the left images (quote it), sorted by name; pairs with --right by position.
     #[arg(long)]
@@ -77,6 +77,14 @@ fn parse_board(s: &str) -> Result<BoardSize, String> {
         .trim()
         .parse()
         .map_err(|_| format!("bad board height {h:?} in {s:?}"))?;
+    if w > sightline_calib::pipeline::MAX_BOARD_SIDE
+        || h > sightline_calib::pipeline::MAX_BOARD_SIDE
+    {
+        return Err(format!(
+            "board {s:?}: at most {} inner corners per side",
+            sightline_calib::pipeline::MAX_BOARD_SIDE
+        ));
+    }
     if w < 2 || h < 2 {
         return Err(format!("board {s:?}: need at least 2x2 inner corners"));
     }

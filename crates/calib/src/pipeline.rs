@@ -27,6 +27,10 @@ pub fn board_points(board: BoardSize, square: f64) -> Vec<[f64; 3]> {
         .collect()
 }
 
+/// Largest accepted number of inner corners per board side (a bound that keeps absurd input from
+/// allocating without limit; real boards have a few dozen).
+pub const MAX_BOARD_SIDE: usize = 1000;
+
 /// Reads an image file (PNG or JPEG; colour is converted to grey like OpenCV's `cvtColor`).
 pub fn load_gray(path: &Path) -> Result<GrayF32, CalibError> {
     let img = image::open(path).map_err(|e| CalibError::Image {
@@ -97,6 +101,13 @@ impl StereoCalibOptions {
                 why: "need at least 2×2 inner corners".into(),
             });
         }
+        if self.board.width > MAX_BOARD_SIDE || self.board.height > MAX_BOARD_SIDE {
+            return Err(CalibError::Option {
+                name: "board",
+                value: format!("{}x{}", self.board.width, self.board.height),
+                why: format!("at most {MAX_BOARD_SIDE} inner corners per side"),
+            });
+        }
         if !(self.square > 0.0 && self.square.is_finite()) {
             return Err(CalibError::Option {
                 name: "square",
@@ -125,8 +136,29 @@ impl StereoCalibOptions {
 }
 
 /// Detects the board in one image file and refines the corners with `opts.subpix`.
+///
+/// Errors: the image cannot be read, or the subpix window does not fit in it (OpenCV's
+/// `cornerSubPix` rule: width and height ≥ `2·half + 5` px, half = `opts.subpix.half_window`).
 pub fn detect_file(path: &Path, opts: &StereoCalibOptions) -> Result<Detection, CalibError> {
     let img = load_gray(path)?;
+    // cv::cornerSubPix asserts src.cols >= win.width*2 + 5 with win.width the half size (checked
+    // with OpenCV 5.1.0: half 237 passes and 238 fails on 640×480); mirror it as an error instead
+    // of spending minutes on a window larger than the image.
+    let half = opts.subpix.half_window as usize;
+    let win = 2 * half + 1;
+    let need = 2 * half + 5;
+    if img.width < need || img.height < need {
+        return Err(CalibError::Option {
+            name: "subpix window",
+            value: win.to_string(),
+            why: format!(
+                "{}: a {win}×{win} window needs an image of at least {need}×{need} px, got {}×{}",
+                path.display(),
+                img.width,
+                img.height
+            ),
+        });
+    }
     let corners = find_chessboard(&img, opts.board, &opts.detect).map(|mut c| {
         corner_subpix(&img, &mut c, &opts.subpix);
         c
