@@ -525,3 +525,35 @@ fn swapped_images_are_behind_the_cameras_without_nan() {
     assert!(text.contains("reprojection error:  left none"), "{text}");
     assert!(text.contains("not valid: point is not in front"), "{text}");
 }
+
+// `sightline locate … | head -0`: stdout is closed before anything is printed. Expected: no
+// panic message and no failure status (a closed pipe ends the output, it is not an error).
+#[test]
+fn closed_stdout_is_not_a_panic() {
+    let dir = tmpdir("pipe");
+    let (l, r) = render_pair(&dir, Vector3::new(0.04, -0.02, 0.9), 0.03, [0.0, 0.0]);
+    for json in [false, true] {
+        let mut args = vec![
+            "locate", "--left", &l, "--right", &r, "--calib", RIG, "--range", YELLOW,
+        ];
+        if json {
+            args.push("--json");
+        }
+        let mut child = Command::new(BIN)
+            .args(&args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take()); // the reader goes away before the images are even decoded
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!err.contains("panicked"), "{err}");
+        // Exit 0, or (if the binary restores the default SIGPIPE action) killed by SIGPIPE.
+        #[cfg(unix)]
+        let by_sigpipe = std::os::unix::process::ExitStatusExt::signal(&o.status) == Some(13);
+        #[cfg(not(unix))]
+        let by_sigpipe = false;
+        assert!(o.status.success() || by_sigpipe, "{:?}: {err}", o.status);
+    }
+}

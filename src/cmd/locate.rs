@@ -16,6 +16,15 @@ use sightline_vision::{Blob, SelectPolicy};
 
 use crate::cmd::vision::{RangeArgs, read_rgb_image};
 
+/// `println!` that treats a closed stdout (`sightline … | head`) as the end of the output
+/// instead of panicking.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($arg)*);
+    }};
+}
+
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Left camera image (PNG or JPEG).
@@ -198,16 +207,20 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             valid,
             reason,
         };
-        println!("{}", serde_json::to_string(&out)?);
+        outln!("{}", serde_json::to_string(&out)?);
         return Ok(());
     }
 
     let show_blob = |side: &str, b: &Option<Blob>| match b {
-        Some(b) => println!(
+        Some(b) => outln!(
             "{side:<5} blob: centroid ({:.3}, {:.3}) px, area {} px, bbox {:?}, circularity {:.3}",
-            b.centroid[0], b.centroid[1], b.area, b.bbox, b.circularity
+            b.centroid[0],
+            b.centroid[1],
+            b.area,
+            b.bbox,
+            b.circularity
         ),
-        None => println!("{side:<5} blob: none"),
+        None => outln!("{side:<5} blob: none"),
     };
     show_blob("left", &bl);
     show_blob("right", &br);
@@ -217,11 +230,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     {
         let p = t.point_left;
         let q = t.point_right;
-        println!(
+        outln!(
             "point (left frame):  ({:.4}, {:.4}, {:.4}) m",
-            p.x, p.y, p.z
+            p.x,
+            p.y,
+            p.z
         );
-        println!(
+        outln!(
             "point (right frame): ({:.4}, {:.4}, {:.4}) m  = V_s, |V_s| = {:.4} m",
             q.x,
             q.y,
@@ -229,7 +244,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             q.norm()
         );
         if let Some(d) = t.direction(Frame::Right) {
-            println!("direction V_s/|V_s|: ({:.5}, {:.5}, {:.5})", d.x, d.y, d.z);
+            outln!("direction V_s/|V_s|: ({:.5}, {:.5}, {:.5})", d.x, d.y, d.z);
         }
         // NaN for a camera the point is behind or cannot be projected into.
         let px = |v: f64, none: &str| {
@@ -239,7 +254,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                 none.to_string()
             }
         };
-        println!(
+        outln!(
             "reprojection error:  left {}, right {}; epipolar distance {}",
             px(t.reprojection_error_px[0], "none (point not projectable)"),
             px(t.reprojection_error_px[1], "none (point not projectable)"),
@@ -247,8 +262,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         );
     }
     match &reason {
-        None => println!("valid"),
-        Some(r) => println!("not valid: {r}"),
+        None => outln!("valid"),
+        Some(r) => outln!("not valid: {r}"),
     }
     Ok(())
 }

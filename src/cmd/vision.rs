@@ -12,6 +12,16 @@ use sightline_vision::{
 };
 
 /// Colour-range options shared by `hsv` and `bench segment`.
+
+/// `println!` that treats a closed stdout (`sightline … | head`) as the end of the output
+/// instead of panicking.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($arg)*);
+    }};
+}
+
 #[derive(clap::Args, Debug, Clone)]
 pub struct RangeArgs {
     /// Inclusive HSV box `H,S,V:H,S,V` (OpenCV 8-bit units: H in [0,180), S and V in [0,255]);
@@ -301,24 +311,28 @@ pub fn hsv(mut a: HsvArgs) -> anyhow::Result<()> {
             .with_context(|| format!("cannot write {}", p.display()))?;
     }
     if a.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string(&hsv_json(&moments, selected.as_ref()))?
         );
     } else {
-        println!("image      {} ({w}x{h})", a.image.display());
-        println!("mask       {} px", moments.count);
+        outln!("image      {} ({w}x{h})", a.image.display());
+        outln!("mask       {} px", moments.count);
         match moments.centroid() {
-            Some([x, y]) => println!("centroid   ({x:.3}, {y:.3})"),
-            None => println!("centroid   none (no pixel in range)"),
+            Some([x, y]) => outln!("centroid   ({x:.3}, {y:.3})"),
+            None => outln!("centroid   none (no pixel in range)"),
         }
-        println!("blobs      {nblobs}");
+        outln!("blobs      {nblobs}");
         match selected {
-            Some(b) => println!(
+            Some(b) => outln!(
                 "selected   area {} centroid ({:.3}, {:.3}) bbox {:?} circularity {:.3}",
-                b.area, b.centroid[0], b.centroid[1], b.bbox, b.circularity
+                b.area,
+                b.centroid[0],
+                b.centroid[1],
+                b.bbox,
+                b.circularity
             ),
-            None => println!("selected   none"),
+            None => outln!("selected   none"),
         }
     }
     Ok(())
@@ -389,19 +403,21 @@ pub fn bench(a: BenchCommand) -> anyhow::Result<()> {
             "threshold+moments": tm,
             "threshold+moments+components": tc,
         });
-        println!("{v}");
+        outln!("{v}");
     } else {
-        println!(
+        outln!(
             "frame {w}x{h}, {count} px in range, {} iterations (median), table built in {lut_ms:.1} ms",
             a.iterations
         );
-        println!(
+        outln!(
             "threshold+moments             {:>10.0} ns/frame {:>8.1} Mpx/s",
-            tm.ns_per_frame, tm.mpx_per_s
+            tm.ns_per_frame,
+            tm.mpx_per_s
         );
-        println!(
+        outln!(
             "threshold+moments+components  {:>10.0} ns/frame {:>8.1} Mpx/s",
-            tc.ns_per_frame, tc.mpx_per_s
+            tc.ns_per_frame,
+            tc.mpx_per_s
         );
     }
     Ok(())
