@@ -11,8 +11,6 @@ use sightline_vision::{
     SegmenterOptions, SelectPolicy, convert_to_hsv, learn_range,
 };
 
-/// Colour-range options shared by `hsv` and `bench segment`.
-
 /// `println!` that treats a closed stdout (`sightline … | head`) as the end of the output
 /// instead of panicking.
 macro_rules! outln {
@@ -22,6 +20,7 @@ macro_rules! outln {
     }};
 }
 
+/// Colour-range options shared by `hsv` and `bench segment`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct RangeArgs {
     /// Inclusive HSV box `H,S,V:H,S,V` (OpenCV 8-bit units: H in [0,180), S and V in [0,255]);
