@@ -515,6 +515,15 @@ pub fn find_chessboard(
     if board.width < 2 || board.height < 2 || img.width < 16 || img.height < 16 {
         return None;
     }
+    // A detectable square spans at least 4×4 pixels, so a board with more inner corners than
+    // (width/4)·(height/4) cannot be in the image (this also bounds absurd sizes).
+    let fits = board
+        .width
+        .checked_mul(board.height)
+        .is_some_and(|n| n <= (img.width / 4) * (img.height / 4));
+    if !fits {
+        return None;
+    }
     // Growth is bounded well beyond the wanted size so that a larger board is recognised as
     // larger (and rejected) instead of yielding a sub-grid.
     let max_dim = 2 * board.width.max(board.height) + 2;

@@ -348,6 +348,13 @@ fn no_board_is_none_not_an_error() {
         .is_none()
     );
     assert!(find_chessboard(&img, BOARD, &DetectOptions::default()).is_some());
+    // Absurd sizes (more corners than 4×4-px squares could hold, or an overflowing product) are
+    // simply not found: no panic, no huge allocation.
+    for (width, height) in [(usize::MAX / 2, 3), (200, 200), (usize::MAX, usize::MAX)] {
+        assert!(
+            find_chessboard(&img, BoardSize { width, height }, &DetectOptions::default()).is_none()
+        );
+    }
 }
 
 #[test]
