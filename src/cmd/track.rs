@@ -814,6 +814,9 @@ fn command_line() -> String {
 pub fn track(a: TrackArgs) -> anyhow::Result<()> {
     let setup = match &a.scene {
         Some(path) => {
+            if a.sample_time.is_some() {
+                bail!("--sample-time applies to image sequences; a scene file sets `sample_time`");
+            }
             let scene = TrackScene::from_file(path).map_err(|e| {
                 let m = one_line(&e.to_string());
                 let shown = path.display().to_string();
