@@ -47,7 +47,18 @@ enum Command {
     Demo(cmd::track::DemoArgs),
 }
 
+/// Die quietly on a closed pipe (`sightline ... | head`), like other Unix tools, instead of
+/// panicking in `println!`.
+fn restore_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: called once at start-up before any other thread exists; SIG_DFL is a valid handler.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> std::process::ExitCode {
+    restore_sigpipe();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => exit_on_clap_error(e),
