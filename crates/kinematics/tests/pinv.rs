@@ -20,19 +20,46 @@ const RANK2_J: [f64; 9] = [
     -0.6733159488402771,
 ];
 
+/// Re-checked in review: nalgebra 0.35 `DMatrix::svd(true, true)`, `svd_unordered` and
+/// `SVD::try_new(.., 1e-15, 1000)` all return σ = [1.149134686797, 0.987510615723, 4.9e-17]
+/// (σ0 wrong in the 3rd digit; reconstruction error 5.7e-2) and `DMatrix::pseudo_inverse(1e-10)`
+/// gives ‖J J⁺ J − J‖ = 2.8e-3, while the fixed-size `Matrix3::svd` is right. Not a misuse
+/// (sorting or `compute_u = false` play no part): a bug in the dynamic code path.
 #[test]
 fn nalgebra_dyn_svd_rank_deficient() {
     let j = Matrix3xX::from_column_slice(&RANK2_J);
-    // numpy 2.4.6: np.linalg.svd(J)[1] = [1.14772226e+00, 9.87510616e-01, 1.49e-16].
+    // numpy 2.4.6: np.linalg.svd(J)[1] = [1.147722261168451, 0.987510615723223, 1.49e-16].
     let sv = singular_values(&j);
-    assert!((sv[0] - 1.14772226).abs() < 1e-8, "{sv:?}");
-    assert!((sv[1] - 0.987510616).abs() < 1e-9, "{sv:?}");
+    assert!((sv[0] - 1.147722261168451).abs() < 1e-14, "{sv:?}");
+    assert!((sv[1] - 0.987510615723223).abs() < 1e-14, "{sv:?}");
     assert!(sv[2] < 1e-15);
-    assert!((min_singular_value(&j) - 0.987510616).abs() < 1e-9);
+    assert!((min_singular_value(&j) - 0.987510615723223).abs() < 1e-14);
+    // An independent implementation in-process: nalgebra's fixed-size 3×3 SVD.
+    let fixed = Matrix3::from_column_slice(&RANK2_J).singular_values();
+    let mut fixed: Vec<f64> = fixed.iter().copied().collect();
+    fixed.sort_by(|a, b| b.total_cmp(a));
+    for k in 0..2 {
+        assert!((sv[k] - fixed[k]).abs() < 1e-14, "{sv:?} vs {fixed:?}");
+    }
     let jp = pseudo_inverse(&j, PinvMethod::Svd);
     let jd = DMatrix::from_column_slice(3, 3, &RANK2_J);
     let jpd = DMatrix::from_column_slice(3, 3, jp.as_slice());
     assert!((&jd * &jpd * &jd - &jd).norm() < 1e-13);
+    // numpy 2.4.6: np.linalg.pinv(J), column-major.
+    const NUMPY_PINV: [f64; 9] = [
+        0.11841039560970788,
+        0.0839684952468751,
+        -0.21926764896270104,
+        -0.20515837203040788,
+        -0.6416822779506277,
+        -0.7444148315781501,
+        0.4515082977457271,
+        0.4453246260633683,
+        -0.5525207569193501,
+    ];
+    for (got, want) in jp.as_slice().iter().zip(NUMPY_PINV) {
+        assert!((got - want).abs() < 1e-13, "{got} vs numpy {want}");
+    }
 }
 
 fn matrix() -> impl Strategy<Value = Matrix3xX<f64>> {

@@ -10,7 +10,7 @@ use proptest::prelude::*;
 use sightline_kinematics::pinv::{MAX_DAMPING, SINGULAR_THRESHOLD};
 use sightline_kinematics::{
     CameraHome, Chain, JointLimits, PinvMethod, RevoluteJoint, min_singular_value, pseudo_inverse,
-    ptu,
+    ptu, singular_values,
 };
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_3, PI};
 
@@ -172,6 +172,12 @@ proptest! {
         prop_assert!((ptu::jacobian(t1, t2) - e.jacobian).norm() == 0.0);
         prop_assert!((e.min_singular_value - t2.sin().abs()).abs() < 1e-15);
         prop_assert!((min_singular_value(&f.jacobian) - t2.sin().abs()).abs() < 1e-12);
+        // The Jacobi SVD on the PTU: JᵀJ = diag(s2², 1) gives σ = {1, |s2|} in closed form,
+        // sorted, also at the singularity.
+        let sv = singular_values(&f.jacobian);
+        prop_assert!(sv.len() == 2);
+        prop_assert!((sv[0] - 1.0f64.max(t2.sin().abs())).abs() < 1e-14, "{:?}", sv);
+        prop_assert!((sv[1] - t2.sin().abs().min(1.0)).abs() < 1e-14, "{:?}", sv);
         // Camera centre never moves (both axes through the origin).
         prop_assert!(f.camera_center.norm() < 1e-15 && f.center_jacobian.norm() < 1e-15);
     }
