@@ -515,3 +515,30 @@ fn unusable_corners_out_fails_before_any_output_is_written() {
     assert!(!dir.join("o_summary.json").exists());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn same_images_for_left_and_right_are_not_a_rig() {
+    // The same three images on both sides calibrate to T = 0 (closed form: identical views):
+    // an error naming the zero baseline, and no output written.
+    let dir = tmp("same");
+    copy_pairs(&dir, &["01", "02", "03"]);
+    let out = dir.join("o.yml");
+    let left = format!("{}/left*.jpg", dir.display());
+    assert_fails(
+        &[
+            "--board",
+            "9x6",
+            "--square",
+            "0.025",
+            "--left",
+            &left,
+            "--right",
+            &left,
+            "--out",
+            out.to_str().expect("utf8"),
+        ],
+        "is zero: are the left and right images of the same camera?",
+    );
+    assert!(!out.exists());
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -350,6 +350,17 @@ pub fn calibrate_stereo_detections(
         opts.stereo,
         opts.stereo_iterations,
     )?;
+    // Two views of the same camera (e.g. the same glob given for left and right) calibrate to
+    // T ≈ 0: that is no stereo rig, and E, F and any triangulation would be meaningless.
+    let baseline = st.rig.baseline();
+    if !(baseline.is_finite() && baseline > 1e-6 * opts.square) {
+        return Err(CalibError::Numerical {
+            what: format!(
+                "stereo baseline |T| = {baseline:e} (square {}) is zero: are the left and right images of the same camera?",
+                opts.square
+            ),
+        });
+    }
     let mut srms: Vec<f64> = Vec::with_capacity(used_idx.len());
     for (k, &i) in used_idx.iter().enumerate() {
         let [a, b] = st.per_view_rms[k];
