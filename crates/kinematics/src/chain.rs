@@ -389,7 +389,16 @@ fn renormalize(p: Rotor) -> Rotor {
     Rotor::new(p.scalar * k, p.bivector.scale(k))
 }
 
-fn unit(v: &Vector3<f64>) -> Option<Vector3<f64>> {
-    let n = v.norm();
-    (finite3(v) && n.is_finite() && n > 0.0).then(|| v / n)
+/// `v / |v|` for a finite nonzero `v`, also when `|v|` itself would overflow (e.g. 1e308
+/// components): `v` is first scaled by its largest absolute component.
+pub(crate) fn unit(v: &Vector3<f64>) -> Option<Vector3<f64>> {
+    if !finite3(v) {
+        return None;
+    }
+    let m = v.amax();
+    if m == 0.0 {
+        return None;
+    }
+    let w = v / m;
+    Some(w / w.norm())
 }

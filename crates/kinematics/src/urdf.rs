@@ -122,14 +122,10 @@ fn from_urdf(
             });
         }
     }
-    let optical = {
-        let n = optical_axis.norm();
-        if !(optical_axis.iter().all(|c| c.is_finite()) && n > 0.0 && n.is_finite()) {
-            return Err(KinematicsError::BadOpticalAxis {
-                axis: [optical_axis.x, optical_axis.y, optical_axis.z],
-            });
-        }
-        optical_axis / n
+    let Some(optical) = crate::chain::unit(&optical_axis) else {
+        return Err(KinematicsError::BadOpticalAxis {
+            axis: [optical_axis.x, optical_axis.y, optical_axis.z],
+        });
     };
     // Walk up from the tip to the base.
     let mut path = Vec::new();
@@ -176,13 +172,12 @@ fn from_urdf(
             Fixed => {}
             Revolute | Continuous => {
                 let axis = vec3(&j.axis.xyz);
-                let n = axis.norm();
-                if !(axis.iter().all(|c| c.is_finite()) && n > 0.0) {
+                let Some(unit_axis) = crate::chain::unit(&axis) else {
                     return Err(KinematicsError::BadAxis {
                         joint: j.name.clone(),
                         axis: [axis.x, axis.y, axis.z],
                     });
-                }
+                };
                 let velocity = if j.limit.velocity > 0.0 {
                     j.limit.velocity
                 } else {
@@ -203,7 +198,7 @@ fn from_urdf(
                 };
                 joints.push(RevoluteJoint {
                     name: j.name.clone(),
-                    axis: rot.rotate(&(axis / n)),
+                    axis: rot.rotate(&unit_axis),
                     point: pos,
                     limits,
                 });
@@ -217,6 +212,14 @@ fn from_urdf(
                 });
             }
         }
+    }
+    // Origins that are each finite can still add up to infinity.
+    if !pos.iter().all(|c| c.is_finite()) {
+        return Err(KinematicsError::NonFinitePosition {
+            joint: "<camera>".into(),
+            what: "camera centre",
+            value: [pos.x, pos.y, pos.z],
+        });
     }
     let tip_from_camera = Rotor::rotation_between(&Vector3::z(), &optical).ok_or(
         KinematicsError::BadOpticalAxis {

@@ -386,4 +386,26 @@ fn bad_documents_and_files() {
     assert_eq!(c.limits()[0].lower, f64::NEG_INFINITY);
     let f = c.forward(&[FRAC_PI_2]).unwrap();
     assert!((f.a - Vector3::x()).norm() < 1e-15); // +90° about e2 takes e3 to e1
+    // Huge but finite axis components (|axis| overflows) are still a direction: +90° about
+    // (0, 1e308, 0) = e2 takes e3 to e1, as above; the same for the optical axis.
+    let huge = cont.replace("0 1 0", "0 1e308 0");
+    let c = Chain::from_urdf_str(&huge, "a", "b", Vector3::new(0.0, 0.0, 1e308)).unwrap();
+    let f = c.forward(&[FRAC_PI_2]).unwrap();
+    assert!((f.a - Vector3::x()).norm() < 1e-15);
+    // Finite origins that add up to infinity: a typed error, not an infinite camera centre.
+    let two = r#"<robot name="r"><link name="a"/><link name="b"/><link name="c"/>
+        <joint name="f1" type="fixed"><parent link="a"/><child link="b"/><origin xyz="1e308 0 0"/></joint>
+        <joint name="f2" type="fixed"><parent link="b"/><child link="c"/><origin xyz="1e308 0 0"/></joint>
+        </robot>"#;
+    let e = Chain::from_urdf_str(two, "a", "c", Vector3::z()).unwrap_err();
+    assert!(
+        matches!(
+            &e,
+            KinematicsError::NonFinitePosition {
+                what: "camera centre",
+                ..
+            }
+        ),
+        "{e}"
+    );
 }
