@@ -274,10 +274,7 @@ fn bad_input_is_one_clear_line() {
             "optical axis",
         ),
         // An empty list is not a PTU pose.
-        (
-            vec!["--chain", "ptu", "--theta", ""],
-            "--theta is empty",
-        ),
+        (vec!["--chain", "ptu", "--theta", ""], "--theta is empty"),
         (vec!["--chain", "ptu", "--theta", "1,,2"], "entry 2"),
         // A directory instead of a file.
         (
