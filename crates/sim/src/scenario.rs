@@ -199,8 +199,11 @@ impl Scenario {
             && v.len() < spec.steps
         {
             return Err(SimError::ReferenceTooShort {
-                what: format!("disturbance {:?}", spec.disturbance),
-                needed: format!("{} rows (k = 0..{})", spec.steps, spec.steps - 1),
+                what: match &spec.disturbance {
+                    DisturbanceSpec::Csv(p) => format!("disturbance {}", p.display()),
+                    other => format!("disturbance {other:?}"),
+                },
+                needed: format!("{} rows (k = 0..={})", spec.steps, spec.steps - 1),
                 got: format!("{} rows", v.len()),
             });
         }
