@@ -46,7 +46,10 @@ pub struct LoopOptions {
     pub disturbance: Disturbance,
     /// Measurement noise on `y` (none by default).
     pub noise: Option<NoiseOptions>,
-    /// Measurement delay in samples: the controller sees `y_{k−delay}` (`y_0` before that).
+    /// Measurement delay in samples: at step `k` the controller sees `y_{k−delay}` (`y_0` while
+    /// `k < delay`) and the error `y_{k−delay} − A_{d,k}`; only the measurement is delayed, the
+    /// Jacobian `J_k`, `J_k⁺` and the reference `A_{d,k}` are those of step `k`. Noise is drawn at
+    /// measurement time, so a delayed sample carries the noise of the step it was measured at.
     pub delay: usize,
     /// Trace label (file stem).
     pub label: String,

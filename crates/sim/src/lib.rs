@@ -47,8 +47,10 @@
 //! the paper's PTU has none.
 //!
 //! ## Measurement
-//! The controller sees `y_{k−delay}` plus optional seeded Gaussian noise (PCG-64); the trace
-//! records the true output and the true error `e_k = y_k − A_{d,k}`.
+//! The controller sees `y_{k−delay}` (`y_0` while `k < delay`; `J_k`, `J_k⁺` and `A_{d,k}` are
+//! current, so its error is `y_{k−delay} − A_{d,k}`) plus optional seeded Gaussian noise
+//! (PCG-64, drawn at measurement time); the trace records the true output and the true error
+//! `e_k = y_k − A_{d,k}`.
 //!
 //! ## Divergence
 //! A run stops, and is marked `diverged`, when any joint leaves ±1e4 rad, a command exceeds

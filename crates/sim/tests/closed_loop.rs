@@ -643,3 +643,87 @@ fn long_run_radial_windup_paper_dismc_vs_tangent() {
     // γ leaves a residual of a few degrees (1.6–3.9° here), as in the 45-sample run.
     assert!(worst_late < 4.0, "tangent pointing error {worst_late}°");
 }
+
+/// A controller that records what the loop hands it (for the measurement semantics), then acts
+/// as the paper's DISMC.
+struct Recorder {
+    inner: Box<dyn sightline_control::Controller>,
+    seen:
+        std::sync::Arc<std::sync::Mutex<Vec<(Vector3<f64>, Vector3<f64>, Vector3<f64>, Vec<f64>)>>>,
+}
+
+impl sightline_control::Controller for Recorder {
+    fn kind(&self) -> sightline_control::ControllerKind {
+        self.inner.kind()
+    }
+    fn step(
+        &mut self,
+        input: &sightline_control::StepInput<'_>,
+        u: &mut [f64],
+    ) -> Result<(), sightline_control::ControlError> {
+        self.seen.lock().unwrap().push((
+            input.e,
+            input.y,
+            input.a_d,
+            input.jacobian.iter().copied().collect(),
+        ));
+        self.inner.step(input, u)
+    }
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+    fn diagnostics(&self) -> sightline_control::Diagnostics {
+        self.inner.diagnostics()
+    }
+}
+
+/// Integer delay semantics (LoopOptions::delay docs): at step k the controller gets
+/// y_{max(0, k−d)} — bit for bit the trace's true output at that sample — the current reference
+/// A_{d,k}, e = y_{k−d} − A_{d,k}, and the current Jacobian J(θ_k) (closed form of the paper's
+/// Section 4, J = [∂A/∂θ1, ∂A/∂θ2] with A = (s1 s2, −c1 s2, c2)).
+#[test]
+fn delay_means_the_controller_sees_y_k_minus_d() {
+    let sc = Scenario::paper();
+    for d in [0usize, 1, 3] {
+        let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let ctrl = Recorder {
+            inner: build_controller(&ControllerSpec::paper_dismc(), PAPER_T).unwrap(),
+            seen: seen.clone(),
+        };
+        let mut opts = sc.loop_options("dismc");
+        opts.delay = d;
+        let mut lp = ClosedLoop::new(
+            sc.chain().clone(),
+            PlantKind::Physical,
+            Box::new(ctrl),
+            opts,
+        )
+        .unwrap();
+        for k in 0..20 {
+            let ad = sc
+                .reference()
+                .direction(k, PAPER_T, &lp.forward().camera_center)
+                .unwrap();
+            lp.step(ad, StepMode::Track).unwrap();
+        }
+        let tr = lp.finish(Vector3::new(0.0, 0.0, 1.0));
+        let seen = seen.lock().unwrap();
+        assert_eq!(seen.len(), 20);
+        for (k, (e, y, ad, jac)) in seen.iter().enumerate() {
+            let row = &tr.rows[k];
+            assert_eq!(*y, tr.rows[k.saturating_sub(d)].a, "d={d} k={k}");
+            assert_eq!(*ad, row.a_d, "d={d} k={k}");
+            assert_eq!(*e, y - row.a_d, "d={d} k={k}");
+            let (s1, c1) = row.theta[0].sin_cos();
+            let (s2, c2) = row.theta[1].sin_cos();
+            let j = [s2 * c1, s1 * s2, 0.0, s1 * c2, -c1 * c2, -s2];
+            for (a, b) in jac.iter().zip(j) {
+                assert!((a - b).abs() < 1e-15, "d={d} k={k}: J {a} vs {b}");
+            }
+        }
+        if d > 0 {
+            // The trace's e is the true error, not what the controller saw.
+            assert_ne!(tr.rows[d + 1].e, seen[d + 1].0);
+        }
+    }
+}
