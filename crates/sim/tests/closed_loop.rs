@@ -646,10 +646,12 @@ fn long_run_radial_windup_paper_dismc_vs_tangent() {
 
 /// A controller that records what the loop hands it (for the measurement semantics), then acts
 /// as the paper's DISMC.
+/// (e, y, A_d, J column-major) as handed to the controller at one step.
+type Seen = (Vector3<f64>, Vector3<f64>, Vector3<f64>, Vec<f64>);
+
 struct Recorder {
     inner: Box<dyn sightline_control::Controller>,
-    seen:
-        std::sync::Arc<std::sync::Mutex<Vec<(Vector3<f64>, Vector3<f64>, Vector3<f64>, Vec<f64>)>>>,
+    seen: std::sync::Arc<std::sync::Mutex<Vec<Seen>>>,
 }
 
 impl sightline_control::Controller for Recorder {

@@ -177,3 +177,64 @@ fn golden_paper_traces() {
         }
     }
 }
+
+/// Edge cases of the definitions, by hand (T = 0.5 s, e along −y so sign(e_{0,y}) = −1):
+/// - a sample exactly on the band counts as inside (‖e_j‖ ≤ p‖e_0‖);
+/// - overshoot uses −sign(e_{0,i}) e_{k,i}: e_0 = (0, −1, 0), e_2 = (0, +0.3, 0) → 30 %;
+///   an x excursion with e_{0,x} = 0 (sign 0) counts for nothing;
+/// - Δu below 1e-12 is skipped: u_1 = 0, 1, 1 + 1e-13, 0.5 has Δu = 1, 1e-13, −(0.5 + 1e-13):
+///   one sign change (the 1e-13 step neither counts nor resets the last sign), and
+///   u_1 = 0, 1, 1 − 1e-13, 2 has none; tv_u still adds the tiny steps;
+/// - angle_ts_5deg_s is None when the last angle is outside 5°;
+/// - rms_last_third with n = 4: floor(8/3) = 2, samples 2 and 3.
+#[test]
+fn metrics_edge_cases_by_hand() {
+    let ey = [-1.0, -0.02, 0.3, 0.02];
+    let ex = [0.0, 0.5, 0.0, 0.0];
+    let u1 = [0.0, 1.0, 1.0 + 1e-13];
+    let angles = [10.0, 4.0, 3.0, 6.0];
+    let rows: Vec<TraceRow> = (0..4)
+        .map(|k| {
+            row(
+                k,
+                Vector3::new(ex[k], ey[k], 0.0),
+                u1.get(k).map(|&u| vec![u, 0.0]),
+                angles[k],
+            )
+        })
+        .collect();
+    let mut tr = Trace {
+        label: "edge".into(),
+        kind: "pid".into(),
+        plant: "physical".into(),
+        sample_time: 0.5,
+        joint_names: vec!["pan".into(), "tilt".into()],
+        rows,
+        extra_columns: vec![],
+        diverged: true,
+    };
+    // Extend u with a 4th command row by giving row 3 a command (a diverged trace has u on
+    // every row).
+    tr.rows[3].u = Some(vec![0.5, 0.0]);
+    let m = metrics(&tr);
+    // 2 % band = 0.02: ‖e_3‖ = 0.02 is on the band (inside); ‖e_2‖ = 0.3 outside → ts2 = 1.5 s.
+    assert_eq!(m.ts2_s, Some(1.5));
+    // x excursion 0.5 at k = 1 ignored (sign(e_{0,x}) = 0): overshoot = 100·0.3/1.
+    assert!(
+        (m.overshoot_pct - 30.0).abs() < 1e-12,
+        "{}",
+        m.overshoot_pct
+    );
+    // ‖e_1‖ = sqrt(0.25 + 0.0004).
+    assert!((m.peak_ratio - 1.0).abs() < 1e-15);
+    assert!((m.rms_last_third - ((0.09 + 0.0004) / 2.0f64).sqrt()).abs() < 1e-15);
+    assert_eq!(m.du_sign_changes, 1);
+    assert!((m.tv_u - (1.0 + 1e-13 + (0.5 + 1e-13))).abs() < 1e-15);
+    assert_eq!(m.angle_ts_5deg_s, None);
+    assert!((m.angle_rms_last_third_deg - ((9.0 + 36.0) / 2.0f64).sqrt()).abs() < 1e-12);
+    assert!(m.diverged);
+
+    tr.rows[3].u = Some(vec![2.0, 0.0]);
+    tr.rows[2].u = Some(vec![1.0 - 1e-13, 0.0]);
+    assert_eq!(metrics(&tr).du_sign_changes, 0);
+}
