@@ -377,3 +377,148 @@ fn held_head_scene_and_its_saved_frames_give_the_same_run() {
         }
     }
 }
+
+#[test]
+fn sequence_negative_numbers_reach_our_checks_and_a_too_long_delay_is_refused() {
+    // Expected (issue 6, "Bad input"; docs/tracking.md): negative numbers are parsed as values,
+    // not as flags, so `--capture-theta -0.3,1.0` runs and `--sample-time -0.22` gets our
+    // one-line range message; a delay of ≥ the number of pairs would never deliver a
+    // measurement, so it is refused up front naming `--delay`.
+    let tmp = TempDir::new("neg");
+    write_sequence(&tmp.0, 4);
+    let (l, r) = (tmp.0.join("left"), tmp.0.join("right"));
+    let out = tmp.0.join("out");
+    let base = |extra: &[&str]| {
+        let mut v = vec![
+            "track",
+            "--left-dir",
+            l.to_str().unwrap(),
+            "--right-dir",
+            r.to_str().unwrap(),
+            "--calib",
+            RIG,
+            "--range",
+            RANGE,
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        v.extend_from_slice(extra);
+        run(&v)
+    };
+    let o = base(&["--sample-time", "-0.22"]);
+    let err = text(&o.stderr);
+    assert!(!o.status.success());
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("--sample-time") && err.contains("-0.22"),
+        "{err}"
+    );
+    let o = base(&["--sample-time", "0.22", "--delay", "4"]);
+    let err = text(&o.stderr);
+    assert!(!o.status.success());
+    assert!(err.contains("--delay 4") && err.contains("(4)"), "{err}");
+    assert!(!out.exists(), "nothing written on bad input");
+    let o = base(&[
+        "--sample-time",
+        "0.22",
+        "--capture-theta",
+        "-0.3,1.0",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    // The images were rendered at θ0 = (π/2, π/3) but declared captured at pan −0.3 rad: the
+    // measured references (and so the pointing errors) are far from zero, never NaN.
+    let e = v[0]["rms_pointing_error_deg"].as_f64().unwrap();
+    assert!(e.is_finite() && e > 1.0, "{e}");
+    let md = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(md.contains("-0.3"), "capture pose recorded in the report");
+}
+
+#[test]
+fn sequence_delay_of_pairs_minus_one_reports_only_the_measured_row() {
+    // Expected: with delay D = pairs − 1 only the last row has a measured reference (frame 0);
+    // rows before it are "no target yet" (ref_mode 4) whose error is unknown, so the pointing
+    // error summary comes from that single row: final = RMS = its angle_error_deg (> 0, the
+    // sequence's first frame is 7.1° off the initial axis, docs/tracking.md), not 0.
+    let tmp = TempDir::new("delay");
+    write_sequence(&tmp.0, 4);
+    let out = tmp.0.join("out");
+    let o = run(&[
+        "track",
+        "--left-dir",
+        tmp.0.join("left").to_str().unwrap(),
+        "--right-dir",
+        tmp.0.join("right").to_str().unwrap(),
+        "--calib",
+        RIG,
+        "--range",
+        RANGE,
+        "--sample-time",
+        "0.22",
+        "--delay",
+        "3",
+        "--controller",
+        "dismc",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let fin = v[0]["final_pointing_error_deg"].as_f64().unwrap();
+    let rms = v[0]["rms_pointing_error_deg"].as_f64().unwrap();
+    assert!(fin > 5.0 && fin < 9.0, "{fin}");
+    assert!((fin - rms).abs() < 1e-12, "{fin} vs {rms}");
+}
+
+#[cfg(unix)]
+#[test]
+fn realtime_ctrl_c_writes_the_trace_so_far_with_the_timing_stats() {
+    // Expected (issue 6, "Real-time runner"): SIGINT stops the wall-clock run cleanly; the
+    // trace so far, tracking.json with `interrupted: true` and the stats keys
+    // `missed_deadlines`, `max_lateness_ms`, `jitter_p99_ms` are written. No timing assertion.
+    let tmp = TempDir::new("sigint");
+    let out = tmp.0.join("out");
+    let child = Command::new(BIN)
+        .args([
+            "track",
+            "--scene",
+            OCCLUDED,
+            "--controller",
+            "dismc",
+            "--steps",
+            "400",
+            "--realtime",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let k = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(k.success());
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stdout).contains("interrupted"),
+        "{}",
+        text(&o.stdout)
+    );
+    let csv = std::fs::read_to_string(out.join("trace_dismc.csv")).unwrap();
+    let rows = csv.lines().count() - 1;
+    // 400 steps at 0.22 s would take 88 s: far fewer rows were written, at least the first.
+    assert!((1..100).contains(&rows), "{rows}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("tracking.json")).unwrap()).unwrap();
+    let t = &v[0]["tracking"];
+    assert_eq!(t["interrupted"], serde_json::Value::Bool(true));
+    for key in ["missed_deadlines", "max_lateness_ms", "jitter_p99_ms"] {
+        assert!(t["realtime"][key].is_number(), "{key}: {t}");
+    }
+}

@@ -16,9 +16,9 @@ use sightline_report::paper::{
 };
 use sightline_report::{Color, Figure, Panel, RefLine, Report, Section, Series, Staged, Table};
 use sightline_track::{
-    Clock, EXTRA_COLUMNS, FrameSource, Localizer, LostPolicy, SequenceScenario, SimulatedClock,
-    Tile, TrackOptions, TrackRun, TrackScene, TrackSummary, WallClock, controller_from_name,
-    montage, run_tracking,
+    Clock, EXTRA_COLUMNS, FrameSource, Localizer, LostPolicy, RefMode, SequenceScenario,
+    SimulatedClock, Tile, TrackOptions, TrackRun, TrackScene, TrackSummary, WallClock,
+    controller_from_name, montage, run_tracking,
 };
 
 /// `sightline track`: a synthetic scene (`--scene`) or the paper's offline mode
@@ -41,7 +41,7 @@ pub struct TrackArgs {
     #[arg(long = "range", value_name = "H,S,V:H,S,V")]
     pub ranges: Vec<String>,
     /// Sample time T in seconds (image sequences).
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     pub sample_time: Option<f64>,
     /// Head pose the images were captured at, `pan,tilt` in rad (sequences: default θ0; with
     /// --scene: render every frame from this fixed pose, the offline mode on synthetic data).
@@ -69,13 +69,13 @@ pub struct TrackArgs {
     #[arg(long, value_name = "POLICY")]
     pub lost: Option<LostPolicy>,
     /// Measurement delay in whole samples.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub delay: Option<usize>,
     /// Blob selection: largest, ball or nearest:X,Y.
     #[arg(long, value_name = "POLICY")]
     pub select: Option<String>,
     /// Override the scene's number of steps.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub steps: Option<usize>,
     /// Run on the wall clock at period T (Ctrl-C stops and still writes the trace so far).
     #[arg(long)]
@@ -260,6 +260,14 @@ fn sequence_setup(a: &TrackArgs, subtitle: String) -> anyhow::Result<Setup> {
         seq.lost = p;
     }
     if let Some(d) = a.delay {
+        // step k uses pair k − d: with d ≥ the number of pairs nothing is ever measured
+        if d >= seq.pairs {
+            bail!(
+                "--delay {d}: must be < the number of image pairs ({}); a longer delay never \
+                 delivers a measurement",
+                seq.pairs
+            );
+        }
         seq.delay = d;
     }
     if let Some(s) = &a.select {
@@ -401,9 +409,15 @@ fn pointing(run: &TrackRun, synthetic: bool) -> Vec<(f64, f64)> {
     if synthetic {
         extra_series(run, "true_error_deg")
     } else {
+        // Rows whose reference is "no target yet" (ref_mode 4: nothing measured, or the delay
+        // line still filling) have no measured reference: their error is unknown, not zero.
+        let mode = col("ref_mode");
         run.trace
             .rows
             .iter()
+            .filter(|r| {
+                r.extra.get(mode).copied().flatten() != Some(RefMode::NoTarget.code().into())
+            })
             .map(|r| (r.t, r.angle_error_deg))
             .collect()
     }

@@ -88,7 +88,7 @@ fn yes() -> bool {
 /// chain = "ptu"
 /// plant = "physical"
 /// disturbance = "none"
-/// delay = 0                      # measurement delay (whole samples)
+/// delay = 0                      # measurement delay (whole samples, ≤ steps)
 /// [[controller]]
 /// kind = "dismc"
 /// g = -0.5
@@ -126,7 +126,7 @@ pub struct TrackSceneSpec {
     /// Disturbance (default none).
     #[serde(default)]
     pub disturbance: DisturbanceSpec,
-    /// Vision measurement delay (whole samples).
+    /// Vision measurement delay (whole samples, ≤ `steps`: step k uses frame k − delay).
     #[serde(default)]
     pub delay: usize,
     /// Clamp to the chain's velocity limits (default true).
@@ -243,6 +243,18 @@ impl TrackScene {
         }
         if spec.steps == 0 {
             return Err(bad("steps", "0".into(), "must be ≥ 1"));
+        }
+        if spec.delay > spec.steps {
+            // frames k = 0..=steps; step k uses frame k − delay, so a longer delay never
+            // delivers a measurement and the whole run would be "no target yet".
+            return Err(bad(
+                "delay",
+                spec.delay.to_string(),
+                &format!(
+                    "must be ≤ steps ({}): a longer delay never delivers a measurement",
+                    spec.steps
+                ),
+            ));
         }
         if spec.controller.is_empty() {
             return Err(bad(
