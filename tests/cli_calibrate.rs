@@ -365,6 +365,12 @@ fn bad_board_and_window_are_rejected() {
         ("9x6", "1e309", None, "--square inf"),
         (
             "9x6",
+            "1e200",
+            None,
+            "square = 1e200: must be between 1e-100 and 1e100",
+        ),
+        (
+            "9x6",
             "0.025",
             Some("4001"),
             "a 4001×4001 window needs an image of at least 4005×4005 px, got 640×480",
@@ -540,5 +546,57 @@ fn same_images_for_left_and_right_are_not_a_rig() {
         "is zero: are the left and right images of the same camera?",
     );
     assert!(!out.exists());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn result_is_invariant_to_the_unit_of_square() {
+    // Closed form: scaling the board by k scales every translation by k and leaves intrinsics,
+    // reprojection errors and R unchanged. 0.025 (m) against 25 (mm) and 2.5e98 and 2.5e-98
+    // (near the accepted range's ends): same RMS and fx to 1e-9 relative, baseline × k.
+    let dir = tmp("unit");
+    copy_pairs(&dir, &["01", "02", "03", "04"]);
+    let summary = |square: &str| {
+        let out = dir.join(format!("u{}.yml", square.replace('.', "_")));
+        let (ok, stdout, stderr) = run(&[
+            "--board",
+            "9x6",
+            "--square",
+            square,
+            "--left",
+            &format!("{}/left*.jpg", dir.display()),
+            "--right",
+            &format!("{}/right*.jpg", dir.display()),
+            "--out",
+            out.to_str().expect("utf8"),
+            "--json",
+        ]);
+        assert!(ok, "{square}: {stderr}");
+        serde_json::from_str::<serde_json::Value>(&stdout).expect("json")
+    };
+    let base = summary("0.025");
+    for (square, k) in [("25", 1000.0), ("2.5e98", 1e100), ("2.5e-98", 1e-96)] {
+        let v = summary(square);
+        for key in ["left", "right"] {
+            let (a, b) = (
+                base[key]["rms"].as_f64().unwrap(),
+                v[key]["rms"].as_f64().unwrap(),
+            );
+            assert!((a - b).abs() < 1e-9 * a, "{square} {key} rms {a} vs {b}");
+            let (a, b) = (
+                base[key]["camera_matrix"][0][0].as_f64().unwrap(),
+                v[key]["camera_matrix"][0][0].as_f64().unwrap(),
+            );
+            assert!((a - b).abs() < 1e-9 * a, "{square} {key} fx {a} vs {b}");
+        }
+        let (a, b) = (
+            base["stereo"]["baseline_m"].as_f64().unwrap(),
+            v["stereo"]["baseline_m"].as_f64().unwrap(),
+        );
+        assert!(
+            (a * k - b).abs() < 1e-9 * b,
+            "{square}: baseline {a} × {k} vs {b}"
+        );
+    }
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -11,7 +11,7 @@ use sightline_camera::{FileStorage, RosCameraInfo};
 use crate::{
     BoardSize, CalibError, CalibrateOptions, CameraCalibration, DetectOptions, GrayF32,
     Rectification, StereoCalibration, StereoIntrinsics, SubpixOptions, View, calibrate_camera,
-    corner_subpix, find_chessboard, stereo_calibrate, stereo_rectify,
+    corner_subpix, essential_fundamental, find_chessboard, stereo_calibrate, stereo_rectify,
 };
 
 /// The board's corner coordinates in OpenCV's order: corner `r·W + c` at `(c·square, r·square, 0)`.
@@ -30,6 +30,12 @@ pub fn board_points(board: BoardSize, square: f64) -> Vec<[f64; 3]> {
 /// Largest accepted number of inner corners per board side (a bound that keeps absurd input from
 /// allocating without limit; real boards have a few dozen).
 pub const MAX_BOARD_SIDE: usize = 1000;
+
+/// Smallest accepted square size (any unit; the calibration itself is unit-invariant).
+pub const MIN_SQUARE: f64 = 1e-100;
+
+/// Largest accepted square size (any unit): keeps `|T|²` and the like finite.
+pub const MAX_SQUARE: f64 = 1e100;
 
 /// Reads an image file (PNG or JPEG; colour is converted to grey like OpenCV's `cvtColor`).
 pub fn load_gray(path: &Path) -> Result<GrayF32, CalibError> {
@@ -113,6 +119,15 @@ impl StereoCalibOptions {
                 name: "square",
                 value: self.square.to_string(),
                 why: "must be a positive length".into(),
+            });
+        }
+        if !(MIN_SQUARE..=MAX_SQUARE).contains(&self.square) {
+            return Err(CalibError::Option {
+                name: "square",
+                value: format!("{:e}", self.square),
+                why: format!(
+                    "must be between {MIN_SQUARE:e} and {MAX_SQUARE:e} (squared lengths of the results must stay finite)"
+                ),
             });
         }
         if self.subpix.half_window < 1 {
@@ -285,7 +300,10 @@ pub fn calibrate_stereo_detections(
             });
         }
     }
-    let object = board_points(opts.board, opts.square);
+    // Calibrate in units of one square and scale the translations at the end: the result is then
+    // exactly invariant to the unit of `square` (1e-9 … 1e300 alike), and the solver never sees
+    // coordinates of extreme magnitude.
+    let object = board_points(opts.board, 1.0);
     let mut views: Vec<ViewReport> = Vec::with_capacity(left.len());
     let (mut lv, mut rv, mut used_idx) = (Vec::new(), Vec::new(), Vec::new());
     for (i, (l, r)) in left.iter().zip(&right).enumerate() {
@@ -340,9 +358,9 @@ pub fn calibrate_stereo_detections(
             },
         });
     }
-    let lc = calibrate_camera(&lv, w, h, &opts.intrinsics)?;
-    let rc = calibrate_camera(&rv, w, h, &opts.intrinsics)?;
-    let st = stereo_calibrate(
+    let mut lc = calibrate_camera(&lv, w, h, &opts.intrinsics)?;
+    let mut rc = calibrate_camera(&rv, w, h, &opts.intrinsics)?;
+    let mut st = stereo_calibrate(
         &lv,
         &rv,
         &lc.camera,
@@ -353,14 +371,27 @@ pub fn calibrate_stereo_detections(
     // Two views of the same camera (e.g. the same glob given for left and right) calibrate to
     // T ≈ 0: that is no stereo rig, and E, F and any triangulation would be meaningless.
     let baseline = st.rig.baseline();
-    if !(baseline.is_finite() && baseline > 1e-6 * opts.square) {
+    if !(baseline.is_finite() && baseline > 1e-6) {
         return Err(CalibError::Numerical {
             what: format!(
-                "stereo baseline |T| = {baseline:e} (square {}) is zero: are the left and right images of the same camera?",
+                "stereo baseline |T| = {:e} (square {}) is zero: are the left and right images of the same camera?",
+                baseline * opts.square,
                 opts.square
             ),
         });
     }
+    // Back from square units to the unit of `square`.
+    let sq = opts.square;
+    for p in lc
+        .poses
+        .iter_mut()
+        .chain(rc.poses.iter_mut())
+        .chain(st.left_poses.iter_mut())
+    {
+        p.translation *= sq;
+    }
+    st.rig.translation *= sq;
+    (st.essential, st.fundamental) = essential_fundamental(&st.rig);
     let mut srms: Vec<f64> = Vec::with_capacity(used_idx.len());
     for (k, &i) in used_idx.iter().enumerate() {
         let [a, b] = st.per_view_rms[k];
