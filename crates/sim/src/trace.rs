@@ -96,7 +96,9 @@ pub(crate) fn unit_angle_deg(y: &Vector3<f64>, a_d: &Vector3<f64>, e: &Vector3<f
 
 impl Trace {
     /// The CSV header: `k,t,theta_1..theta_n,a_x,a_y,a_z,ad_x,ad_y,ad_z,e_x,e_y,e_z,u_1..u_n,
-    /// s_x,s_y,s_z,z_x,z_y,z_z,angle_error_deg`, then the extra columns.
+    /// s_x,s_y,s_z,z_x,z_y,z_z,angle_error_deg,diverged`, then the extra columns.
+    /// `diverged` is `1` on the last row of a run stopped by divergence (the step whose command
+    /// or next state blew up) and `0` on every other row.
     pub fn csv_header(&self) -> Vec<String> {
         let n = self.joint_names.len();
         let mut h: Vec<String> = vec!["k".into(), "t".into()];
@@ -109,6 +111,7 @@ impl Trace {
             h.extend(["x", "y", "z"].iter().map(|c| format!("{p}_{c}")));
         }
         h.push("angle_error_deg".into());
+        h.push("diverged".into());
         h.extend(self.extra_columns.iter().cloned());
         h
     }
@@ -125,7 +128,8 @@ impl Trace {
         };
         writeln!(out, "{}", self.csv_header().join(",")).map_err(io)?;
         let mut line = String::with_capacity(512);
-        for row in &self.rows {
+        let last = self.rows.len().saturating_sub(1);
+        for (i, row) in self.rows.iter().enumerate() {
             line.clear();
             {
                 use std::fmt::Write as _;
@@ -149,6 +153,11 @@ impl Trace {
                 }
             }
             push_cell(&mut line, Some(row.angle_error_deg));
+            line.push_str(if self.diverged && i == last {
+                ",1"
+            } else {
+                ",0"
+            });
             for i in 0..self.extra_columns.len() {
                 push_cell(&mut line, row.extra.get(i).copied().flatten());
             }

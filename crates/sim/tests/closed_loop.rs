@@ -245,9 +245,25 @@ fn divergence_is_detected_and_clean() {
     assert!(tr.rows.last().unwrap().u.is_some());
     assert!(tr.diverged && tr.rows.len() == k);
     assert_all_finite(tr);
+    // The trace CSV says so too: `diverged` is 1 on the last row only.
+    let csv = tr.to_csv_string();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "diverged").unwrap();
+    let flags: Vec<String> = lines
+        .map(|l| l.split(',').nth(col).unwrap().to_owned())
+        .collect();
+    assert_eq!(flags.len(), k);
+    assert!(flags[..k - 1].iter().all(|f| f == "0"));
+    assert_eq!(flags[k - 1], "1");
     let m = metrics(tr);
     assert!(m.diverged);
-    assert!(serde_json::to_string(&m).is_ok());
+    let json = serde_json::to_string(&m).unwrap();
+    assert!(json.contains("\"diverged\":true"), "{json}");
+    assert!(
+        !json.contains("NaN") && !json.contains("null,\"ise\""),
+        "{json}"
+    );
 }
 
 /// Joint position limits: a target below the horizon needs tilt > π/2 (the PTU's limit); θ
@@ -404,9 +420,9 @@ fn step_modes_and_extra_columns() {
         lines
             .next()
             .unwrap()
-            .ends_with(",angle_error_deg,blob_px,depth_m")
+            .ends_with(",angle_error_deg,diverged,blob_px,depth_m")
     );
-    assert!(lines.next().unwrap().ends_with(",12.0,"));
+    assert!(lines.next().unwrap().ends_with(",0,12.0,"));
     assert_eq!(tr.rows.len(), 5);
     assert!(tr.rows[4].u.is_none());
     assert!(csv.lines().last().unwrap().contains(",,")); // empty u on the last row
