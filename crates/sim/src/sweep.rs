@@ -211,7 +211,8 @@ pub fn sweep(grid: &SweepGrid, progress: &(dyn Fn(usize) + Sync)) -> Vec<SweepPo
         .collect()
 }
 
-/// Write sweep points as CSV:
+/// Write sweep points as CSV (numbers in shortest round-trip form, e.g. `-0.5`, `1e-300`; never
+/// NaN or inf):
 /// `g,sample_time,inside_theorem1,spectral_radius,converged,diverged,final_error,rms_last_third,max_error,inside_stability_bounds`.
 pub fn write_sweep_csv<W: std::io::Write>(points: &[SweepPoint], w: W) -> Result<(), SimError> {
     let mut out = std::io::BufWriter::new(w);
@@ -224,19 +225,28 @@ pub fn write_sweep_csv<W: std::io::Write>(points: &[SweepPoint], w: W) -> Result
         "g,sample_time,inside_theorem1,spectral_radius,converged,diverged,final_error,rms_last_third,max_error,inside_stability_bounds"
     )
     .map_err(io)?;
+    // Shortest round-trip digits with an exponent for tiny/huge values (`1e300`, not 301
+    // digits); a non-finite value (never produced by `sweep`) becomes an empty cell.
+    let num = |v: f64| {
+        if v.is_finite() {
+            format!("{v:?}")
+        } else {
+            String::new()
+        }
+    };
     for p in points {
         writeln!(
             out,
             "{},{},{},{},{},{},{},{},{},{}",
-            p.g,
-            p.sample_time,
+            num(p.g),
+            num(p.sample_time),
             p.inside_theorem1,
-            p.spectral_radius,
+            num(p.spectral_radius),
             p.converged,
             p.diverged,
-            p.final_error,
-            p.rms_last_third,
-            p.max_error,
+            num(p.final_error),
+            num(p.rms_last_third),
+            num(p.max_error),
             p.inside_stability_bounds
         )
         .map_err(io)?;

@@ -603,6 +603,21 @@ fn sweep_points_and_csv() {
     let text = String::from_utf8(csv).unwrap();
     assert!(text.starts_with("g,sample_time,inside_theorem1,spectral_radius,converged,"));
     assert_eq!(text.lines().count(), 93);
+    // Every number cell parses back to the point's value exactly (shortest round-trip form).
+    for (line, p) in text.lines().skip(1).zip(&pts) {
+        let c: Vec<&str> = line.split(',').collect();
+        assert_eq!(c[0].parse::<f64>().unwrap(), p.g);
+        assert_eq!(c[1].parse::<f64>().unwrap(), p.sample_time);
+        assert_eq!(c[3].parse::<f64>().unwrap(), p.spectral_radius);
+        assert_eq!(c[8].parse::<f64>().unwrap(), p.max_error);
+    }
+    // An extreme T is written with an exponent, not as hundreds of digits.
+    let mut extreme = pts[0].clone();
+    extreme.sample_time = 1e300;
+    let mut csv = Vec::new();
+    write_sweep_csv(&[extreme], &mut csv).unwrap();
+    let text = String::from_utf8(csv).unwrap();
+    assert!(text.lines().nth(1).unwrap().contains(",1e300,"), "{text}");
 }
 
 /// Radial windup of the paper's DISMC over long runs (the control-analysis note: the e-reading
