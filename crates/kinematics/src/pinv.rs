@@ -65,9 +65,31 @@ pub fn damping_squared(sigma_min: f64) -> f64 {
     }
 }
 
-/// Smallest singular value of a 3×2 matrix, in closed form from `JᵀJ`.
+/// A power of two near `max |J_ij|` when that is outside `[1e-150, 1e150]` (where `JᵀJ` would
+/// underflow or overflow), else 1 (so ordinary inputs are computed bit for bit unscaled); 1 for
+/// a zero or non-finite matrix. Dividing by it is exact.
+#[inline]
+pub(crate) fn pow2_scale(amax: f64) -> f64 {
+    if (1e-150..=1e150).contains(&amax) || !(amax.is_finite() && amax > 0.0) {
+        1.0
+    } else {
+        2f64.powi(amax.log2().round() as i32)
+    }
+}
+
+/// Smallest singular value of a 3×2 matrix, in closed form from `JᵀJ` (computed on `J/m`,
+/// `m` a power of two, so that it is exact in scale for any finite J).
 #[inline]
 pub fn min_singular_value_3x2(j: &Matrix3x2<f64>) -> f64 {
+    let m = pow2_scale(j.amax());
+    if m != 1.0 {
+        return m * min_singular_value_3x2_unscaled(&(j / m));
+    }
+    min_singular_value_3x2_unscaled(j)
+}
+
+#[inline]
+fn min_singular_value_3x2_unscaled(j: &Matrix3x2<f64>) -> f64 {
     let g = j.transpose() * j;
     let (a, b, d) = (g[(0, 0)], g[(0, 1)], g[(1, 1)]);
     let half_tr = 0.5 * (a + d);
@@ -88,6 +110,18 @@ pub fn min_singular_value_3x2(j: &Matrix3x2<f64>) -> f64 {
 #[inline]
 pub fn closed_form_3x2(j: &Matrix3x2<f64>) -> Matrix2x3<f64> {
     let lambda2 = damping_squared(min_singular_value_3x2(j));
+    let m = pow2_scale(j.amax());
+    if m != 1.0 {
+        // (JᵀJ + λ²I)⁻¹Jᵀ = (ĴᵀĴ + (λ/m)²I)⁻¹Ĵᵀ / m with Ĵ = J/m (exact power-of-two scaling).
+        let jh = j / m;
+        let lm = lambda2.sqrt() / m;
+        return damped_3x2(&jh, lm * lm) / m;
+    }
+    damped_3x2(j, lambda2)
+}
+
+#[inline]
+fn damped_3x2(j: &Matrix3x2<f64>, lambda2: f64) -> Matrix2x3<f64> {
     let g = j.transpose() * j + Matrix2::identity() * lambda2;
     let det = g[(0, 0)] * g[(1, 1)] - g[(0, 1)] * g[(1, 0)];
     if !(det.is_finite() && det > 0.0) {
@@ -189,14 +223,25 @@ fn svd_pinv(j: &Matrix3xX<f64>, damping: Damping) -> OMatrix<f64, Dyn, U3> {
         Damping::Fixed(l2) => l2,
     };
     let tol = SVD_RELATIVE_TOLERANCE * smax;
+    let m = svd.scale;
+    // (λ/m)², exactly λ² when unscaled (m = 1, the ordinary case).
+    let l2s = if m == 1.0 {
+        lambda2
+    } else {
+        let lm = lambda2.sqrt() / m;
+        lm * lm
+    };
     let mut out = OMatrix::<f64, Dyn, U3>::zeros(n);
     for k in 0..3 {
         let s = svd.sigma[k];
         if s <= tol {
             continue;
         }
-        // V diag(σ/(σ²+λ²)) Uᵀ, with σ_k v_k = column k of B.
-        let f = 1.0 / (s * s + lambda2);
+        // V diag(σ/(σ²+λ²)) Uᵀ, with (σ_k/m) v_k = column k of B; in scaled terms
+        // σ/(σ²+λ²) = (σ/m) / (m ((σ/m)² + λ²/m²)), which neither overflows nor underflows
+        // for any finite J.
+        let sh = s / m;
+        let f = 1.0 / (m * (sh * sh + l2s));
         for r in 0..n {
             let br = svd.b[(r, k)] * f;
             for c in 0..3 {

@@ -7,16 +7,21 @@
 
 use nalgebra::{Dyn, Matrix3, Matrix3xX, OMatrix, U3, Vector3};
 
-/// `J = U diag(σ) Vᵀ` with `B = Jᵀ U = V diag(σ)` kept unnormalised (column `k` of `B` is
-/// `σ_k v_k`), sorted so that `σ_0 ≥ σ_1 ≥ σ_2`. Columns of `B` for `k ≥ n` are zero.
+/// `J = U diag(σ) Vᵀ`, computed on `J / scale` (scale = a power of two near `max |J_ij|`, so
+/// that squared norms neither overflow nor underflow for any finite J): `B = (J/scale)ᵀ U =
+/// V diag(σ/scale)` kept unnormalised (column `k` of `B` is `(σ_k/scale) v_k`), sorted so that
+/// `σ_0 ≥ σ_1 ≥ σ_2`. Columns of `B` for `k ≥ n` are zero. `sigma` is in J's own scale.
 pub(crate) struct Svd3 {
     pub sigma: Vector3<f64>,
     pub u: Matrix3<f64>,
     pub b: OMatrix<f64, Dyn, U3>,
+    pub scale: f64,
 }
 
 pub(crate) fn svd_3xn(j: &Matrix3xX<f64>) -> Svd3 {
-    let mut b: OMatrix<f64, Dyn, U3> = j.transpose();
+    // Exact power-of-two scaling (1 for a zero or non-finite matrix).
+    let scale = crate::pinv::pow2_scale(j.amax());
+    let mut b: OMatrix<f64, Dyn, U3> = j.transpose() / scale;
     let mut u = Matrix3::identity();
     for _sweep in 0..60 {
         let mut rotated = false;
@@ -60,5 +65,10 @@ pub(crate) fn svd_3xn(j: &Matrix3xX<f64>) -> Svd3 {
             u.swap_columns(p, q);
         }
     }
-    Svd3 { sigma, u, b }
+    Svd3 {
+        sigma: sigma * scale,
+        u,
+        b,
+        scale,
+    }
 }

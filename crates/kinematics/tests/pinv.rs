@@ -122,3 +122,39 @@ proptest! {
         prop_assert!((got - expected).norm() < 1e-10 / (lambda * lambda));
     }
 }
+
+#[test]
+fn extreme_magnitudes_stay_finite_and_scale_exactly() {
+    // Closed form: σ(sJ) = s·σ(J) and (sJ)⁺ = J⁺/s for s > 0. Scales whose squares overflow or
+    // underflow f64 (1e±200) must give the same answers, never NaN (the docs' promise).
+    let j3 = Matrix3xX::from_column_slice(&[1.0, 2.0, 0.5, -0.3, 0.1, 0.9, 0.2, 0.2, 0.2]);
+    let j2 = Matrix3xX::from_column_slice(&[1.0, 2.0, 0.5, -0.3, 0.1, 0.9]);
+    for j in [j3, j2] {
+        let sv = singular_values(&j);
+        let p = pseudo_inverse(&j, PinvMethod::Svd);
+        let pa = pseudo_inverse(&j, PinvMethod::Auto);
+        for s in [1e-200, 1e-160, 1e160, 1e200, 1e300] {
+            let js = &j * s;
+            let svs = singular_values(&js);
+            for (a, b) in sv.iter().zip(&svs) {
+                assert!((a * s - b).abs() <= 1e-14 * b, "{s:e}: {svs:?} vs {sv:?}");
+            }
+            let ms = min_singular_value(&js);
+            assert!(
+                (ms - min_singular_value(&j) * s).abs() <= 1e-14 * ms,
+                "{s:e}: {ms}"
+            );
+            let ps = pseudo_inverse(&js, PinvMethod::Svd);
+            assert!(ps.iter().all(|v| v.is_finite()), "{s:e}");
+            assert!((&ps * s - &p).norm() < 1e-13 * p.norm(), "{s:e}: {ps}");
+            // Auto: σ ≫ ε, so no damping and the same Moore–Penrose inverse.
+            let pas = pseudo_inverse(&js, PinvMethod::Auto);
+            if s > 1.0 {
+                assert!((&pas * s - &pa).norm() < 1e-13 * pa.norm(), "{s:e}: {pas}");
+            } else {
+                // σ ≪ ε: fully damped, J⁺ ≈ Jᵀ/λ² (tiny), finite.
+                assert!(pas.iter().all(|v| v.is_finite()), "{s:e}");
+            }
+        }
+    }
+}
