@@ -195,6 +195,22 @@ fn glob_matching_nothing_is_an_error() {
         ],
         "matches no files",
     );
+    // A directory instead of a glob: say so, with the glob to use.
+    assert_fails(
+        &[
+            "--board",
+            "9x6",
+            "--square",
+            "0.025",
+            "--left",
+            DATA,
+            "--right",
+            &format!("{DATA}/right*.jpg"),
+            "--out",
+            out.to_str().expect("utf8"),
+        ],
+        "is a directory, not a glob of images",
+    );
 }
 
 #[test]

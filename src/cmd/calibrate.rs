@@ -106,6 +106,12 @@ fn expand(flag: &str, pattern: &str) -> anyhow::Result<Vec<PathBuf>> {
     }
     out.sort();
     if out.is_empty() {
+        if Path::new(pattern).is_dir() {
+            bail!(
+                "{flag} {pattern:?} is a directory, not a glob of images (e.g. {:?})",
+                Path::new(pattern).join("*.jpg").display().to_string()
+            );
+        }
         bail!("{flag} {pattern:?} matches no files");
     }
     Ok(out)
