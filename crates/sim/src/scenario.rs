@@ -216,6 +216,20 @@ impl Scenario {
         let mut labels = std::collections::HashSet::new();
         for c in &spec.controller {
             let label = c.label();
+            // The label names the output file `trace_<label>.csv` and the metrics.json key.
+            if label.trim().is_empty()
+                || label.contains(['/', '\\', '\0'])
+                || label == "."
+                || label == ".."
+            {
+                return Err(bad(
+                    "controller.name",
+                    format!(
+                        "{label:?} cannot name an output file (trace_<name>.csv): use a non-empty \
+                         name without '/', '\\' or NUL"
+                    ),
+                ));
+            }
             if !labels.insert(label.clone()) {
                 return Err(SimError::DuplicateLabel { label });
             }

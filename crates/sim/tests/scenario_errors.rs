@@ -262,3 +262,23 @@ fn position_limits_key() {
     let free = format!("position_limits = false\n{outside}{CTRL}");
     assert!(!parse(&free, Path::new(".")).unwrap().spec.position_limits);
 }
+
+/// A controller `name` names `trace_<name>.csv` and the metrics.json key: empty, blank or
+/// path-like names are errors naming the key and the value.
+#[test]
+fn controller_name_must_be_a_file_name() {
+    for bad in ["", "  ", "../x", "a/b", "a\\b", ".."] {
+        let s = format!(
+            "{HEAD}[reference]\npreset = \"default\"\n[[controller]]\nkind = \"dismc\"\nname = {bad:?}\n"
+        );
+        let m = err(&s, Path::new("."));
+        assert!(
+            m.contains("controller.name") && m.contains(&format!("{bad:?}")),
+            "{m}"
+        );
+    }
+    let s = format!(
+        "{HEAD}[reference]\npreset = \"default\"\n[[controller]]\nkind = \"dismc\"\nname = \"dismc-g0.5\"\n"
+    );
+    assert!(parse(&s, Path::new(".")).is_ok());
+}
