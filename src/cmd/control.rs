@@ -44,8 +44,10 @@ pub struct SweepArgs {
     /// Output directory (created if missing): `sweep.csv`, `sweep.svg`, `sweep.png`.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
-    /// Base scenario (default: the paper's): its chain, plant, disturbance, reference and steps
-    /// are kept; each grid point runs a DISMC with that G and T (K = (T−1)G).
+    /// Base scenario: its chain, plant, disturbance, reference and steps are kept; each grid point
+    /// runs a DISMC with that G and T (K = (T−1)G). Default: the regulation problem behind
+    /// Theorem 1 (`SweepGrid::paper_default()`: the paper's PTU, θ0 and 45 steps, no
+    /// disturbance, a constant reference 7.1° away).
     #[arg(long, value_name = "SCENARIO.toml")]
     pub scenario: Option<PathBuf>,
     /// Smallest G.
@@ -57,8 +59,14 @@ pub struct SweepArgs {
     /// Number of G values (evenly spaced, inclusive).
     #[arg(long, default_value_t = 71)]
     pub g_steps: usize,
-    /// Sample times T in seconds, comma-separated (default: the scenario's).
-    #[arg(long, value_delimiter = ',', value_name = "T,...")]
+    /// Sample times T in seconds, comma-separated (default: 0.22,0.4,…,1.8 without
+    /// `--scenario`, else the scenario's).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "T,...",
+        allow_hyphen_values = true
+    )]
     pub t_values: Vec<f64>,
     /// A point converged if it did not diverge and the RMS of ‖e‖ over the last third of the
     /// run is at most TOLERANCE·‖e_0‖ [default: sightline-sim's `SweepGrid::paper_default()`].
@@ -240,12 +248,19 @@ pub fn sweep_cmd(a: SweepArgs) -> anyhow::Result<()> {
     if !(tolerance.is_finite() && tolerance > 0.0) {
         bail!("--tolerance {tolerance}: need a positive number");
     }
-    let scenario = match &a.scenario {
-        Some(p) => load_scenario(p)?,
-        None => Scenario::paper(),
+    let (scenario, default_times) = match &a.scenario {
+        Some(p) => {
+            let s = load_scenario(p)?;
+            let t = vec![s.spec.sample_time];
+            (s, t)
+        }
+        None => (
+            SweepGrid::paper_default().scenario,
+            vec![0.22, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6, 1.8],
+        ),
     };
     let sample_times = if a.t_values.is_empty() {
-        vec![scenario.spec.sample_time]
+        default_times
     } else {
         a.t_values.clone()
     };
@@ -319,7 +334,7 @@ pub fn sweep_cmd(a: SweepArgs) -> anyhow::Result<()> {
         emitln!(
             "note: no point converged to RMS ‖e‖ ≤ {tolerance}·‖e_0‖ over the last third; with a \
              moving target or a disturbance the error has a floor (see the right panel), \
-             Theorem 1 is about regulation (the README's `sightline sweep` section has a regulation scenario)"
+             Theorem 1 is about regulation (`sightline sweep` without `--scenario` runs the regulation problem)"
         );
     }
     commit(&staged, &a.out)
