@@ -760,3 +760,51 @@ fn delay_means_the_controller_sees_y_k_minus_d() {
         }
     }
 }
+
+/// Measurement noise statistics: with the plant held still (StepMode::Stop, u = 0, no
+/// disturbance) the controller's y − A(θ0) over 4000 samples has per-component mean ≈ 0 and
+/// standard deviation ≈ σ = 1e-3 (Gaussian, Box–Muller). Bounds: the standard error of the mean
+/// is σ/√4000 ≈ 1.6e-5 (bound 5 SE); of the std ≈ σ/√8000 ≈ 1.1 % (bound 6 %). The physical
+/// plant renormalises the noisy y, which changes the tangent components by O(σ²) only; along A
+/// itself the remaining noise is O(σ²), so only the two tangent axes are checked.
+#[test]
+fn noise_has_the_stated_sigma() {
+    let sc = Scenario::paper();
+    let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let ctrl = Recorder {
+        inner: build_controller(&ControllerSpec::paper_dismc(), PAPER_T).unwrap(),
+        seen: seen.clone(),
+    };
+    let mut opts = sc.loop_options("dismc");
+    opts.disturbance = Disturbance::None;
+    opts.noise = Some(NoiseOptions {
+        sigma: 1e-3,
+        seed: 42,
+    });
+    opts.record = false;
+    let mut lp = ClosedLoop::new(
+        sc.chain().clone(),
+        PlantKind::Physical,
+        Box::new(ctrl),
+        opts,
+    )
+    .unwrap();
+    let a0 = lp.output();
+    let n = 4000;
+    for _ in 0..n {
+        lp.step(Vector3::new(0.8, 0.1, 0.59).normalize(), StepMode::Stop)
+            .unwrap();
+    }
+    assert_eq!(lp.output(), a0, "the plant must not move under Stop");
+    let seen = seen.lock().unwrap();
+    // Tangent basis at A0 = (0.866, 0, 0.5): h = e2 and v = (0.5, 0, −0.866).
+    let h = Vector3::y();
+    let v = Vector3::new(0.5, 0.0, -(3f64.sqrt()) / 2.0);
+    for axis in [h, v] {
+        let xs: Vec<f64> = seen.iter().map(|s| (s.1 - a0).dot(&axis)).collect();
+        let mean = xs.iter().sum::<f64>() / n as f64;
+        let sd = (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
+        assert!(mean.abs() < 5.0 * 1e-3 / (n as f64).sqrt(), "mean {mean}");
+        assert!((sd / 1e-3 - 1.0).abs() < 0.06, "sd {sd}");
+    }
+}
