@@ -321,8 +321,16 @@ impl Scenario {
         self.reference
             .direction(k, self.spec.sample_time, &lp.camera_center())
             .ok_or_else(|| SimError::ReferenceTooShort {
-                what: "reference".into(),
-                needed: format!("a direction at k = {k}"),
+                what: match &self.spec.reference {
+                    ReferenceSpec::Directions(p) | ReferenceSpec::Points(p) => {
+                        format!("reference {}", p.display())
+                    }
+                    _ => "reference".into(),
+                },
+                needed: format!(
+                    "a direction at k = {k} (t = {} s)",
+                    k as f64 * self.spec.sample_time
+                ),
                 got: "none (past the end, or the target is at the camera centre)".into(),
             })
     }

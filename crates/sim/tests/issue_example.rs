@@ -185,3 +185,18 @@ fn issue_example_bad_files() {
         "{m}"
     );
 }
+
+/// A points CSV whose target sits at the PTU's camera centre (the base origin) has no direction:
+/// a run-time error naming the file, k and t, never a NaN reference.
+#[test]
+fn target_at_camera_centre_names_the_file() {
+    let dir = tmpdir("centre");
+    std::fs::write(dir.join("p1.csv"), "t,x,y,z\n0,0,0,0\n20,0,0,0\n").unwrap();
+    let text = ISSUE_TOML.replace("directions = \"ref.csv\"", "points = \"p1.csv\"");
+    let sc = Scenario::from_toml_str(&text, &dir).unwrap();
+    let m = sc.run().unwrap_err().to_string();
+    assert!(
+        m.contains("p1.csv") && m.contains("k = 0") && m.contains("camera centre"),
+        "{m}"
+    );
+}
