@@ -205,11 +205,7 @@ pub struct Diagnostics {
 #[non_exhaustive]
 pub enum ControlError {
     /// `G` (or `T`) violates Theorem 1: `2/(T−2) < G < 0` with `T < 2`.
-    #[error(
-        "DISMC gain g = {g} with sample time T = {sample_time} s is outside Theorem 1's bound \
-         2/(T-2) < g < 0 (here {lower} < g < 0{}); set allow_unproven_gains = true to run it anyway",
-        if *sample_time >= 2.0 { ", and T must be < 2 s" } else { "" }
-    )]
+    #[error("{}", theorem1_message(*g, *sample_time, *lower))]
     GainOutsideTheorem1 {
         /// The gain given.
         g: f64,
@@ -304,6 +300,21 @@ pub trait Controller: Send {
 
 // ---------------------------------------------------------------------------------------------
 // Shared helpers
+
+fn theorem1_message(g: f64, sample_time: f64, lower: f64) -> String {
+    if sample_time < 2.0 {
+        format!(
+            "DISMC gain g = {g} with sample time T = {sample_time} s is outside Theorem 1's bound \
+             2/(T-2) < g < 0 (here {lower} < g < 0); set allow_unproven_gains = true to run it anyway"
+        )
+    } else {
+        format!(
+            "DISMC sample time T = {sample_time} s is outside Theorem 1, which needs T < 2 s \
+             (then 2/(T-2) < g < 0); no gain, g = {g} included, is proven stable; \
+             set allow_unproven_gains = true to run it anyway"
+        )
+    }
+}
 
 fn first_non_finite(v: impl IntoIterator<Item = f64>) -> Option<f64> {
     v.into_iter().find(|x| !x.is_finite())

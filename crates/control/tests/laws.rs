@@ -270,15 +270,19 @@ fn gains_outside_theorem1_are_rejected() {
         )
         .is_err()
     );
+    // T ≥ 2: Theorem 1 admits no gain; the message says so instead of printing a bound.
+    let msg = Dismc::new(
+        DismcParams {
+            g: -0.5,
+            ..DismcParams::default()
+        },
+        2.0,
+    )
+    .unwrap_err()
+    .to_string();
     assert!(
-        Dismc::new(
-            DismcParams {
-                g: -0.5,
-                ..DismcParams::default()
-            },
-            2.0
-        )
-        .is_err()
+        msg.contains("T = 2 s") && msg.contains("needs T < 2 s") && !msg.contains("inf"),
+        "{msg}"
     );
     let k_bad = DismcParams {
         k: Some(1.0),
