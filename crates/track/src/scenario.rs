@@ -321,6 +321,24 @@ impl TrackScene {
         };
         let mut renderer = StereoRenderer::from_rig(&rig)?;
         renderer.background = spec.scene.background(base_dir)?;
+        // The renderer draws the target over the backdrop sphere (radius `distance` about the
+        // base origin). That is exact only while the whole ball lies inside that sphere: then
+        // every ray from a camera inside it meets the ball before the backdrop.
+        let rb = renderer.background.distance_m;
+        let radius = spec.scene.target.radius;
+        let far = (0..=spec.steps)
+            .map(|k| path.at(k as f64 * spec.sample_time).norm() + radius)
+            .fold(0.0f64, f64::max);
+        if far.is_finite() && far >= rb {
+            return Err(bad(
+                "background.distance",
+                rb.to_string(),
+                &format!(
+                    "must exceed the target's farthest reach from the base origin over the run \
+                     ({far:.3} m = max |centre| + radius) so the backdrop stays behind the ball"
+                ),
+            ));
+        }
         renderer.lighting = spec.scene.lighting();
         renderer.sensor = spec.scene.sensor();
         Ok(Self {

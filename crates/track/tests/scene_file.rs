@@ -100,3 +100,18 @@ fn out_of_range_values_name_their_key() {
         assert!(err.contains(key), "{to}: {err}");
     }
 }
+
+#[test]
+fn a_backdrop_in_front_of_the_target_is_refused_naming_the_key() {
+    // Expected: the demo path stays within 2.104 m of the base origin (+ r = 0.05 m → 2.154 m,
+    // the value the check prints, from the simulator's `lissajous-2m` preset sampled at
+    // k·T, k = 0..=45); the renderer draws the ball over the backdrop, which is exact only while
+    // the ball lies inside the backdrop sphere, so distance 0.5 m is refused and 2.2 m loads.
+    let err = load(&DEMO.replace("distance = 6.0", "distance = 0.5")).unwrap_err();
+    assert!(
+        err.contains("edited.toml") && err.contains("`background.distance` = 0.5"),
+        "{err}"
+    );
+    assert!(err.contains("2.154 m"), "{err}");
+    assert!(load(&DEMO.replace("distance = 6.0", "distance = 2.2")).is_ok());
+}
