@@ -663,7 +663,7 @@ pub fn build_controller(
         && !(v.is_finite() && v > 0.0)
     {
         return Err(SimError::Scenario {
-            key: format!("controller `{label}`.max_velocity"),
+            key: format!("controller.max_velocity` of controller `{label}"),
             message: format!("{v} must be finite and > 0"),
         });
     }

@@ -282,3 +282,16 @@ fn controller_name_must_be_a_file_name() {
     );
     assert!(parse(&s, Path::new(".")).is_ok());
 }
+
+/// A non-positive `max_velocity` names the key, the controller and the value.
+#[test]
+fn max_velocity_must_be_positive() {
+    let s = format!(
+        "{HEAD}[reference]\npreset = \"default\"\n[[controller]]\nkind = \"dismc\"\nmax_velocity = -1\n"
+    );
+    let m = err(&s, Path::new("."));
+    assert_eq!(
+        m,
+        "scenario key `controller.max_velocity` of controller `dismc`: -1 must be finite and > 0"
+    );
+}
