@@ -480,7 +480,7 @@ fn realtime_ctrl_c_writes_the_trace_so_far_with_the_timing_stats() {
     // `missed_deadlines`, `max_lateness_ms`, `jitter_p99_ms` are written. No timing assertion.
     let tmp = TempDir::new("sigint");
     let out = tmp.0.join("out");
-    let child = Command::new(BIN)
+    let mut child = Command::new(BIN)
         .args([
             "track",
             "--scene",
@@ -497,14 +497,22 @@ fn realtime_ctrl_c_writes_the_trace_so_far_with_the_timing_stats() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(1500));
+    // Wait until the binary says its Ctrl-C handler is installed (a slow machine may take a
+    // while to load the scene), then let a few steps run before the signal.
+    let mut stderr = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    std::io::BufRead::read_line(&mut stderr, &mut line).unwrap();
+    assert!(line.starts_with("realtime: period 220.0 ms"), "{line}");
+    std::thread::sleep(std::time::Duration::from_millis(1000));
     let k = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status()
         .unwrap();
     assert!(k.success());
     let o = child.wait_with_output().unwrap();
-    assert!(o.status.success(), "{}", text(&o.stderr));
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();
+    assert!(o.status.success(), "{rest}");
     assert!(
         text(&o.stdout).contains("interrupted"),
         "{}",

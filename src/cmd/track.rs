@@ -592,6 +592,11 @@ fn execute(
         let s2 = stop.clone();
         ctrlc::set_handler(move || s2.store(true, Ordering::SeqCst))
             .context("installing the Ctrl-C handler")?;
+        // On stderr, once the handler is in place (a script may wait for this line).
+        eprintln!(
+            "realtime: period {:.1} ms; Ctrl-C stops and still writes the outputs so far",
+            sample_time * 1e3
+        );
         let mut v = Vec::new();
         for (i, job) in jobs.into_iter().enumerate() {
             if stop.load(Ordering::SeqCst) {
