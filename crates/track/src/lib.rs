@@ -66,3 +66,9 @@ pub use scenario::{
 };
 mod montage;
 pub use montage::{Tile, montage};
+
+/// The workspace README's library example, compiled and run as a doc test of this crate
+/// (the crate that depends on every part the example uses).
+#[doc = include_str!("../../../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
