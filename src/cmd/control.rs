@@ -70,7 +70,7 @@ pub struct SweepArgs {
     pub t_values: Vec<f64>,
     /// A point converged if it did not diverge and the RMS of ‖e‖ over the last third of the
     /// run is at most TOLERANCE·‖e_0‖ [default: sightline-sim's `SweepGrid::paper_default()`].
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub tolerance: Option<f64>,
     /// Do not show a progress bar.
     #[arg(long)]
