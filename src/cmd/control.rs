@@ -4,6 +4,7 @@
 //! All files of a command are rendered in memory first and written atomically at the end, so a
 //! failing run never leaves half-written output.
 
+use super::one_line;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
@@ -115,22 +116,6 @@ fn load_scenario(path: &Path) -> anyhow::Result<Scenario> {
             anyhow::anyhow!("{shown}: {msg}")
         }
     })
-}
-
-/// Collapses a multi-line message (e.g. a TOML parser's snippet) into one line.
-fn one_line(s: &str) -> String {
-    let is_snippet = |l: &str| {
-        // TOML's source excerpt: "7 | [[controller]]", "  |", "  ^^^".
-        let rest = l
-            .trim_start_matches(|c: char| c.is_ascii_digit())
-            .trim_start();
-        rest.starts_with('|') || l.chars().all(|c| c == '^' || c == ' ')
-    };
-    s.lines()
-        .map(str::trim)
-        .filter(|l| !l.is_empty() && !is_snippet(l))
-        .collect::<Vec<_>>()
-        .join(": ")
 }
 
 fn commit(staged: &Staged, out: &Path) -> anyhow::Result<()> {

@@ -5,3 +5,19 @@ pub mod kinematics;
 pub mod locate;
 pub mod track;
 pub mod vision;
+
+/// Collapses a multi-line message (e.g. a TOML parser's snippet) into one line.
+pub(crate) fn one_line(s: &str) -> String {
+    let is_snippet = |l: &str| {
+        // TOML's source excerpt: "7 | [[controller]]", "  |", "  ^^^".
+        let rest = l
+            .trim_start_matches(|c: char| c.is_ascii_digit())
+            .trim_start();
+        rest.starts_with('|') || l.chars().all(|c| c == '^' || c == ' ')
+    };
+    s.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !is_snippet(l))
+        .collect::<Vec<_>>()
+        .join(": ")
+}

@@ -5,6 +5,7 @@
 //! one file at a time), so a failing run never leaves half-written files; an interrupted
 //! real-time run (Ctrl-C) still writes the trace so far.
 
+use super::one_line;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -119,21 +120,6 @@ struct Setup {
     sample_time: f64,
     plant: String,
     synthetic: bool,
-}
-
-/// Collapses a multi-line message (e.g. a TOML parser's snippet) into one line.
-fn one_line(s: &str) -> String {
-    let is_snippet = |l: &str| {
-        let rest = l
-            .trim_start_matches(|c: char| c.is_ascii_digit())
-            .trim_start();
-        rest.starts_with('|') || l.chars().all(|c| c == '^' || c == ' ')
-    };
-    s.lines()
-        .map(str::trim)
-        .filter(|l| !l.is_empty() && !is_snippet(l))
-        .collect::<Vec<_>>()
-        .join(": ")
 }
 
 fn err1(e: sightline_track::TrackError) -> anyhow::Error {
