@@ -184,6 +184,16 @@ pub trait Head {
     /// Stop every joint now (decelerating as the unit does). Safe to call at any time and more
     /// than once.
     fn halt(&mut self) -> Result<(), HeadError>;
+
+    /// The optical axis as the head itself measures it, in the base frame, for the state last
+    /// read (e.g. from an IMU on the camera). `None` (the default, and what every joint-encoder
+    /// head returns): the loop computes `A(θ)` from the kinematic chain.
+    ///
+    /// The simulated paper-literal plant of `sightline-sim` reports its Euler state `x₂` here,
+    /// which is the paper's plant output but not a unit vector.
+    fn measured_axis(&self) -> Option<[f64; 3]> {
+        None
+    }
 }
 
 impl<H: Head + ?Sized> Head for Box<H> {
@@ -215,6 +225,9 @@ impl<H: Head + ?Sized> Head for Box<H> {
     }
     fn halt(&mut self) -> Result<(), HeadError> {
         (**self).halt()
+    }
+    fn measured_axis(&self) -> Option<[f64; 3]> {
+        (**self).measured_axis()
     }
 }
 

@@ -1,6 +1,9 @@
 //! Scenario files (TOML) and running them.
 
-use crate::closed_loop::{ClosedLoop, LoopOptions, NoiseOptions, StepMode};
+use crate::clock::SimulatedClock;
+use crate::closed_loop::{
+    ClosedLoop, LoopOptions, LoopState, NoiseOptions, ReferenceSource, Setpoint,
+};
 use crate::spec::{
     ChainSpec, ControllerSpec, Disturbance, DisturbanceSpec, PlantKind, Reference, ReferenceSpec,
     build_controller,
@@ -101,7 +104,7 @@ pub struct Scenario {
     pub spec: ScenarioSpec,
     /// The folder relative paths were resolved against.
     pub base_dir: PathBuf,
-    chain: Chain,
+    chain: std::sync::Arc<Chain>,
     disturbance: Disturbance,
     reference: Reference,
 }
@@ -238,7 +241,7 @@ impl Scenario {
         Ok(Scenario {
             spec,
             base_dir: base_dir.to_path_buf(),
-            chain,
+            chain: std::sync::Arc::new(chain),
             disturbance,
             reference,
         })
@@ -262,6 +265,11 @@ impl Scenario {
 
     /// The chain.
     pub fn chain(&self) -> &Chain {
+        &self.chain
+    }
+
+    /// The chain, shared (cheap to clone; what [`ClosedLoop::new`] takes without a copy).
+    pub fn chain_arc(&self) -> &std::sync::Arc<Chain> {
         &self.chain
     }
 
@@ -294,32 +302,43 @@ impl Scenario {
         }
     }
 
-    /// Run one controller spec on this scenario (it need not be one of `spec.controller`).
-    pub fn run_controller(&self, c: &ControllerSpec) -> Result<Trace, SimError> {
-        let t = self.spec.sample_time;
-        let controller = build_controller(c, t)?;
+    /// The closed loop of one controller spec on this scenario (it need not be one of
+    /// `spec.controller`), at `θ_0`, recording every row.
+    pub fn closed_loop(&self, c: &ControllerSpec) -> Result<ClosedLoop, SimError> {
+        let controller = build_controller(c, self.spec.sample_time)?;
         let mut opts = self.loop_options(&c.label());
         opts.max_velocity = c.max_velocity();
-        let mut lp = ClosedLoop::new(self.chain.clone(), self.spec.plant, controller, opts)?;
-        lp.reserve_rows(self.spec.steps.saturating_add(1));
-        for k in 0..self.spec.steps {
-            let a_d = self.reference_at(k, &lp)?;
-            lp.step(a_d, StepMode::Track)?;
-            if lp.is_diverged() {
-                break;
-            }
-        }
-        let a_d_last = if lp.is_diverged() {
-            lp.output()
-        } else {
-            self.reference_at(self.spec.steps, &lp)?
-        };
-        Ok(lp.finish(a_d_last))
+        ClosedLoop::new(self.chain.clone(), self.spec.plant, controller, opts)
     }
 
-    fn reference_at(&self, k: usize, lp: &ClosedLoop) -> Result<nalgebra::Vector3<f64>, SimError> {
+    /// The scenario's reference as a [`ReferenceSource`] (points and paths are seen from the
+    /// camera centre at each sample).
+    pub fn reference_source(&self) -> ScenarioReference<'_> {
+        ScenarioReference { scenario: self }
+    }
+
+    /// Run one controller spec on this scenario (it need not be one of `spec.controller`).
+    pub fn run_controller(&self, c: &ControllerSpec) -> Result<Trace, SimError> {
+        let lp = self.closed_loop(c)?;
+        let out = lp.run(
+            &mut self.reference_source(),
+            self.spec.steps,
+            &mut SimulatedClock,
+            None,
+        )?;
+        Ok(out.trace)
+    }
+
+    /// `A_{d,k}` at sample `k` seen from `camera_center` (error: past the end of a directions
+    /// table, or the target at the camera centre).
+    pub fn reference_at(
+        &self,
+        k: usize,
+        sample_time: f64,
+        camera_center: &nalgebra::Vector3<f64>,
+    ) -> Result<nalgebra::Vector3<f64>, SimError> {
         self.reference
-            .direction(k, self.spec.sample_time, &lp.camera_center())
+            .direction(k, sample_time, camera_center)
             .ok_or_else(|| SimError::ReferenceTooShort {
                 what: match &self.spec.reference {
                     ReferenceSpec::Directions(p) | ReferenceSpec::Points(p) => {
@@ -327,10 +346,7 @@ impl Scenario {
                     }
                     _ => "reference".into(),
                 },
-                needed: format!(
-                    "a direction at k = {k} (t = {} s)",
-                    k as f64 * self.spec.sample_time
-                ),
+                needed: format!("a direction at k = {k} (t = {} s)", k as f64 * sample_time),
                 got: "none (past the end, or the target is at the camera centre)".into(),
             })
     }
@@ -347,6 +363,23 @@ impl Scenario {
     /// The scenario as TOML text (paths as resolved).
     pub fn to_toml_string(&self) -> String {
         toml::to_string(&self.spec).unwrap_or_default()
+    }
+}
+
+/// A [`Scenario`]'s reference as a [`ReferenceSource`]: `A_{d,k}` from its directions table,
+/// constant direction, points or preset path (seen from the camera centre `O_c(θ_k)`).
+#[derive(Debug, Clone, Copy)]
+pub struct ScenarioReference<'a> {
+    scenario: &'a Scenario,
+}
+
+impl ReferenceSource for ScenarioReference<'_> {
+    type Error = SimError;
+
+    fn setpoint(&mut self, state: &LoopState) -> Result<Setpoint, SimError> {
+        self.scenario
+            .reference_at(state.k(), state.sample_time(), &state.camera_center())
+            .map(Setpoint::track)
     }
 }
 

@@ -127,6 +127,15 @@ impl PlantKind {
             PlantKind::PaperLiteral => "paper-literal",
         }
     }
+
+    /// The device string of the simulated head of this kind (`sim:physical`,
+    /// `sim:paper-literal`).
+    pub fn device(self) -> &'static str {
+        match self {
+            PlantKind::Physical => "sim:physical",
+            PlantKind::PaperLiteral => "sim:paper-literal",
+        }
+    }
 }
 
 impl std::str::FromStr for PlantKind {
@@ -218,6 +227,7 @@ pub enum Disturbance {
 
 impl Disturbance {
     /// `γ_k` at sample time `T`; `None` past the end of a table.
+    #[inline]
     pub fn gamma(&self, k: usize, sample_time: f64) -> Option<Vector3<f64>> {
         match self {
             Disturbance::None => Some(Vector3::zeros()),

@@ -1,7 +1,9 @@
 //! Gain/sample-time sweeps of DISMC against Theorem 1's bound.
 
-use crate::closed_loop::{ClosedLoop, StepMode};
+use crate::clock::SimulatedClock;
+use crate::closed_loop::{ClosedLoop, LoopState, ReferenceSource, Setpoint};
 use crate::spec::{ControllerSpec, DismcSpec, build_controller};
+use crate::trace::TraceRow;
 use crate::{Scenario, SimError};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -146,6 +148,41 @@ fn run_point(grid: &SweepGrid, g: f64, t: f64) -> SweepPoint {
     p
 }
 
+/// The sweep's reference: the base scenario's, recording `‖e_k‖` of every sample.
+struct NormsOf<'a> {
+    scenario: &'a Scenario,
+    steps: usize,
+    norms: Vec<f64>,
+}
+
+impl ReferenceSource for NormsOf<'_> {
+    type Error = SimError;
+
+    #[inline]
+    fn setpoint(&mut self, state: &LoopState) -> Result<Setpoint, SimError> {
+        let k = state.k();
+        let a_d = self
+            .scenario
+            .reference()
+            .direction(k, state.sample_time(), &state.camera_center())
+            .ok_or_else(|| SimError::ReferenceTooShort {
+                what: "reference".into(),
+                needed: format!("a direction at k = {k}"),
+                got: "none".into(),
+            })?;
+        if k == self.steps {
+            // The final sample has no step: its error is measured here, against A_d as given.
+            self.norms.push((state.output() - a_d).norm());
+        }
+        Ok(Setpoint::track(a_d))
+    }
+
+    #[inline]
+    fn observe(&mut self, row: &TraceRow) {
+        self.norms.push(row.e.norm());
+    }
+}
+
 fn simulate_point(grid: &SweepGrid, g: f64, t: f64) -> Result<(Vec<f64>, bool), SimError> {
     let sc = &grid.scenario;
     let spec = ControllerSpec::Dismc(DismcSpec {
@@ -158,28 +195,14 @@ fn simulate_point(grid: &SweepGrid, g: f64, t: f64) -> Result<(Vec<f64>, bool), 
     opts.sample_time = t;
     opts.record = false;
     let steps = sc.spec.steps;
-    let mut lp = ClosedLoop::new(sc.chain().clone(), sc.spec.plant, controller, opts)?;
-    let mut norms = Vec::with_capacity(steps.saturating_add(1).min(1 << 20));
-    for k in 0..=steps {
-        let a_d = sc
-            .reference()
-            .direction(k, t, &lp.camera_center())
-            .ok_or_else(|| SimError::ReferenceTooShort {
-                what: "reference".into(),
-                needed: format!("a direction at k = {k}"),
-                got: "none".into(),
-            })?;
-        if k == steps {
-            norms.push((lp.output() - a_d).norm());
-            break;
-        }
-        let row = lp.step(a_d, StepMode::Track)?;
-        norms.push(row.e.norm());
-        if lp.is_diverged() {
-            return Ok((norms, true));
-        }
-    }
-    Ok((norms, false))
+    let lp = ClosedLoop::new(sc.chain_arc().clone(), sc.spec.plant, controller, opts)?;
+    let mut reference = NormsOf {
+        scenario: sc,
+        steps,
+        norms: Vec::with_capacity(steps.saturating_add(1).min(1 << 20)),
+    };
+    let out = lp.run(&mut reference, steps, &mut SimulatedClock, None)?;
+    Ok((reference.norms, out.trace.diverged))
 }
 
 /// Run every grid point in parallel (rayon), `T`-major order (all `G` for the first `T`, …).

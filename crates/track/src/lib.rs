@@ -45,20 +45,20 @@
 //! assert!(run.trace.rows.iter().all(|r| r.extra[loc_err].unwrap() < 0.2));
 //! ```
 
-mod clock;
 mod error;
 mod measure;
 mod reference;
 mod source;
 
-pub use clock::{Clock, RealtimeStats, SimulatedClock, WallClock};
 pub use error::{Result, TrackError};
 pub use measure::{Localizer, LostReason, Measurement};
 pub use reference::{LostPolicy, RefDecision, RefMode, ReferenceTracker};
+pub use sightline_sim::{Clock, RealtimeStats, SimulatedClock, WallClock};
 pub use source::{Acquired, DirSource, FrameSource, IMAGE_EXTENSIONS, SceneSource, Truth};
 mod runner;
 pub use runner::{
-    Capture, EXTRA_COLUMNS, FrameEvent, TrackOptions, TrackRun, TrackSummary, run_tracking,
+    Capture, EXTRA_COLUMNS, FrameEvent, TrackOptions, TrackRun, TrackSummary, VisionReference,
+    run_tracking,
 };
 mod scenario;
 pub use scenario::{

@@ -1,15 +1,17 @@
 //! The vision-in-the-loop run: frames → measurement → reference → controller → plant.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 
 use image::RgbImage;
 use nalgebra::Vector3;
 use serde::Serialize;
 use sightline_scene::CameraPose;
-use sightline_sim::{ClosedLoop, StepMode, Trace};
+use sightline_sim::head::Head;
+use sightline_sim::{
+    Clock, ClosedLoop, LoopState, RealtimeStats, ReferenceSource, Setpoint, StepMode, Trace,
+};
 
-use crate::clock::{Clock, RealtimeStats};
-use crate::error::Result;
+use crate::error::{Result, TrackError};
 use crate::measure::{Localizer, LostReason, Measurement};
 use crate::reference::{LostPolicy, RefMode, ReferenceTracker};
 use crate::source::{Acquired, FrameSource, Truth};
@@ -136,57 +138,83 @@ fn b(x: bool) -> Option<f64> {
     Some(if x { 1.0 } else { 0.0 })
 }
 
-/// Runs the loop for `opts.steps` steps (frames `0..=steps`), or until `stop` is set (then the
-/// trace so far is returned, with `interrupted = true`).
-///
-/// Per step k: (wait for the clock) → pose of the right camera from forward kinematics at θ_k
-/// (or the fixed capture pose) → acquire the pair → segment both, triangulate → V_s rotated to
-/// the base frame with the capture pose's rotor → delay line and lost policy →
-/// [`ClosedLoop::step`] (`StepMode::Hold` while lost, `StepMode::Stop` for the stop policy and
-/// before the first detection) → extra trace columns.
-#[allow(clippy::too_many_arguments)]
-pub fn run_tracking(
-    mut cl: ClosedLoop,
-    source: &mut dyn FrameSource,
-    localizer: &mut Localizer,
-    opts: &TrackOptions,
-    clock: &mut dyn Clock,
-    stop: Option<&AtomicBool>,
-    observer: &mut dyn FnMut(&FrameEvent<'_>),
-) -> Result<TrackRun> {
-    cl.set_extra_columns(EXTRA_COLUMNS.iter().map(|s| s.to_string()).collect());
-    let fixed_pose = match &opts.capture {
-        Capture::Live => None,
-        Capture::Fixed(theta) => Some(pose_of(&cl.chain().forward(theta)?)),
-    };
-    let mut refs = ReferenceTracker::new(opts.lost, opts.delay);
-    let mut summary = TrackSummary {
-        frames: 0,
-        measured_frames: 0,
-        lost_samples: 0,
-        unreadable: Vec::new(),
-        loc_error_median_deg: None,
-        loc_error_max_deg: None,
-        realtime: None,
-        interrupted: false,
-        diverged: false,
-    };
-    let mut loc_errors = Vec::new();
-    let mut last_a_d = cl.forward().a;
-    let mut final_extra: Option<Vec<Option<f64>>> = None;
-    for k in 0..=opts.steps {
-        if stop.is_some_and(|s| s.load(Ordering::SeqCst)) {
-            summary.interrupted = true;
-            break;
+/// The reference measured by vision: frames → localiser → delay line and lost-target policy,
+/// as a [`ReferenceSource`] of the loop driver. It keeps the run's bookkeeping (frames,
+/// measured frames, lost samples, unreadable frames, localisation errors) and the extra trace
+/// cells of every sample ([`EXTRA_COLUMNS`]).
+pub struct VisionReference<'a> {
+    source: &'a mut dyn FrameSource,
+    localizer: &'a mut Localizer,
+    observer: &'a mut dyn FnMut(&FrameEvent<'_>),
+    fixed_pose: Option<CameraPose>,
+    refs: ReferenceTracker,
+    summary: TrackSummary,
+    loc_errors: Vec<f64>,
+    extra: Vec<Option<f64>>,
+}
+
+impl<'a> VisionReference<'a> {
+    /// Frames from `source` measured by `localizer` with the policy and delay of `opts`;
+    /// `observer` sees every frame. `chain` gives the fixed capture pose of
+    /// [`Capture::Fixed`].
+    pub fn new(
+        source: &'a mut dyn FrameSource,
+        localizer: &'a mut Localizer,
+        opts: &TrackOptions,
+        chain: &sightline_kinematics::Chain,
+        observer: &'a mut dyn FnMut(&FrameEvent<'_>),
+    ) -> Result<Self> {
+        let fixed_pose = match &opts.capture {
+            Capture::Live => None,
+            Capture::Fixed(theta) => Some(pose_of(&chain.forward(theta)?)),
+        };
+        Ok(VisionReference {
+            source,
+            localizer,
+            observer,
+            fixed_pose,
+            refs: ReferenceTracker::new(opts.lost, opts.delay),
+            summary: TrackSummary {
+                frames: 0,
+                measured_frames: 0,
+                lost_samples: 0,
+                unreadable: Vec::new(),
+                loc_error_median_deg: None,
+                loc_error_max_deg: None,
+                realtime: None,
+                interrupted: false,
+                diverged: false,
+            },
+            loc_errors: Vec::new(),
+            extra: Vec::with_capacity(EXTRA_COLUMNS.len()),
+        })
+    }
+
+    /// The run's summary so far (localisation statistics included).
+    pub fn summary(&self) -> TrackSummary {
+        let mut summary = self.summary.clone();
+        let mut loc = self.loc_errors.clone();
+        loc.sort_by(f64::total_cmp);
+        if !loc.is_empty() {
+            summary.loc_error_median_deg = Some(median(&loc));
+            summary.loc_error_max_deg = loc.last().copied();
         }
-        clock.wait_for_step(k);
-        let live = pose_of(cl.forward());
-        let pose = fixed_pose.unwrap_or(live);
-        let a_now = cl.forward().a;
-        let (meas, truth) = match source.acquire(k, &pose)? {
+        summary
+    }
+}
+
+impl ReferenceSource for VisionReference<'_> {
+    type Error = TrackError;
+
+    fn setpoint(&mut self, state: &LoopState) -> Result<Setpoint> {
+        let k = state.k();
+        let live = pose_of(state.forward());
+        let pose = self.fixed_pose.unwrap_or(live);
+        let a_now = state.forward().a;
+        let (meas, truth) = match self.source.acquire(k, &pose)? {
             Acquired::Pair { left, right, truth } => {
-                let m = localizer.measure(left, right);
-                observer(&FrameEvent {
+                let m = self.localizer.measure(left, right);
+                (self.observer)(&FrameEvent {
                     k,
                     images: Some((left, right)),
                     measurement: &m,
@@ -194,9 +222,9 @@ pub fn run_tracking(
                 (m, truth)
             }
             Acquired::Unreadable(msg) => {
-                summary.unreadable.push((k, msg.clone()));
+                self.summary.unreadable.push((k, msg.clone()));
                 let m = Measurement::unreadable(msg);
-                observer(&FrameEvent {
+                (self.observer)(&FrameEvent {
                     k,
                     images: None,
                     measurement: &m,
@@ -204,14 +232,14 @@ pub fn run_tracking(
                 (m, None)
             }
         };
-        summary.frames += 1;
+        self.summary.frames += 1;
         let meas_base = meas.direction_camera.map(|d| pose.base_from_camera * d);
         if meas_base.is_some() {
-            summary.measured_frames += 1;
+            self.summary.measured_frames += 1;
         }
-        let decision = refs.update(meas_base, a_now);
+        let decision = self.refs.update(meas_base, a_now);
         if decision.mode.is_lost() {
-            summary.lost_samples += 1;
+            self.summary.lost_samples += 1;
         }
         let true_dir = truth.map(|t: Truth| {
             let v = t.target - pose.center;
@@ -222,14 +250,15 @@ pub fn run_tracking(
             _ => None,
         };
         if let Some(e) = loc_err {
-            loc_errors.push(e);
+            self.loc_errors.push(e);
         }
         let true_err = truth.map(|t| {
             let v = t.target - live.center;
             angle_deg(&a_now, &(v / v.norm()))
         });
         let tri = meas.triangulation.as_ref().filter(|t| t.valid);
-        let extra = vec![
+        self.extra.clear();
+        self.extra.extend([
             b(meas.left.is_some()),
             b(meas.right.is_some()),
             meas.left.map(|b| b.centroid[0]),
@@ -252,51 +281,57 @@ pub fn run_tracking(
             true_dir.map(|(_, v)| if v { 1.0 } else { 0.0 }),
             loc_err,
             true_err,
-        ];
-        last_a_d = decision.a_d;
-        if k == opts.steps {
-            final_extra = Some(extra);
-            clock.step_done(k);
-            break;
-        }
+        ]);
         let mode = match decision.mode {
             RefMode::Track => StepMode::Track,
             RefMode::Hold | RefMode::Predict => StepMode::Hold,
             RefMode::Stop | RefMode::NoTarget => StepMode::Stop,
         };
-        match cl.step(decision.a_d, mode) {
-            Ok(_) => {}
-            Err(e) => {
-                if cl.is_diverged() {
-                    summary.diverged = true;
-                    break;
-                }
-                return Err(e.into());
-            }
-        }
-        cl.set_row_extra(extra)?;
-        clock.step_done(k);
-        if cl.is_diverged() {
-            summary.diverged = true;
-            break;
-        }
+        Ok(Setpoint {
+            a_d: decision.a_d,
+            mode,
+        })
     }
-    summary.realtime = clock.stats();
-    let mut trace = cl.finish(last_a_d);
-    if let (Some(extra), Some(row)) = (final_extra, trace.rows.last_mut())
-        && row.u.is_none()
-    {
-        row.extra = extra
-            .into_iter()
-            .map(|v| v.filter(|x| x.is_finite()))
-            .collect();
+
+    fn extra_columns(&self) -> Vec<String> {
+        EXTRA_COLUMNS.iter().map(|s| s.to_string()).collect()
     }
-    loc_errors.sort_by(f64::total_cmp);
-    if !loc_errors.is_empty() {
-        summary.loc_error_median_deg = Some(median(&loc_errors));
-        summary.loc_error_max_deg = loc_errors.last().copied();
+
+    fn extras(&self) -> &[Option<f64>] {
+        &self.extra
     }
-    Ok(TrackRun { trace, summary })
+}
+
+/// Runs the loop for `opts.steps` steps (frames `0..=steps`), or until `stop` is set (then the
+/// trace so far is returned, with `interrupted = true`).
+///
+/// Per step k: (wait for the clock) → pose of the right camera from forward kinematics at θ_k
+/// (or the fixed capture pose) → acquire the pair → segment both, triangulate → V_s rotated to
+/// the base frame with the capture pose's rotor → delay line and lost policy →
+/// [`ClosedLoop::step`] (`StepMode::Hold` while lost, `StepMode::Stop` for the stop policy and
+/// before the first detection) → extra trace columns. Any head drives the same way
+/// ([`ClosedLoop::with_head`]); a head on the wall clock needs a [`sightline_sim::WallClock`].
+#[allow(clippy::too_many_arguments)]
+pub fn run_tracking<H: Head + 'static>(
+    cl: ClosedLoop<H>,
+    source: &mut dyn FrameSource,
+    localizer: &mut Localizer,
+    opts: &TrackOptions,
+    clock: &mut dyn Clock,
+    stop: Option<&AtomicBool>,
+    observer: &mut dyn FnMut(&FrameEvent<'_>),
+) -> Result<TrackRun> {
+    let chain = cl.chain().clone();
+    let mut vision = VisionReference::new(source, localizer, opts, &chain, observer)?;
+    let out = cl.run(&mut vision, opts.steps, clock, stop)?;
+    let mut summary = vision.summary();
+    summary.realtime = out.realtime;
+    summary.interrupted = out.interrupted;
+    summary.diverged = out.trace.diverged;
+    Ok(TrackRun {
+        trace: out.trace,
+        summary,
+    })
 }
 
 fn median(sorted: &[f64]) -> f64 {

@@ -1,5 +1,6 @@
 //! The clock seam: simulated time (as fast as possible, deterministic) or the wall clock at
-//! period T with absolute deadlines, so the controller never reads a clock.
+//! period T with absolute deadlines, so the controller never reads a clock. The loop driver
+//! ([`crate::ClosedLoop::run`]) waits on it before every sample.
 
 use std::time::{Duration, Instant};
 
@@ -13,6 +14,10 @@ pub trait Clock {
     fn step_done(&mut self, k: usize);
     /// Timing statistics so far (`None` for simulated time).
     fn stats(&self) -> Option<RealtimeStats>;
+    /// Whether this clock paces the loop in real time (a head on the wall clock needs one).
+    fn paced(&self) -> bool {
+        true
+    }
 }
 
 /// Simulated time: every step starts immediately.
@@ -26,6 +31,9 @@ impl Clock for SimulatedClock {
     fn step_done(&mut self, _k: usize) {}
     fn stats(&self) -> Option<RealtimeStats> {
         None
+    }
+    fn paced(&self) -> bool {
+        false
     }
 }
 
