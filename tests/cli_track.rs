@@ -60,7 +60,7 @@ fn text(b: &[u8]) -> String {
 /// Renders `n` pairs of the demo scene with the head held at θ0 into `dir/left`, `dir/right`.
 fn write_sequence(dir: &Path, n: usize) {
     let scene = TrackScene::demo().unwrap();
-    let fwd = scene.chain.forward(&scene.spec.theta0).unwrap();
+    let fwd = scene.chain.forward(&scene.resolved.theta0).unwrap();
     let pose = CameraPose {
         center: fwd.camera_center,
         base_from_camera: fwd.base_from_camera.to_rotation_matrix(),

@@ -236,7 +236,7 @@ pub fn sweep_cmd(a: SweepArgs) -> anyhow::Result<()> {
     let (scenario, default_times) = match &a.scenario {
         Some(p) => {
             let s = load_scenario(p)?;
-            let t = vec![s.spec.sample_time];
+            let t = vec![s.spec.run.sample_time];
             (s, t)
         }
         None => (

@@ -19,7 +19,7 @@ use sightline_report::{Color, Figure, Panel, RefLine, Report, Section, Series, S
 use sightline_track::{
     Clock, EXTRA_COLUMNS, FrameSource, Localizer, LostPolicy, RefMode, SequenceScenario,
     SimulatedClock, Tile, TrackOptions, TrackRun, TrackScene, TrackSummary, WallClock,
-    controller_from_name, montage, run_tracking,
+    montage, run_tracking, SequenceInputs,
 };
 
 /// `sightline track`: a synthetic scene (`--scene`) or the paper's offline mode
@@ -118,12 +118,40 @@ struct Setup {
     jobs: Vec<Job>,
     opts: TrackOptions,
     sample_time: f64,
-    plant: String,
+    plant: sightline_sim::PlantKind,
     synthetic: bool,
 }
 
 fn err1(e: sightline_track::TrackError) -> anyhow::Error {
-    anyhow::anyhow!(one_line(&e.to_string()))
+    match e {
+        // A run setting given on the command line: name the flag.
+        sightline_track::TrackError::Setting { key, value, reason } => {
+            anyhow::anyhow!("--{} {value}: {reason}", key.replace('_', "-"))
+        }
+        other => anyhow::anyhow!(one_line(&other.to_string())),
+    }
+}
+
+fn parse_select(s: &str) -> anyhow::Result<sightline_vision::SelectPolicy> {
+    s.parse()
+        .map_err(|e: <sightline_vision::SelectPolicy as std::str::FromStr>::Err| {
+            anyhow::anyhow!("--select {s:?}: {e}")
+        })
+}
+
+fn parse_ranges(ranges: &[String]) -> anyhow::Result<sightline_vision::ColorSpec> {
+    sightline_vision::ColorSpec::parse(ranges, false)
+        .map_err(|e| anyhow::anyhow!("--range: {e}"))
+}
+
+fn parse_controllers(names: &[String]) -> anyhow::Result<Vec<sightline_sim::ControllerSpec>> {
+    names
+        .iter()
+        .map(|c| {
+            sightline_sim::ControllerSpec::from_kind_name(c)
+                .map_err(|e| anyhow::anyhow!("--controller {c}: {e}"))
+        })
+        .collect()
 }
 
 fn scene_setup(
@@ -137,36 +165,31 @@ fn scene_setup(
             if n == 0 {
                 bail!("--steps 0: need at least 1 step");
             }
-            scene.spec.steps = n;
+            scene.spec.run.steps = n;
         }
         if let Some(l) = a.lost {
             scene.spec.lost = l;
         }
         if let Some(d) = a.delay {
-            scene.spec.delay = d;
+            scene.spec.run.delay = d;
         }
         if let Some(s) = &a.select {
-            scene.spec.vision.select = s.clone();
+            scene.spec.vision.select = parse_select(s)?;
         }
         if !a.theta0.is_empty() {
-            scene.spec.theta0 = a.theta0.clone();
+            scene.spec.run.theta0 = Some(a.theta0.clone());
         }
         if !a.controllers.is_empty() {
-            scene.spec.controller = a
-                .controllers
-                .iter()
-                .map(|c| controller_from_name(c))
-                .collect::<Result<_, _>>()
-                .map_err(err1)?;
+            scene.spec.run.controller = parse_controllers(&a.controllers)?;
         }
         if !a.ranges.is_empty() {
-            scene.spec.vision.ranges = a.ranges.clone();
+            scene.spec.vision.ranges = parse_ranges(&a.ranges)?;
         }
         // re-validate the overridden spec (limits, gains, ranges)
         scene = scene.rebuild().map_err(err1)?;
     }
     let mut jobs = Vec::new();
-    for i in 0..scene.spec.controller.len() {
+    for i in 0..scene.spec.run.controller.len() {
         jobs.push(Job {
             cl: scene.closed_loop(i).map_err(err1)?,
             source: Box::new(scene.source()),
@@ -195,14 +218,15 @@ fn scene_setup(
     Ok(Setup {
         title: scene
             .spec
+            .run
             .name
             .clone()
             .unwrap_or_else(|| format!("Scene {}", scene.file.display())),
         subtitle,
         description,
         opts,
-        sample_time: scene.spec.sample_time,
-        plant: scene.spec.plant.as_str().to_string(),
+        sample_time: scene.spec.run.sample_time,
+        plant: scene.spec.run.plant,
         synthetic: true,
         jobs,
     })
@@ -225,22 +249,18 @@ fn sequence_setup(a: &TrackArgs, subtitle: String) -> anyhow::Result<Setup> {
     } else {
         a.controllers.clone()
     };
-    let controllers = names
-        .iter()
-        .map(|c| controller_from_name(c))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(err1)?;
+    let controllers = parse_controllers(&names)?;
     let opt = |v: &Vec<f64>| (!v.is_empty()).then(|| v.clone());
-    let mut seq = SequenceScenario::new(
-        l,
-        r,
+    let mut seq = SequenceScenario::new(SequenceInputs {
+        left_dir: l,
+        right_dir: r,
         calib,
-        a.ranges.clone(),
-        t,
-        opt(&a.theta0),
-        opt(&a.capture_theta),
+        ranges: parse_ranges(&a.ranges)?,
+        sample_time: t,
+        theta0: opt(&a.theta0),
+        capture_theta: opt(&a.capture_theta),
         controllers,
-    )
+    })
     .map_err(err1)?;
     if let Some(p) = a.lost {
         seq.lost = p;
@@ -257,9 +277,7 @@ fn sequence_setup(a: &TrackArgs, subtitle: String) -> anyhow::Result<Setup> {
         seq.delay = d;
     }
     if let Some(s) = &a.select {
-        seq.select = s
-            .parse()
-            .map_err(|e: String| anyhow::anyhow!("--select {s:?}: {e}"))?;
+        seq.select = parse_select(s)?;
     }
     let mut jobs = Vec::new();
     for i in 0..seq.controllers.len() {
@@ -288,7 +306,7 @@ fn sequence_setup(a: &TrackArgs, subtitle: String) -> anyhow::Result<Setup> {
         description,
         opts: seq.options(),
         sample_time: t,
-        plant: "physical".into(),
+        plant: sightline_sim::PlantKind::Physical,
         synthetic: false,
         jobs,
     })
@@ -428,7 +446,7 @@ fn summaries<'a>(runs: &'a [(TrackRun, Run)], synthetic: bool) -> Vec<RunSummary
                 .then(|| (p.iter().map(|(_, e)| e * e).sum::<f64>() / p.len() as f64).sqrt());
             RunSummary {
                 label: &run.trace.label,
-                kind: &run.trace.kind,
+                kind: run.trace.kind.as_str(),
                 final_pointing_error_deg: p.last().map(|x| x.1),
                 rms_pointing_error_deg: rms,
                 pointing_error_is_true: synthetic,
@@ -738,7 +756,7 @@ fn execute(
     }
     report.push(Section::new("Metrics").table(metrics_table(&refs)));
     report.push(fig_sec);
-    report.push(equations_section_at(&plant, sample_time));
+    report.push(equations_section_at(plant, sample_time));
     let mut names: Vec<String> = staged.names().map(str::to_string).collect();
     names.push("report.html".into());
     report.push(Section::new("Files").list(names));

@@ -13,7 +13,8 @@
 
 use serde::Serialize;
 use serde::ser::SerializeMap;
-use sightline_sim::{Metrics, Trace, metrics};
+use sightline_sim::control::ControllerKind;
+use sightline_sim::{Metrics, PlantKind, Trace, metrics};
 
 use crate::error::{ReportError, Result};
 use crate::figure::{Color, Figure, Panel, RefLine, Series};
@@ -43,22 +44,21 @@ impl Run {
 /// `dismc` → "DISMC", `pid` → "PID", `smc` → "classic SMC", `xu-abidi` → "Xu–Abidi DISM",
 /// `dismc-tangent` → "DISMC, tangent integral (ours)".
 pub fn display_name(trace: &Trace) -> String {
-    let k = kind_name(&trace.kind);
-    if trace.label == trace.kind || trace.label.is_empty() {
+    let k = kind_name(trace.kind);
+    if trace.label == trace.kind.as_str() || trace.label.is_empty() {
         k.to_string()
     } else {
         format!("{} ({k})", trace.label)
     }
 }
 
-fn kind_name(kind: &str) -> &str {
+fn kind_name(kind: ControllerKind) -> &'static str {
     match kind {
-        "dismc" => "DISMC",
-        "pid" => "PID",
-        "smc" => "classic SMC",
-        "xu-abidi" => "Xu–Abidi DISM",
-        "dismc-tangent" => "DISMC, tangent integral (ours)",
-        other => other,
+        ControllerKind::Dismc => "DISMC",
+        ControllerKind::Pid => "PID",
+        ControllerKind::Smc => "classic SMC",
+        ControllerKind::XuAbidi => "Xu–Abidi DISM",
+        ControllerKind::DismcTangent => "DISMC, tangent integral (ours)",
     }
 }
 
@@ -86,7 +86,7 @@ fn suffix(trace: &Trace) -> &'static str {
 }
 
 fn output_name(trace: &Trace) -> &'static str {
-    if trace.plant == "paper-literal" {
+    if trace.plant == PlantKind::PaperLiteral {
         "x₂ (paper-literal state)"
     } else {
         "A"
@@ -113,7 +113,7 @@ pub fn orientation_figure(runs: &[&Run]) -> Figure {
             "{}{} (solid {}, dashed A_d)",
             display_name(tr),
             suffix(tr),
-            if tr.plant == "paper-literal" {
+            if tr.plant == PlantKind::PaperLiteral {
                 "x₂"
             } else {
                 "A"
@@ -128,7 +128,7 @@ pub fn orientation_figure(runs: &[&Run]) -> Figure {
                 Series::line(
                     format!(
                         "{}_{ax}",
-                        if tr.plant == "paper-literal" {
+                        if tr.plant == PlantKind::PaperLiteral {
                             "x₂"
                         } else {
                             "A"
@@ -688,21 +688,25 @@ pub fn claims_table(claims: &[Claim], baseline_name: &str) -> Table {
 /// Finds the run to compare as "DISMC" (first of kind `dismc`) and "PID" (first `pid`), and
 /// the classic SMC run if any.
 pub fn pick_claim_runs(runs: &[&Run]) -> Option<(usize, usize, Option<usize>)> {
-    let find = |k: &str| runs.iter().position(|r| r.trace.kind == k);
-    Some((find("dismc")?, find("pid")?, find("smc")))
+    let find = |k: ControllerKind| runs.iter().position(|r| r.trace.kind == k);
+    Some((
+        find(ControllerKind::Dismc)?,
+        find(ControllerKind::Pid)?,
+        find(ControllerKind::Smc),
+    ))
 }
 
 /// How we read the paper's equations (for the report), for the `plant` used.
-pub fn equations_section(plant: &str) -> Section {
+pub fn equations_section(plant: PlantKind) -> Section {
     equations_section_inner(plant, None)
 }
 
 /// [`equations_section`] plus Theorem 1's interval evaluated at the run's sample time (s).
-pub fn equations_section_at(plant: &str, sample_time: f64) -> Section {
+pub fn equations_section_at(plant: PlantKind, sample_time: f64) -> Section {
     equations_section_inner(plant, Some(sample_time))
 }
 
-fn equations_section_inner(plant: &str, sample_time: Option<f64>) -> Section {
+fn equations_section_inner(plant: PlantKind, sample_time: Option<f64>) -> Section {
     let bound = match sample_time {
         None => String::new(),
         Some(t) => match sightline_sim::control::theorem1_bounds(t) {
@@ -837,8 +841,7 @@ pub fn build_outputs(runs: &[Run], opts: &OutputOptions) -> Result<Staged> {
 
     let plant = runs
         .first()
-        .map(|r| r.trace.plant.clone())
-        .unwrap_or_else(|| "physical".into());
+        .map_or(PlantKind::Physical, |r| r.trace.plant);
     let mut report = Report::new(if opts.title.is_empty() {
         "sightline run"
     } else {
@@ -917,7 +920,7 @@ pub fn build_outputs(runs: &[Run], opts: &OutputOptions) -> Result<Staged> {
     }
     report.push(fig_sec);
     let sample_time = runs.first().map_or(0.0, |r| r.trace.sample_time);
-    report.push(equations_section_at(&plant, sample_time));
+    report.push(equations_section_at(plant, sample_time));
     report.push(
         Section::new("Files").list(
             staged

@@ -35,8 +35,10 @@ fn synthetic(label: &str, kind: &str, err: &[f64], u: &[f64]) -> Trace {
         .collect();
     Trace {
         label: label.into(),
-        kind: kind.into(),
-        plant: "physical".into(),
+        kind: sightline_sim::ControllerSpec::from_kind_name(kind)
+            .unwrap()
+            .kind(),
+        plant: sightline_sim::PlantKind::Physical,
         sample_time: 0.1,
         joint_names: vec!["pan".into(), "tilt".into()],
         rows,

@@ -26,14 +26,12 @@
 
 mod background;
 mod error;
-mod path;
 mod raymap;
 mod render;
 mod spec;
 
 pub use background::{Backdrop, Background, Lighting};
 pub use error::{Result, SceneError};
-pub use path::{PathFn, TargetPath};
 pub use raymap::RayMap;
 pub use render::{CameraPose, Sensor, Side, Sphere, StereoRenderer};
 pub use spec::{

@@ -7,7 +7,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::background::{Backdrop, Background, Lighting};
 use crate::error::{Result, SceneError};
-use crate::path::TargetPath;
 use crate::render::Sensor;
 
 /// What the renderer needs from a scene file: rig, target, backdrop, light, sensor, occlusions.
@@ -395,14 +394,5 @@ impl SceneSpec {
             blur_sigma_px: self.sensor.blur_sigma_px,
             seed: self.sensor.seed,
         }
-    }
-
-    /// The target path, unless it is a preset (returns `Ok(None)`: the caller resolves presets).
-    pub fn path(&self, base_dir: &Path) -> Result<Option<TargetPath>> {
-        Ok(match &self.target.path {
-            PathSpec::Fixed(p) => Some(TargetPath::Fixed(Vector3::from(*p))),
-            PathSpec::Points(f) => Some(TargetPath::from_csv(&Self::resolve_path(base_dir, f))?),
-            PathSpec::Preset(_) => None,
-        })
     }
 }

@@ -4,7 +4,7 @@ use image::RgbImage;
 use nalgebra::{Rotation3, Vector3};
 use sightline_scene::{
     Backdrop, Background, CameraPose, Lighting, RayMap, SceneSpec, Sensor, Side, Sphere,
-    StereoRenderer, TargetPath,
+    StereoRenderer,
 };
 
 const F: f64 = 500.0;
@@ -296,26 +296,6 @@ fn scene_file_errors_name_the_key() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("target.radius") && e.contains("-1"), "{e}");
-}
-
-#[test]
-fn points_csv_errors_name_the_line() {
-    // Expected: file:line and the offending cell; a valid file interpolates linearly in t.
-    let p = std::path::Path::new("p.csv");
-    let e = TargetPath::parse_csv("t,x,y,z\n0,0,0,1\n0.5,0,zz,1\n", p)
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("p.csv:3") && e.contains("zz"), "{e}");
-    let e = TargetPath::parse_csv("t,x,y\n0,0,0\n", p)
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("`z`"), "{e}");
-    let e = TargetPath::parse_csv("t,x,y,z\n1,0,0,1\n1,0,0,1\n", p)
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("does not increase"), "{e}");
-    let ok = TargetPath::parse_csv("# comment\nx,y,z,t\n1,2,3,0\n3,2,1,2\n", p).unwrap();
-    assert_eq!(ok.at(1.0), Vector3::new(2.0, 2.0, 2.0));
 }
 
 #[test]

@@ -29,10 +29,10 @@ fn opt(x: Option<f64>) -> String {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut spec = Scenario::paper().spec;
-    spec.controller = toml::from_str::<Controllers>(CONTROLLERS)?.controller;
+    spec.run.controller = toml::from_str::<Controllers>(CONTROLLERS)?.controller;
     for plant in [PlantKind::Physical, PlantKind::PaperLiteral] {
         let mut sp = spec.clone();
-        sp.plant = plant;
+        sp.run.plant = plant;
         let sc = Scenario::from_spec(sp, std::path::Path::new("."))?;
         println!("\nplant = {}", plant.as_str());
         println!(
@@ -71,7 +71,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         pts.len(),
         conv.first().map(|p| p.g).unwrap_or(f64::NAN),
         conv.last().map(|p| p.g).unwrap_or(f64::NAN),
-        2.0 / (0.22 - 2.0)
+        control::theorem1_bounds(PAPER.sample_time).map_or(f64::NAN, |b| b.0)
     );
     for p in pts.iter().filter(|p| p.converged != p.inside_theorem1) {
         println!(

@@ -31,7 +31,7 @@ pub enum SimError {
         message: String,
     },
     /// A scenario value is invalid.
-    #[error("scenario key `{key}`: {message}")]
+    #[error("key `{key}`: {message}")]
     Scenario {
         /// The key.
         key: String,
@@ -107,6 +107,12 @@ pub enum SimError {
         name: String,
         /// Known names.
         known: String,
+    },
+    /// No controller kind of that name.
+    #[error("unknown controller `{name}` (expected dismc, pid, smc, xu-abidi or dismc-tangent)")]
+    UnknownController {
+        /// The name given.
+        name: String,
     },
     /// Two controllers share a label.
     #[error("two [[controller]] tables have the label `{label}`; give one a distinct `name`")]

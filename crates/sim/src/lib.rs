@@ -90,10 +90,11 @@ mod csvio;
 mod error;
 mod kinematics;
 pub mod metrics;
+mod paper;
 mod path;
 mod plant;
 mod scenario;
-mod spec;
+pub mod spec;
 mod sweep;
 mod trace;
 
@@ -105,12 +106,14 @@ pub use closed_loop::{
 pub use error::SimError;
 pub use kinematics::Kinematics;
 pub use metrics::{Metrics, metrics};
-pub use path::{PRESET_NAMES, TargetPath, preset_path};
-pub use plant::SimHead;
-pub use scenario::{NoiseSpec, PAPER_TOML, Scenario, ScenarioReference, ScenarioSpec};
+pub use paper::{PAPER, PaperPreset, PidGains};
+pub use path::{PRESET_NAMES, PresetPath, TargetPath};
+pub use plant::{PlantKind, SimHead};
+pub use scenario::{PAPER_TOML, Scenario, ScenarioReference, ScenarioSpec};
 pub use spec::{
-    ChainSpec, ControllerSpec, DismcSpec, Disturbance, DisturbanceSpec, PidSpec, PlantKind,
-    Reference, ReferenceSpec, SmcSpec, UrdfChainSpec, build_controller,
+    CONTROLLER_KINDS, ChainSpec, ControllerSpec, DismcSpec, Disturbance, DisturbanceSpec,
+    LoopSpec, MAX_STEPS, NoiseSpec, PidSpec, Reference, ReferenceSpec, ResolvedLoop, SmcSpec,
+    UrdfChainSpec, build_controller,
 };
 pub use sweep::{SweepGrid, SweepPoint, sweep, write_sweep_csv};
 pub use trace::{Trace, TraceRow, angle_error_deg};

@@ -5,9 +5,62 @@ use nalgebra::Vector3;
 use sightline_head::{Head, HeadError, HeadInfo, JointLimits, JointState, TimeBase, check_rates};
 use std::sync::Arc;
 
+use serde::{Deserialize, Serialize};
+
 use crate::kinematics::Kinematics;
-use crate::{Disturbance, PlantKind, SimError};
+use crate::{Disturbance, SimError};
 use sightline_kinematics::Chain;
+
+/// Which plant model integrates the command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlantKind {
+    /// `θ_{k+1} = θ_k + T (u_k + J_k⁺ γ_k)`, `A = f(θ)` exactly (default).
+    #[default]
+    Physical,
+    /// The paper's Euler model (9): `θ_{k+1} = θ_k + T u_k`, `x₂_{k+1} = x₂_k + T J_k u_k + T γ_k`;
+    /// the controller sees `x₂` (which leaves the unit sphere).
+    PaperLiteral,
+}
+
+impl PlantKind {
+    /// `"physical"` or `"paper-literal"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PlantKind::Physical => "physical",
+            PlantKind::PaperLiteral => "paper-literal",
+        }
+    }
+
+    /// The device string of the simulated head of this kind (`sim:physical`,
+    /// `sim:paper-literal`).
+    pub fn device(self) -> &'static str {
+        match self {
+            PlantKind::Physical => "sim:physical",
+            PlantKind::PaperLiteral => "sim:paper-literal",
+        }
+    }
+}
+
+impl std::fmt::Display for PlantKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for PlantKind {
+    type Err = SimError;
+    fn from_str(s: &str) -> Result<PlantKind, SimError> {
+        match s {
+            "physical" => Ok(PlantKind::Physical),
+            "paper-literal" => Ok(PlantKind::PaperLiteral),
+            other => Err(SimError::Scenario {
+                key: "plant".into(),
+                message: format!("unknown plant `{other}` (expected physical or paper-literal)"),
+            }),
+        }
+    }
+}
 
 /// A simulated head: the joints integrate the commanded rates over each sample.
 ///

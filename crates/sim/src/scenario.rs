@@ -1,99 +1,93 @@
 //! Scenario files (TOML) and running them.
 
 use crate::clock::SimulatedClock;
-use crate::closed_loop::{
-    ClosedLoop, LoopOptions, LoopState, NoiseOptions, ReferenceSource, Setpoint,
-};
+use crate::closed_loop::{ClosedLoop, LoopOptions, LoopState, ReferenceSource, Setpoint};
 use crate::spec::{
-    ChainSpec, ControllerSpec, Disturbance, DisturbanceSpec, PlantKind, Reference, ReferenceSpec,
-    build_controller,
+    ChainSpec, ControllerSpec, Disturbance, DisturbanceSpec, LoopSpec, Reference, ReferenceSpec,
+    ResolvedLoop, build_controller, check_top_level_keys, struct_fields,
 };
-use crate::{SimError, Trace};
+use crate::{PAPER, PlantKind, SimError, Trace};
 use serde::{Deserialize, Serialize};
 use sightline_kinematics::Chain;
 use std::path::{Path, PathBuf};
 
-/// The embedded paper scenario (`crates/sim/scenarios/paper.toml`).
+/// The paper scenario as a file (`crates/sim/scenarios/paper.toml`): the same experiment as
+/// [`Scenario::paper`] (a test checks they agree), for reading and editing.
 pub const PAPER_TOML: &str = include_str!("../scenarios/paper.toml");
 
-/// Largest accepted `steps` (a run keeps every row in memory).
-pub const MAX_STEPS: usize = 10_000_000;
-
-/// `[noise]`: seeded Gaussian measurement noise.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct NoiseSpec {
-    /// Standard deviation per component of `y` (dimensionless).
-    pub sigma: f64,
-    /// Seed (default 0).
-    #[serde(default)]
-    pub seed: u64,
-}
-
-/// The file shape of a scenario (every key; unknown keys are errors).
+/// A scenario file: the loop fields ([`LoopSpec`]) and the `[reference]`. Unknown top-level
+/// keys are errors naming the key ([`ScenarioSpec::from_toml`]).
 ///
 /// ```toml
 /// sample_time = 0.22
-/// steps = 45                # error samples e_0..e_45, controls u_0..u_44
+/// steps = 45
 /// theta0 = [1.5707963267948966, 1.0471975511965976]
-/// chain = "ptu"             # or { urdf = "...", base = "...", tip = "...", axis = [0, 0, 1] }
-/// plant = "physical"        # or "paper-literal"
-/// disturbance = "paper"     # or "none" (default), or { csv = "g.csv" } (k,g_x,g_y,g_z)
-/// delay = 0                 # measurement delay (samples)
-/// velocity_limits = true    # clamp commands to the chain's joint velocity limits
-/// position_limits = true    # clamp θ into the chain's joint position limits
-/// # [noise]
-/// # sigma = 0.001
-/// # seed = 7
+/// disturbance = "paper"
 /// [reference]
 /// preset = "default"        # or directions = "ref.csv" | points = "p.csv" | constant = [x, y, z]
 /// [[controller]]
-/// kind = "dismc"            # dismc | pid | smc | xu-abidi | dismc-tangent
-/// g = -0.5
+/// kind = "dismc"
 /// ```
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ScenarioSpec {
-    /// Optional title.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub name: Option<String>,
-    /// Sample time `T` (s).
-    pub sample_time: f64,
-    /// Number of control steps N (error samples e_0..e_N).
-    pub steps: usize,
-    /// Initial joint angles (rad).
-    pub theta0: Vec<f64>,
-    /// Kinematic chain (default the PTU).
-    #[serde(default)]
-    pub chain: ChainSpec,
-    /// Plant model (default physical).
-    #[serde(default)]
-    pub plant: PlantKind,
-    /// Disturbance (default none).
-    #[serde(default)]
-    pub disturbance: DisturbanceSpec,
-    /// Measurement delay in samples (default 0).
-    #[serde(default)]
-    pub delay: usize,
-    /// Clamp to the chain's velocity limits (default true).
-    #[serde(default = "yes")]
-    pub velocity_limits: bool,
-    /// Clamp θ into the chain's position limits, and bound each step's command so θ stays
-    /// inside (default true). `false`: joints move freely (see
-    /// [`LoopOptions::position_limits`]).
-    #[serde(default = "yes")]
-    pub position_limits: bool,
-    /// Measurement noise (default none).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub noise: Option<NoiseSpec>,
+    /// Chain, plant, disturbance, limits, noise, controllers, … (see [`LoopSpec`]).
+    #[serde(flatten)]
+    pub run: LoopSpec,
     /// The reference.
     pub reference: ReferenceSpec,
-    /// One or more controllers, each run on the same scenario.
-    pub controller: Vec<ControllerSpec>,
 }
 
-fn yes() -> bool {
-    true
+/// The scenario file's own keys (besides [`LoopSpec`]'s).
+#[derive(Deserialize)]
+struct ScenarioOwn {
+    reference: ReferenceSpec,
+}
+
+impl ScenarioSpec {
+    /// Parse scenario text: unknown top-level keys, TOML syntax, missing keys and wrong types
+    /// are errors naming the key, line and column (`what` names the file).
+    pub fn from_toml(text: &str, what: &str) -> Result<ScenarioSpec, SimError> {
+        let toml_error = |message: String| SimError::Toml {
+            path: what.to_owned(),
+            message,
+        };
+        let known: Vec<&str> = struct_fields::<LoopSpec>()
+            .iter()
+            .chain(struct_fields::<ScenarioOwn>())
+            .copied()
+            .collect();
+        check_top_level_keys(text, &known).map_err(toml_error)?;
+        let run: LoopSpec =
+            toml::from_str(text).map_err(|e| toml_error(toml_message(text, &e)))?;
+        let own: ScenarioOwn =
+            toml::from_str(text).map_err(|e| toml_error(toml_message(text, &e)))?;
+        Ok(ScenarioSpec {
+            run,
+            reference: own.reference,
+        })
+    }
+
+    /// The paper's experiment ([`PAPER`]): PTU, its T, steps and θ0, its disturbance, no joint
+    /// limits (the paper's PTU has none), the default target path, DISMC and PID with its gains.
+    pub fn paper() -> ScenarioSpec {
+        ScenarioSpec {
+            run: LoopSpec {
+                name: Some("paper".into()),
+                sample_time: PAPER.sample_time,
+                steps: PAPER.steps,
+                theta0: Some(PAPER.theta0.to_vec()),
+                chain: ChainSpec::Ptu,
+                plant: PlantKind::Physical,
+                disturbance: DisturbanceSpec::Paper,
+                delay: 0,
+                velocity_limits: false,
+                position_limits: false,
+                noise: None,
+                controller: vec![ControllerSpec::paper_dismc(), ControllerSpec::paper_pid()],
+            },
+            reference: ReferenceSpec::Preset("default".into()),
+        }
+    }
 }
 
 /// A parsed and validated scenario: the file's [`ScenarioSpec`] plus the resolved chain,
@@ -105,7 +99,7 @@ pub struct Scenario {
     /// The folder relative paths were resolved against.
     pub base_dir: PathBuf,
     chain: std::sync::Arc<Chain>,
-    disturbance: Disturbance,
+    resolved: ResolvedLoop,
     reference: Reference,
 }
 
@@ -129,137 +123,47 @@ impl Scenario {
     }
 
     fn parse(s: &str, base_dir: &Path, what: &str) -> Result<Scenario, SimError> {
-        let spec: ScenarioSpec = toml::from_str(s).map_err(|e| SimError::Toml {
-            path: what.to_owned(),
-            message: toml_message(s, &e),
-        })?;
-        Self::from_spec(spec, base_dir)
+        Self::from_spec(ScenarioSpec::from_toml(s, what)?, base_dir)
     }
 
     /// Validate a spec and resolve its files against `base_dir`.
     pub fn from_spec(mut spec: ScenarioSpec, base_dir: &Path) -> Result<Scenario, SimError> {
-        let bad = |key: &str, message: String| SimError::Scenario {
-            key: key.to_owned(),
-            message,
-        };
-        if !(spec.sample_time.is_finite() && spec.sample_time > 0.0) {
-            return Err(bad(
-                "sample_time",
-                format!("{} must be finite and > 0", spec.sample_time),
-            ));
-        }
-        if spec.steps == 0 || spec.steps > MAX_STEPS {
-            return Err(bad(
-                "steps",
-                format!("{} must be between 1 and {MAX_STEPS}", spec.steps),
-            ));
-        }
-        if spec.controller.is_empty() {
-            return Err(bad(
-                "controller",
-                "at least one [[controller]] is needed".into(),
-            ));
-        }
-        if let Some(n) = spec.noise
-            && !(n.sigma.is_finite() && n.sigma >= 0.0)
-        {
-            return Err(bad(
-                "noise.sigma",
-                format!("{} must be finite and >= 0", n.sigma),
-            ));
-        }
-        // Resolve paths.
-        spec.chain.resolve_paths(base_dir);
-        if let DisturbanceSpec::Csv(p) = &mut spec.disturbance {
-            *p = crate::spec::resolve(base_dir, p);
-        }
+        spec.run.resolve_paths(base_dir);
         match &mut spec.reference {
             ReferenceSpec::Directions(p) | ReferenceSpec::Points(p) => {
                 *p = crate::spec::resolve(base_dir, p)
             }
             _ => {}
         }
-        let chain = spec.chain.build(base_dir)?;
-        if spec.theta0.len() != chain.dof() {
-            return Err(bad(
-                "theta0",
-                format!(
-                    "has {} values but the chain has {} joints ({})",
-                    spec.theta0.len(),
-                    chain.dof(),
-                    chain.joint_names().join(", ")
-                ),
-            ));
-        }
-        if spec.position_limits {
-            chain.check_limits(&spec.theta0)
-        } else {
-            chain.check_theta(&spec.theta0)
-        }
-        .map_err(|source| SimError::Theta0 { source })?;
-        let disturbance = Disturbance::load(&spec.disturbance, base_dir)?;
-        if let Disturbance::Samples(v) = &disturbance
-            && v.len() < spec.steps
-        {
-            return Err(SimError::ReferenceTooShort {
-                what: match &spec.disturbance {
-                    DisturbanceSpec::Csv(p) => format!("disturbance {}", p.display()),
-                    other => format!("disturbance {other:?}"),
-                },
-                needed: format!("{} rows (k = 0..={})", spec.steps, spec.steps - 1),
-                got: format!("{} rows", v.len()),
-            });
-        }
+        let resolved = spec.run.resolve(base_dir, None)?;
         let reference = Reference::load(&spec.reference, base_dir)?;
         let what = match &spec.reference {
             ReferenceSpec::Directions(p) | ReferenceSpec::Points(p) => p.display().to_string(),
             _ => "reference".into(),
         };
-        reference.check_covers(spec.steps, spec.sample_time, &what)?;
-        let mut labels = std::collections::HashSet::new();
-        for c in &spec.controller {
-            let label = c.label();
-            // The label names the output file `trace_<label>.csv` and the metrics.json key.
-            if label.trim().is_empty()
-                || label.contains(['/', '\\', '\0'])
-                || label == "."
-                || label == ".."
-            {
-                return Err(bad(
-                    "controller.name",
-                    format!(
-                        "{label:?} cannot name an output file (trace_<name>.csv): use a non-empty \
-                         name without '/', '\\' or NUL"
-                    ),
-                ));
-            }
-            if !labels.insert(label.clone()) {
-                return Err(SimError::DuplicateLabel { label });
-            }
-            build_controller(c, spec.sample_time)?;
-        }
+        reference.check_covers(spec.run.steps, spec.run.sample_time, &what)?;
         Ok(Scenario {
             spec,
             base_dir: base_dir.to_path_buf(),
-            chain: std::sync::Arc::new(chain),
-            disturbance,
+            chain: std::sync::Arc::new(resolved.chain.clone()),
+            resolved,
             reference,
         })
     }
 
-    /// The paper's experiment (Section 4): PTU, `T = 0.22 s`, 45 steps, `θ0 = (π/2, π/3)`,
-    /// the paper's γ_k, the default target path, DISMC `G = −0.5` and PID `15, 0.5, 1`
-    /// (paper placement), physical plant, no joint position or velocity limits (the paper's
-    /// PTU has none).
+    /// The paper's experiment (Section 4, [`ScenarioSpec::paper`]): PTU, `T = 0.22 s`,
+    /// 45 steps, `θ0 = (π/2, π/3)`, the paper's γ_k, the default target path, DISMC `G = −0.5`
+    /// and PID `15, 0.5, 1` (paper placement), physical plant, no joint position or velocity
+    /// limits (the paper's PTU has none).
     pub fn paper() -> Scenario {
-        // The embedded file is checked by the crate's tests; failing here is a build defect.
-        Scenario::from_toml_str(PAPER_TOML, Path::new("."))
-            .expect("the embedded paper scenario is valid")
+        // Built from typed values that the crate's tests run; failing is a build defect.
+        Scenario::from_spec(ScenarioSpec::paper(), Path::new("."))
+            .expect("the paper scenario is valid")
     }
 
     /// The same scenario with another plant model.
     pub fn with_plant(mut self, plant: PlantKind) -> Scenario {
-        self.spec.plant = plant;
+        self.spec.run.plant = plant;
         self
     }
 
@@ -275,7 +179,7 @@ impl Scenario {
 
     /// The resolved disturbance.
     pub fn disturbance(&self) -> &Disturbance {
-        &self.disturbance
+        &self.resolved.disturbance
     }
 
     /// The resolved reference.
@@ -283,32 +187,23 @@ impl Scenario {
         &self.reference
     }
 
-    /// Loop options for controller `label` (no recording change).
+    /// Loop options for controller `label` (no extra speed cap; recording on).
     pub fn loop_options(&self, label: &str) -> LoopOptions {
-        LoopOptions {
-            sample_time: self.spec.sample_time,
-            theta0: self.spec.theta0.clone(),
-            disturbance: self.disturbance.clone(),
-            noise: self.spec.noise.map(|n| NoiseOptions {
-                sigma: n.sigma,
-                seed: n.seed,
-            }),
-            delay: self.spec.delay,
-            label: label.to_owned(),
-            velocity_limits: self.spec.velocity_limits,
-            position_limits: self.spec.position_limits,
-            max_velocity: None,
-            record: true,
-        }
+        let mut opts = self
+            .spec
+            .run
+            .loop_options(&self.resolved, &ControllerSpec::paper_dismc());
+        opts.label = label.to_owned();
+        opts.max_velocity = None;
+        opts
     }
 
     /// The closed loop of one controller spec on this scenario (it need not be one of
-    /// `spec.controller`), at `θ_0`, recording every row.
+    /// `spec.run.controller`), at `θ_0`, recording every row.
     pub fn closed_loop(&self, c: &ControllerSpec) -> Result<ClosedLoop, SimError> {
-        let controller = build_controller(c, self.spec.sample_time)?;
-        let mut opts = self.loop_options(&c.label());
-        opts.max_velocity = c.max_velocity();
-        ClosedLoop::new(self.chain.clone(), self.spec.plant, controller, opts)
+        let controller = build_controller(c, self.spec.run.sample_time)?;
+        let opts = self.spec.run.loop_options(&self.resolved, c);
+        ClosedLoop::new(self.chain.clone(), self.spec.run.plant, controller, opts)
     }
 
     /// The scenario's reference as a [`ReferenceSource`] (points and paths are seen from the
@@ -317,12 +212,12 @@ impl Scenario {
         ScenarioReference { scenario: self }
     }
 
-    /// Run one controller spec on this scenario (it need not be one of `spec.controller`).
+    /// Run one controller spec on this scenario (it need not be one of `spec.run.controller`).
     pub fn run_controller(&self, c: &ControllerSpec) -> Result<Trace, SimError> {
         let lp = self.closed_loop(c)?;
         let out = lp.run(
             &mut self.reference_source(),
-            self.spec.steps,
+            self.spec.run.steps,
             &mut SimulatedClock,
             None,
         )?;
@@ -346,7 +241,10 @@ impl Scenario {
                     }
                     _ => "reference".into(),
                 },
-                needed: format!("a direction at k = {k} (t = {} s)", k as f64 * sample_time),
+                needed: format!(
+                    "a direction at k = {k} (t = {} s)",
+                    k as f64 * sample_time
+                ),
                 got: "none (past the end, or the target is at the camera centre)".into(),
             })
     }
@@ -354,6 +252,7 @@ impl Scenario {
     /// Run every `[[controller]]`: one trace each, in file order.
     pub fn run(&self) -> Result<Vec<Trace>, SimError> {
         self.spec
+            .run
             .controller
             .iter()
             .map(|c| self.run_controller(c))

@@ -43,7 +43,7 @@ impl SweepGrid {
     /// relative tolerance 0.1.
     pub fn new(scenario: Scenario) -> SweepGrid {
         SweepGrid {
-            sample_times: vec![scenario.spec.sample_time],
+            sample_times: vec![scenario.spec.run.sample_time],
             scenario,
             g: Self::linspace(-3.0, 0.5, 71),
             tolerance: 0.1,
@@ -57,8 +57,8 @@ impl SweepGrid {
     /// disturbed tracking run instead.)
     pub fn paper_default() -> SweepGrid {
         let mut spec = Scenario::paper().spec;
-        spec.name = Some("paper-regulation".into());
-        spec.disturbance = crate::DisturbanceSpec::None;
+        spec.run.name = Some("paper-regulation".into());
+        spec.run.disturbance = crate::DisturbanceSpec::None;
         let p = crate::TargetPath::DEFAULT.point(0.0).normalize();
         spec.reference = crate::ReferenceSpec::Constant([p.x, p.y, p.z]);
         // Valid by construction (the paper scenario with a constant reference).
@@ -194,8 +194,8 @@ fn simulate_point(grid: &SweepGrid, g: f64, t: f64) -> Result<(Vec<f64>, bool), 
     let mut opts = sc.loop_options("dismc");
     opts.sample_time = t;
     opts.record = false;
-    let steps = sc.spec.steps;
-    let lp = ClosedLoop::new(sc.chain_arc().clone(), sc.spec.plant, controller, opts)?;
+    let steps = sc.spec.run.steps;
+    let lp = ClosedLoop::new(sc.chain_arc().clone(), sc.spec.run.plant, controller, opts)?;
     let mut reference = NormsOf {
         scenario: sc,
         steps,

@@ -38,10 +38,10 @@ pub struct TraceRow {
 pub struct Trace {
     /// File stem: the controller's `name`, else its kind (e.g. `"dismc"`).
     pub label: String,
-    /// Controller kind (`dismc`, `pid`, `smc`, `xu-abidi`, `dismc-tangent`).
-    pub kind: String,
-    /// `"physical"` or `"paper-literal"`.
-    pub plant: String,
+    /// Controller kind.
+    pub kind: sightline_control::ControllerKind,
+    /// The plant model (a real or emulated head records [`crate::PlantKind::Physical`]).
+    pub plant: crate::PlantKind,
     /// Sample time `T` (s).
     pub sample_time: f64,
     /// Joint names (base → tip).
@@ -166,6 +166,42 @@ impl Trace {
         }
         out.flush().map_err(io)?;
         Ok(())
+    }
+
+    /// The values of extra column `name` as `(t, value)` pairs, rows with an empty cell left
+    /// out. A name that is not one of [`Trace::extra_columns`] is an error, not an empty
+    /// series.
+    ///
+    /// ```
+    /// let mut t = sightline_sim::Scenario::paper().run().unwrap().remove(0);
+    /// assert!(t.extra_series("loc_error_deg").is_err());
+    /// t.extra_columns.push("blob".into());
+    /// t.rows[0].extra.push(Some(3.0));
+    /// assert_eq!(t.extra_series("blob").unwrap(), [(0.0, 3.0)]);
+    /// ```
+    pub fn extra_series(&self, name: &str) -> Result<Vec<(f64, f64)>, SimError> {
+        let i = self.extra_column(name)?;
+        Ok(self
+            .rows
+            .iter()
+            .filter_map(|r| r.extra.get(i).copied().flatten().map(|v| (r.t, v)))
+            .collect())
+    }
+
+    /// The index of extra column `name` (an error naming the known columns if there is none).
+    pub fn extra_column(&self, name: &str) -> Result<usize, SimError> {
+        self.extra_columns
+            .iter()
+            .position(|c| c == name)
+            .ok_or_else(|| SimError::UnknownColumn {
+                label: self.label.clone(),
+                column: name.to_owned(),
+                known: if self.extra_columns.is_empty() {
+                    "none".to_owned()
+                } else {
+                    self.extra_columns.join(", ")
+                },
+            })
     }
 
     /// The CSV as a string (see [`Trace::write_csv`]).

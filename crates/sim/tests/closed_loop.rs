@@ -26,7 +26,7 @@ fn scenario(extra: &str, controllers: &str) -> Scenario {
 fn paper_run_dismc_equals_pi_feedforward_bias() {
     let traces = Scenario::paper().run().unwrap();
     let tr = &traces[0];
-    assert_eq!(tr.kind, "dismc");
+    assert_eq!(tr.kind, sightline_sim::control::ControllerKind::Dismc);
     let chain = Chain::ptu();
     let g = -0.5;
     let e0 = tr.rows[0].e;
@@ -64,7 +64,7 @@ fn paper_run_dismc_equals_pi_feedforward_bias() {
 #[test]
 fn physical_plant_integrates_joints() {
     let sc = Scenario::paper();
-    assert!(!sc.spec.position_limits && !sc.spec.velocity_limits);
+    assert!(!sc.spec.run.position_limits && !sc.spec.run.velocity_limits);
     let traces = sc.run().unwrap();
     let chain = Chain::ptu();
     for tr in &traces {
@@ -131,7 +131,7 @@ fn paper_literal_plant_is_the_euler_model() {
         .run()
         .unwrap();
     let tr = &traces[0];
-    assert_eq!(tr.plant, "paper-literal");
+    assert_eq!(tr.plant, PlantKind::PaperLiteral);
     let chain = Chain::ptu();
     let r0 = &tr.rows[0];
     let r1 = &tr.rows[1];
@@ -431,12 +431,14 @@ fn step_modes_and_extra_columns() {
 /// Points reference: A_d = normalise(p − O_c(θ)); the PTU's camera centre is the origin.
 #[test]
 fn points_reference_and_presets() {
+    // Every preset name resolves; `default` is lissajous-2m; an unknown name lists the known.
     for name in PRESET_NAMES {
-        let f = preset_path(name).unwrap();
-        let p = f(1.3);
-        assert!((p - TargetPath::from_name(name).unwrap().point(1.3)).norm() == 0.0);
+        let p = TargetPath::from_name(name).unwrap();
+        assert!(p.point(1.3).iter().all(|v| v.is_finite()));
     }
-    assert!(preset_path("nope").is_err());
+    assert_eq!(TargetPath::from_name("default").unwrap(), TargetPath::DEFAULT);
+    let err = TargetPath::from_name("nope").unwrap_err().to_string();
+    assert!(err.contains("nope") && err.contains("circle-2m"), "{err}");
     let sc = Scenario::paper();
     let tr = &sc.run().unwrap()[0];
     for r in &tr.rows {
@@ -533,8 +535,8 @@ fn pid_textbook_placement_is_unstable_with_paper_numbers() {
     let grid = SweepGrid::paper_default();
     let run = |placement: &str| {
         let mut spec = grid.scenario.spec.clone();
-        spec.velocity_limits = false;
-        spec.controller = vec![ControllerSpec::Pid(PidSpec {
+        spec.run.velocity_limits = false;
+        spec.run.controller = vec![ControllerSpec::Pid(PidSpec {
             name: None,
             kp: 15.0,
             ki: 0.5,

@@ -106,7 +106,7 @@ fn issue_example_alternative_forms() {
         .replace("plant = \"physical\"", "plant = \"paper-literal\"");
     let sc = Scenario::from_toml_str(&text, &dir).unwrap();
     let traces = sc.run().unwrap();
-    assert_eq!(traces[0].plant, "paper-literal");
+    assert_eq!(traces[0].plant, sightline_sim::PlantKind::PaperLiteral);
     assert_eq!(traces[0].rows.len(), 46);
     // The PTU's camera centre is the base origin, so A_d at k = 0 is normalise(2, 0, 1).
     let p0 = nalgebra::Vector3::<f64>::new(2.0, 0.0, 1.0);

@@ -47,8 +47,8 @@ fn metrics_by_hand() {
         .collect();
     let tr = Trace {
         label: "hand".into(),
-        kind: "dismc".into(),
-        plant: "physical".into(),
+        kind: sightline_sim::control::ControllerKind::Dismc,
+        plant: sightline_sim::PlantKind::Physical,
         sample_time: 0.5,
         joint_names: vec!["pan".into(), "tilt".into()],
         rows,
@@ -205,8 +205,8 @@ fn metrics_edge_cases_by_hand() {
         .collect();
     let mut tr = Trace {
         label: "edge".into(),
-        kind: "pid".into(),
-        plant: "physical".into(),
+        kind: sightline_sim::control::ControllerKind::Pid,
+        plant: sightline_sim::PlantKind::Physical,
         sample_time: 0.5,
         joint_names: vec!["pan".into(), "tilt".into()],
         rows,

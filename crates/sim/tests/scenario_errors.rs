@@ -254,13 +254,13 @@ fn position_limits_key() {
         "{m}"
     );
     let ok = format!("{HEAD}[reference]\npreset = \"default\"\n{CTRL}");
-    assert!(parse(&ok, Path::new(".")).unwrap().spec.position_limits);
+    assert!(parse(&ok, Path::new(".")).unwrap().spec.run.position_limits);
     let outside =
         "sample_time = 0.22\nsteps = 4\ntheta0 = [0.0, 2.0]\n[reference]\npreset = \"default\"\n";
     let m = err(&format!("{outside}{CTRL}"), Path::new("."));
     assert!(m.contains("tilt") && m.contains('2'), "{m}");
     let free = format!("position_limits = false\n{outside}{CTRL}");
-    assert!(!parse(&free, Path::new(".")).unwrap().spec.position_limits);
+    assert!(!parse(&free, Path::new(".")).unwrap().spec.run.position_limits);
 }
 
 /// A controller `name` names `trace_<name>.csv` and the metrics.json key: empty, blank or
@@ -293,5 +293,36 @@ fn max_velocity_must_be_positive() {
     assert_eq!(
         m,
         "scenario key `controller.max_velocity` of controller `dismc`: -1 must be finite and > 0"
+    );
+}
+
+/// The scenario file shipped for reading (`scenarios/paper.toml`) and the typed preset
+/// `Scenario::paper()` is built from are the same experiment, key for key.
+#[test]
+fn the_paper_file_is_the_typed_preset() {
+    let file = sightline_sim::ScenarioSpec::from_toml(sightline_sim::PAPER_TOML, "paper.toml")
+        .unwrap();
+    assert_eq!(file, sightline_sim::ScenarioSpec::paper());
+    let sc = Scenario::from_toml_str(sightline_sim::PAPER_TOML, Path::new(".")).unwrap();
+    assert_eq!(sc.run().unwrap(), Scenario::paper().run().unwrap());
+}
+
+/// The loop keys are declared once (`LoopSpec`) and a scenario adds `reference`: an unknown
+/// top-level key lists exactly those, at its own line and column (serde's wording).
+#[test]
+fn unknown_top_level_key_lists_the_loop_keys_and_reference() {
+    let s = format!("{HEAD}\n  colour = 3\n[reference]\npreset = \"default\"\n{CTRL}");
+    let m = err(&s, Path::new("."));
+    assert_eq!(
+        m,
+        "<scenario>: line 6, column 3: unknown field `colour`, expected one of `name`, \
+         `sample_time`, `steps`, `theta0`, `chain`, `plant`, `disturbance`, `delay`, \
+         `velocity_limits`, `position_limits`, `noise`, `controller`, `reference`"
+    );
+    // theta0 is required in a scenario (scene files default to the paper's).
+    let s = format!("sample_time = 0.22\nsteps = 4\n[reference]\npreset = \"default\"\n{CTRL}");
+    assert_eq!(
+        err(&s, Path::new(".")),
+        "key `theta0`: is required (rad, one per joint)"
     );
 }

@@ -13,7 +13,7 @@ fn main() {
 
 fn demo() -> (TrackScene, CameraPose) {
     let scene = TrackScene::demo().unwrap();
-    let fwd = scene.chain.forward(&scene.spec.theta0).unwrap();
+    let fwd = scene.chain.forward(&scene.resolved.theta0).unwrap();
     let pose = CameraPose {
         center: fwd.camera_center,
         base_from_camera: fwd.base_from_camera.to_rotation_matrix(),

@@ -22,10 +22,10 @@ pub enum TrackError {
         /// The parser's message (names the key and line).
         message: String,
     },
-    /// A value is outside its valid range.
+    /// A value in a file is outside its valid range.
     #[error("{path}: `{key}` = {value}: {reason}")]
     InvalidValue {
-        /// The file (or `<cli>` for command-line values).
+        /// The file.
         path: PathBuf,
         /// The offending key or option.
         key: String,
@@ -33,6 +33,24 @@ pub enum TrackError {
         value: String,
         /// What is required.
         reason: String,
+    },
+    /// A run setting (given to the library directly, e.g. from a command line) is invalid.
+    #[error("`{key}` = {value}: {reason}")]
+    Setting {
+        /// The setting (`sample_time`, `theta0`, `capture_theta`, `steps`, `delay`, …).
+        key: &'static str,
+        /// The value, formatted.
+        value: String,
+        /// What is required.
+        reason: String,
+    },
+    /// A loop setting of a scene file is invalid (the simulator's error names the key).
+    #[error("{path}: {source}")]
+    InFile {
+        /// The file.
+        path: PathBuf,
+        /// The simulator's error.
+        source: sightline_sim::SimError,
     },
     /// The stereo rig file is invalid or unreadable.
     #[error("rig {path}: {source}")]

@@ -34,7 +34,7 @@
 //! ```
 //! use sightline_track::{EXTRA_COLUMNS, SimulatedClock, TrackScene, run_tracking};
 //! let mut scene = TrackScene::demo().unwrap();
-//! scene.spec.steps = 3;
+//! scene.spec.run.steps = 3;
 //! let mut src = scene.source();
 //! let mut loc = scene.localizer().unwrap();
 //! let run = run_tracking(scene.closed_loop(0).unwrap(), &mut src, &mut loc, &scene.options(),
@@ -62,7 +62,8 @@ pub use runner::{
 };
 mod scenario;
 pub use scenario::{
-    DEMO_TOML, SequenceScenario, TrackScene, TrackSceneSpec, VisionSpec, controller_from_name,
+    DEMO_TOML, SequenceInputs, SequenceScenario, TrackScene, TrackSceneSpec, VisionSpec,
+    check_joint_angles, select_text,
 };
 mod montage;
 pub use montage::{Tile, montage};

@@ -7,9 +7,10 @@ use serde::{Deserialize, Serialize};
 use sightline_camera::StereoRig;
 use sightline_kinematics::Chain;
 use sightline_scene::{PathSpec, SceneSpec, StereoRenderer};
+use sightline_sim::spec::{check_top_level_keys, struct_fields};
 use sightline_sim::{
-    ChainSpec, ClosedLoop, ControllerSpec, Disturbance, DisturbanceSpec, LoopOptions, PlantKind,
-    build_controller,
+    ClosedLoop, ControllerSpec, Disturbance, LoopOptions, LoopSpec, PAPER, PlantKind, ResolvedLoop,
+    SimError, TargetPath, build_controller,
 };
 use sightline_vision::{ColorSpec, SelectPolicy};
 
@@ -25,15 +26,17 @@ pub const DEMO_TOML: &str = include_str!("../../../data/scenes/demo.toml");
 /// The demo's stereo rig, embedded (`data/rig/opencv_samples_stereo.yml`).
 pub const DEMO_RIG_YML: &str = include_str!("../../../data/rig/opencv_samples_stereo.yml");
 
-/// The segmentation settings.
+/// The segmentation settings, parsed once: the colour ranges as a [`ColorSpec`], the selection
+/// as a [`SelectPolicy`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct VisionSpec {
     /// HSV boxes `"H,S,V:H,S,V"` (OpenCV 8-bit scale, H ∈ [0, 180)); a union.
-    pub ranges: Vec<String>,
+    #[serde(with = "color_ranges")]
+    pub ranges: ColorSpec,
     /// Blob selection: `largest`, `ball` (default) or `nearest:X,Y`.
-    #[serde(default = "default_select")]
-    pub select: String,
+    #[serde(default = "default_select", with = "select_policy")]
+    pub select: SelectPolicy,
     /// Blobs smaller than this (pixels) are ignored (default 4).
     #[serde(default = "default_min_area")]
     pub min_area: u32,
@@ -42,8 +45,8 @@ pub struct VisionSpec {
     pub max_epipolar_px: f64,
 }
 
-fn default_select() -> String {
-    "ball".into()
+fn default_select() -> SelectPolicy {
+    SelectPolicy::Ball
 }
 fn default_min_area() -> u32 {
     4
@@ -52,34 +55,52 @@ fn default_epipolar() -> f64 {
     2.0
 }
 
-impl VisionSpec {
-    /// The colour spec and selection policy; errors name `what` (file or option).
-    pub fn parse(&self, what: &Path) -> Result<(ColorSpec, SelectPolicy)> {
-        let spec = ColorSpec::parse(&self.ranges, false).map_err(|source| TrackError::Vision {
-            what: format!("{}: `vision.ranges`", what.display()),
-            source,
-        })?;
-        let policy: SelectPolicy =
-            self.select
-                .parse()
-                .map_err(|reason: String| TrackError::InvalidValue {
-                    path: what.to_path_buf(),
-                    key: "vision.select".into(),
-                    value: self.select.clone(),
-                    reason,
-                })?;
-        Ok((spec, policy))
+/// `ranges = ["H,S,V:H,S,V", …]` ↔ [`ColorSpec`] (OpenCV's 8-bit hue scale).
+mod color_ranges {
+    use serde::{Deserialize, Deserializer, Serializer, de};
+    use sightline_vision::ColorSpec;
+
+    pub fn serialize<S: Serializer>(spec: &ColorSpec, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(spec.ranges.iter().map(|r| r.to_string()))
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<ColorSpec, D::Error> {
+        let texts = Vec::<String>::deserialize(d)?;
+        ColorSpec::parse(&texts, false)
+            .map_err(|e| de::Error::custom(format!("`vision.ranges`: {e}")))
     }
 }
 
-fn default_theta0() -> Vec<f64> {
-    vec![std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_3]
-}
-fn yes() -> bool {
-    true
+/// `select = "ball"` ↔ [`SelectPolicy`].
+mod select_policy {
+    use serde::{Deserialize, Deserializer, Serializer, de};
+    use sightline_vision::SelectPolicy;
+
+    pub fn serialize<S: Serializer>(p: &SelectPolicy, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&super::select_text(p))
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<SelectPolicy, D::Error> {
+        let text = String::deserialize(d)?;
+        text.parse::<SelectPolicy>()
+            .map_err(|e| de::Error::custom(format!("`vision.select`: {e}")))
+    }
 }
 
-/// A track scene file.
+/// A selection policy as written in files and on the command line (`largest`, `ball`,
+/// `nearest:X,Y`).
+pub fn select_text(p: &SelectPolicy) -> String {
+    match p {
+        SelectPolicy::Largest => "largest".into(),
+        SelectPolicy::Ball => "ball".into(),
+        SelectPolicy::Nearest { x, y } => format!("nearest:{x},{y}"),
+    }
+}
+
+/// A track scene file: the loop fields every run file shares ([`LoopSpec`]: sample time,
+/// steps, θ0 (default the paper's), chain, plant, disturbance, delay (of the vision
+/// measurement), limits, noise, controllers), plus the vision, the lost-target policy and the
+/// rendered world. Unknown keys are errors naming the key.
 ///
 /// ```toml
 /// sample_time = 0.22
@@ -104,43 +125,52 @@ fn yes() -> bool {
 /// color = [230, 80, 30]
 /// path = { preset = "default" }  # or { points = "p.csv" } or { fixed = [x, y, z] }
 /// ```
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TrackSceneSpec {
-    /// Optional title.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub name: Option<String>,
-    /// Sample time T (s).
-    pub sample_time: f64,
-    /// Control steps N (frames 0..=N).
-    pub steps: usize,
-    /// Initial joint angles (rad).
-    #[serde(default = "default_theta0")]
-    pub theta0: Vec<f64>,
-    /// Kinematic chain (default the PTU).
-    #[serde(default)]
-    pub chain: ChainSpec,
-    /// Plant model (default physical).
-    #[serde(default)]
-    pub plant: PlantKind,
-    /// Disturbance (default none).
-    #[serde(default)]
-    pub disturbance: DisturbanceSpec,
-    /// Vision measurement delay (whole samples, ≤ `steps`: step k uses frame k − delay).
-    #[serde(default)]
-    pub delay: usize,
-    /// Clamp to the chain's velocity limits (default true).
-    #[serde(default = "yes")]
-    pub velocity_limits: bool,
-    /// Controllers, each run on its own copy of the scene.
-    pub controller: Vec<ControllerSpec>,
+    /// The loop fields (shared with scenario files).
+    #[serde(flatten)]
+    pub run: LoopSpec,
     /// Segmentation settings.
     pub vision: VisionSpec,
     /// Lost-target policy (default hold).
-    #[serde(default)]
     pub lost: LostPolicy,
     /// The rendered world.
     pub scene: SceneSpec,
+}
+
+/// The scene file's own keys (besides [`LoopSpec`]'s).
+#[derive(Deserialize)]
+struct SceneOwn {
+    vision: VisionSpec,
+    #[serde(default)]
+    lost: LostPolicy,
+    scene: SceneSpec,
+}
+
+impl TrackSceneSpec {
+    /// Parse scene text; `file` names it in errors (unknown keys, syntax, types name the key,
+    /// line and column).
+    pub fn from_toml(text: &str, file: &Path) -> Result<TrackSceneSpec> {
+        let toml_error = |message: String| TrackError::Toml {
+            path: file.to_path_buf(),
+            message,
+        };
+        let known: Vec<&str> = struct_fields::<LoopSpec>()
+            .iter()
+            .chain(struct_fields::<SceneOwn>())
+            .copied()
+            .collect();
+        check_top_level_keys(text, &known).map_err(toml_error)?;
+        let message = |e: toml::de::Error| toml_error(e.to_string().trim_end().to_owned());
+        let run: LoopSpec = toml::from_str(text).map_err(message)?;
+        let own: SceneOwn = toml::from_str(text).map_err(message)?;
+        Ok(TrackSceneSpec {
+            run,
+            vision: own.vision,
+            lost: own.lost,
+            scene: own.scene,
+        })
+    }
 }
 
 /// A parsed, validated track scene with its resources loaded (rig, backdrop, path).
@@ -156,10 +186,10 @@ pub struct TrackScene {
     pub rig: StereoRig,
     /// The chain.
     pub chain: Chain,
-    /// The resolved disturbance.
-    pub disturbance: Disturbance,
+    /// The resolved loop (chain, θ0, disturbance).
+    pub resolved: ResolvedLoop,
     /// The resolved target path.
-    pub path: sightline_scene::TargetPath,
+    pub path: TargetPath,
     renderer: StereoRenderer,
 }
 
@@ -183,10 +213,7 @@ impl TrackScene {
     pub fn demo() -> Result<Self> {
         let file = Path::new("data/scenes/demo.toml");
         let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/scenes");
-        let spec: TrackSceneSpec = toml::from_str(DEMO_TOML).map_err(|e| TrackError::Toml {
-            path: file.to_path_buf(),
-            message: e.to_string().trim_end().to_owned(),
-        })?;
+        let spec = TrackSceneSpec::from_toml(DEMO_TOML, file)?;
         let rig_file = PathBuf::from("data/rig/opencv_samples_stereo.yml");
         let rig = sightline_camera::FileStorage::from_yaml_str(DEMO_RIG_YML)
             .and_then(|fs| StereoRig::from_storage(&fs))
@@ -204,11 +231,7 @@ impl TrackScene {
 
     /// Parses scene text; `file` names it in errors, `base_dir` resolves relative paths.
     pub fn from_toml(text: &str, base_dir: &Path, file: &Path) -> Result<Self> {
-        let spec: TrackSceneSpec = toml::from_str(text).map_err(|e| TrackError::Toml {
-            path: file.to_path_buf(),
-            message: e.to_string().trim_end().to_owned(),
-        })?;
-        Self::from_spec(spec, base_dir, file)
+        Self::from_spec(TrackSceneSpec::from_toml(text, file)?, base_dir, file)
     }
 
     /// Validates a spec and loads its resources.
@@ -234,33 +257,24 @@ impl TrackScene {
             value,
             reason: reason.into(),
         };
-        if !(spec.sample_time.is_finite() && spec.sample_time > 0.0) {
-            return Err(bad(
-                "sample_time",
-                spec.sample_time.to_string(),
-                "must be finite and > 0 (s)",
-            ));
-        }
-        if spec.steps == 0 {
-            return Err(bad("steps", "0".into(), "must be ≥ 1"));
-        }
-        if spec.delay > spec.steps {
+        let in_file = |source: SimError| TrackError::InFile {
+            path: file.to_path_buf(),
+            source,
+        };
+        let resolved = spec
+            .run
+            .resolve(base_dir, Some(&PAPER.theta0))
+            .map_err(in_file)?;
+        if spec.run.delay > spec.run.steps {
             // frames k = 0..=steps; step k uses frame k − delay, so a longer delay never
             // delivers a measurement and the whole run would be "no target yet".
             return Err(bad(
                 "delay",
-                spec.delay.to_string(),
+                spec.run.delay.to_string(),
                 &format!(
                     "must be ≤ steps ({}): a longer delay never delivers a measurement",
-                    spec.steps
+                    spec.run.steps
                 ),
-            ));
-        }
-        if spec.controller.is_empty() {
-            return Err(bad(
-                "controller",
-                "[]".into(),
-                "at least one [[controller]] is needed",
             ));
         }
         if spec.vision.max_epipolar_px.is_nan() || spec.vision.max_epipolar_px <= 0.0 {
@@ -270,32 +284,7 @@ impl TrackScene {
                 "must be > 0",
             ));
         }
-        spec.vision.parse(file)?;
-        for c in &spec.controller {
-            build_controller(c, spec.sample_time)?;
-        }
         spec.scene.validate(file)?;
-        let chain = spec.chain.build(base_dir)?;
-        if spec.theta0.len() != chain.dof() {
-            return Err(bad(
-                "theta0",
-                format!("{:?}", spec.theta0),
-                &format!("needs {} joint angles for this chain", chain.dof()),
-            ));
-        }
-        chain.check_limits(&spec.theta0)?;
-        let disturbance = Disturbance::load(&spec.disturbance, base_dir)?;
-        if let Some(k) = (0..spec.steps).find(|&k| disturbance.gamma(k, spec.sample_time).is_none())
-        {
-            return Err(bad(
-                "disturbance",
-                format!("{:?}", spec.disturbance),
-                &format!(
-                    "has no sample for k = {k}; the run needs k = 0..{}",
-                    spec.steps
-                ),
-            ));
-        }
         let rig = match rig {
             Some(r) => r,
             None => {
@@ -307,17 +296,10 @@ impl TrackScene {
             }
         };
         let path = match &spec.scene.target.path {
-            PathSpec::Preset(name) => {
-                let p = sightline_sim::TargetPath::from_name(name)?;
-                sightline_scene::TargetPath::Function {
-                    name: p.name().to_string(),
-                    f: std::sync::Arc::new(move |t| p.point(t)),
-                }
-            }
-            _ => spec
-                .scene
-                .path(base_dir)?
-                .unwrap_or(sightline_scene::TargetPath::Fixed(nalgebra::Vector3::z())),
+            PathSpec::Preset(name) => TargetPath::from_name(name).map_err(in_file)?,
+            PathSpec::Fixed(p) => TargetPath::Fixed(nalgebra::Vector3::from(*p)),
+            PathSpec::Points(f) => TargetPath::from_csv(&SceneSpec::resolve_path(base_dir, f))
+                .map_err(in_file)?,
         };
         let mut renderer = StereoRenderer::from_rig(&rig)?;
         renderer.background = spec.scene.background(base_dir)?;
@@ -326,9 +308,7 @@ impl TrackScene {
         // every ray from a camera inside it meets the ball before the backdrop.
         let rb = renderer.background.distance_m;
         let radius = spec.scene.target.radius;
-        let far = (0..=spec.steps)
-            .map(|k| path.at(k as f64 * spec.sample_time).norm() + radius)
-            .fold(0.0f64, f64::max);
+        let far = path.max_norm_over(spec.run.steps, spec.run.sample_time) + radius;
         if far.is_finite() && far >= rb {
             return Err(bad(
                 "background.distance",
@@ -346,8 +326,8 @@ impl TrackScene {
             base_dir: base_dir.to_path_buf(),
             file: file.to_path_buf(),
             rig,
-            chain,
-            disturbance,
+            chain: resolved.chain.clone(),
+            resolved,
             path,
             renderer,
         })
@@ -366,30 +346,28 @@ impl TrackScene {
                 .iter()
                 .map(|o| (o.from, o.to))
                 .collect(),
-            self.spec.sample_time,
+            self.spec.run.sample_time,
         )
     }
 
     /// A fresh localiser.
     pub fn localizer(&self) -> Result<Localizer> {
-        let (spec, policy) = self.spec.vision.parse(&self.file)?;
-        let mut l = Localizer::new(self.rig, spec, policy, self.spec.vision.min_area)?;
-        l.options.max_epipolar_px = self.spec.vision.max_epipolar_px;
+        let v = &self.spec.vision;
+        let mut l = Localizer::new(self.rig, v.ranges.clone(), v.select, v.min_area)?;
+        l.options.max_epipolar_px = v.max_epipolar_px;
         Ok(l)
     }
 
-    /// The closed loop of controller `i`.
+    /// The closed loop of controller `i` (the scene's `delay` is the vision measurement's, see
+    /// [`TrackScene::options`], so the loop itself has none).
     pub fn closed_loop(&self, i: usize) -> Result<ClosedLoop> {
-        let c = &self.spec.controller[i];
-        let ctrl = build_controller(c, self.spec.sample_time)?;
-        let mut opts = LoopOptions::new(self.spec.sample_time, self.spec.theta0.clone());
-        opts.disturbance = self.disturbance.clone();
-        opts.label = c.label();
-        opts.velocity_limits = self.spec.velocity_limits;
-        opts.max_velocity = c.max_velocity();
+        let c = &self.spec.run.controller[i];
+        let ctrl = build_controller(c, self.spec.run.sample_time)?;
+        let mut opts = self.spec.run.loop_options(&self.resolved, c);
+        opts.delay = 0;
         Ok(ClosedLoop::new(
             self.chain.clone(),
-            self.spec.plant,
+            self.spec.run.plant,
             ctrl,
             opts,
         )?)
@@ -398,41 +376,12 @@ impl TrackScene {
     /// The run options.
     pub fn options(&self) -> TrackOptions {
         TrackOptions {
-            steps: self.spec.steps,
+            steps: self.spec.run.steps,
             lost: self.spec.lost,
-            delay: self.spec.delay,
+            delay: self.spec.run.delay,
             capture: Capture::Live,
         }
     }
-}
-
-/// The paper's default controllers by name, with the paper's gains: `dismc` (G = −0.5),
-/// `pid` (Kp = 15, Ki = 0.5, Kd = 1, the paper's placement), `smc`, `xu-abidi`,
-/// `dismc-tangent` (G = −0.5); defaults of `sightline-sim` for everything else.
-///
-/// ```
-/// let c = sightline_track::controller_from_name("pid").unwrap();
-/// assert_eq!(c.kind(), "pid");
-/// assert!(sightline_track::controller_from_name("lqr").is_err());
-/// ```
-pub fn controller_from_name(name: &str) -> Result<ControllerSpec> {
-    let body = match name {
-        "dismc" | "xu-abidi" | "dismc-tangent" => format!("kind = \"{name}\"\ng = -0.5\n"),
-        "pid" => "kind = \"pid\"\nkp = 15.0\nki = 0.5\nkd = 1.0\n".to_string(),
-        "smc" => "kind = \"smc\"\n".to_string(),
-        other => {
-            return Err(TrackError::InvalidValue {
-                path: PathBuf::from("<cli>"),
-                key: "--controller".into(),
-                value: other.into(),
-                reason: "expected dismc, pid, smc, xu-abidi or dismc-tangent".into(),
-            });
-        }
-    };
-    toml::from_str(&body).map_err(|e| TrackError::Toml {
-        path: PathBuf::from("<controller>"),
-        message: e.to_string(),
-    })
 }
 
 /// The paper's offline mode: folders of left/right images (paired by sorted name) taken with
@@ -445,8 +394,8 @@ pub struct SequenceScenario {
     pub right_dir: PathBuf,
     /// The stereo rig.
     pub rig: StereoRig,
-    /// The colour ranges (`H,S,V:H,S,V`).
-    pub ranges: Vec<String>,
+    /// The colour ranges.
+    pub ranges: ColorSpec,
     /// Blob selection.
     pub select: SelectPolicy,
     /// Sample time T (s).
@@ -469,24 +418,45 @@ pub struct SequenceScenario {
     pub pairs: usize,
 }
 
+/// What a [`SequenceScenario`] is made of (the rest takes its defaults: hold policy, no delay,
+/// the physical plant without disturbance, ball selection).
+#[derive(Debug, Clone)]
+pub struct SequenceInputs<'a> {
+    /// Left image folder.
+    pub left_dir: &'a Path,
+    /// Right image folder.
+    pub right_dir: &'a Path,
+    /// Stereo calibration file.
+    pub calib: &'a Path,
+    /// Colour ranges.
+    pub ranges: ColorSpec,
+    /// Sample time T (s).
+    pub sample_time: f64,
+    /// Initial joint angles (default the paper's θ0).
+    pub theta0: Option<Vec<f64>>,
+    /// Capture pose (default `theta0`).
+    pub capture_theta: Option<Vec<f64>>,
+    /// Controllers.
+    pub controllers: Vec<ControllerSpec>,
+}
+
 impl SequenceScenario {
-    /// Checks the folders (they must exist, hold images and pair up) and loads the rig.
-    #[allow(clippy::too_many_arguments)]
-    pub fn new(
-        left_dir: &Path,
-        right_dir: &Path,
-        calib: &Path,
-        ranges: Vec<String>,
-        sample_time: f64,
-        theta0: Option<Vec<f64>>,
-        capture_theta: Option<Vec<f64>>,
-        controllers: Vec<ControllerSpec>,
-    ) -> Result<Self> {
-        let cli = PathBuf::from("<cli>");
+    /// Checks the folders (they must exist, hold images and pair up) and loads the rig. Errors
+    /// name the setting (`sample_time`, `theta0`, `capture_theta`) or the file.
+    pub fn new(inputs: SequenceInputs<'_>) -> Result<Self> {
+        let SequenceInputs {
+            left_dir,
+            right_dir,
+            calib,
+            ranges,
+            sample_time,
+            theta0,
+            capture_theta,
+            controllers,
+        } = inputs;
         if !(sample_time.is_finite() && sample_time > 0.0) {
-            return Err(TrackError::InvalidValue {
-                path: cli,
-                key: "--sample-time".into(),
+            return Err(TrackError::Setting {
+                key: "sample_time",
                 value: sample_time.to_string(),
                 reason: "must be finite and > 0 (s)".into(),
             });
@@ -495,25 +465,13 @@ impl SequenceScenario {
             path: calib.to_path_buf(),
             source,
         })?;
-        ColorSpec::parse(&ranges, false).map_err(|source| TrackError::Vision {
-            what: "--range".into(),
-            source,
-        })?;
         let chain = Chain::ptu();
-        let theta0 = theta0.unwrap_or_else(default_theta0);
+        let theta0 = theta0.unwrap_or_else(|| PAPER.theta0.to_vec());
         for (key, th) in [
-            ("--theta0", &theta0),
-            ("--capture-theta", capture_theta.as_ref().unwrap_or(&theta0)),
+            ("theta0", &theta0),
+            ("capture_theta", capture_theta.as_ref().unwrap_or(&theta0)),
         ] {
-            if th.len() != chain.dof() {
-                return Err(TrackError::InvalidValue {
-                    path: cli.clone(),
-                    key: key.into(),
-                    value: format!("{th:?}"),
-                    reason: format!("needs {} joint angles (pan, tilt)", chain.dof()),
-                });
-            }
-            chain.check_limits(th)?;
+            check_joint_angles(&chain, key, th)?;
         }
         for c in &controllers {
             build_controller(c, sample_time)?;
@@ -555,11 +513,7 @@ impl SequenceScenario {
 
     /// A fresh localiser.
     pub fn localizer(&self) -> Result<Localizer> {
-        let spec = ColorSpec::parse(&self.ranges, false).map_err(|source| TrackError::Vision {
-            what: "--range".into(),
-            source,
-        })?;
-        Localizer::new(self.rig, spec, self.select, 4)
+        Localizer::new(self.rig, self.ranges.clone(), self.select, 4)
     }
 
     /// The closed loop of controller `i` (the PTU).
@@ -582,4 +536,25 @@ impl SequenceScenario {
             capture: Capture::Fixed(self.capture_theta.clone()),
         }
     }
+}
+
+/// `theta` must have one finite angle per joint of `chain`, inside its limits; errors name
+/// `key`.
+pub fn check_joint_angles(chain: &Chain, key: &'static str, theta: &[f64]) -> Result<()> {
+    if theta.len() != chain.dof() {
+        return Err(TrackError::Setting {
+            key,
+            value: format!("{theta:?}"),
+            reason: format!(
+                "needs {} joint angles ({})",
+                chain.dof(),
+                chain.joint_names().join(", ")
+            ),
+        });
+    }
+    chain.check_limits(theta).map_err(|e| TrackError::Setting {
+        key,
+        value: format!("{theta:?}"),
+        reason: e.to_string(),
+    })
 }

@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 
 use image::RgbImage;
 use nalgebra::Vector3;
-use sightline_scene::{CameraPose, Sphere, StereoRenderer, TargetPath};
+use sightline_scene::{CameraPose, Sphere, StereoRenderer};
+use sightline_sim::TargetPath;
 
 use crate::error::{Result, TrackError};
 
@@ -108,7 +109,7 @@ impl SceneSource {
 impl FrameSource for SceneSource {
     fn acquire(&mut self, k: usize, head: &CameraPose) -> Result<Acquired<'_>> {
         let t = k as f64 * self.sample_time;
-        let p = self.path.at(t);
+        let p = self.path.point(t);
         let visible = !self.hidden(k as u64);
         let sphere = Sphere {
             center: p,

@@ -36,7 +36,7 @@ fn demo_dismc() -> &'static TrackRun {
     static RUN: OnceLock<TrackRun> = OnceLock::new();
     RUN.get_or_init(|| {
         let scene = TrackScene::demo().unwrap();
-        assert_eq!(scene.spec.controller[0].kind(), "dismc");
+        assert_eq!(scene.spec.run.controller[0].kind().as_str(), "dismc");
         run(&scene, 0)
     })
 }
@@ -229,7 +229,7 @@ fn photo_backdrop_scene_tracks_the_ball_through_its_occlusion() {
         "/../../data/scenes/photo_backdrop.toml"
     ));
     let mut scene = TrackScene::from_file(path).unwrap();
-    scene.spec.steps = 30;
+    scene.spec.run.steps = 30;
     let r = run(&scene, 0);
     assert_finite(&r);
     assert_eq!(r.summary.lost_samples, 5);

@@ -8,8 +8,8 @@ use sightline_track::{Clock, SimulatedClock, TrackScene, WallClock, run_tracking
 
 fn scene(steps: usize, t: f64) -> TrackScene {
     let mut s = TrackScene::demo().unwrap();
-    s.spec.steps = steps;
-    s.spec.sample_time = t;
+    s.spec.run.steps = steps;
+    s.spec.run.sample_time = t;
     s
 }
 

@@ -38,7 +38,7 @@ fn with_unknown_key_after(after: &str) -> String {
 fn the_demo_scene_file_loads() {
     // Expected: the committed file is valid (it is what `sightline demo` embeds).
     let s = load(DEMO).unwrap();
-    assert_eq!((s.spec.steps, s.spec.delay), (45, 0));
+    assert_eq!((s.spec.run.steps, s.spec.run.delay), (45, 0));
 }
 
 #[test]
@@ -77,6 +77,7 @@ fn a_delay_longer_than_the_run_is_refused_naming_the_key() {
         load(&DEMO.replace("delay = 0", "delay = 45"))
             .unwrap()
             .spec
+            .run
             .delay,
         45
     );

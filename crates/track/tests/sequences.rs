@@ -3,10 +3,26 @@
 use std::path::{Path, PathBuf};
 
 use sightline_scene::CameraPose;
+use sightline_sim::ControllerSpec;
 use sightline_track::{
-    Acquired, EXTRA_COLUMNS, FrameSource, SequenceScenario, SimulatedClock, TrackError, TrackScene,
-    controller_from_name, run_tracking,
+    Acquired, EXTRA_COLUMNS, FrameSource, SequenceInputs, SequenceScenario, SimulatedClock,
+    TrackError, TrackScene, run_tracking,
 };
+use sightline_vision::ColorSpec;
+
+/// The offline mode's inputs: folders, the demo rig, the demo's orange range, T = 0.22 s.
+fn inputs<'a>(left: &'a Path, right: &'a Path, calib: &'a Path) -> SequenceInputs<'a> {
+    SequenceInputs {
+        left_dir: left,
+        right_dir: right,
+        calib,
+        ranges: ColorSpec::parse(&["0,120,60:20,255,255"], false).unwrap(),
+        sample_time: 0.22,
+        theta0: None,
+        capture_theta: None,
+        controllers: vec![ControllerSpec::paper_dismc()],
+    }
+}
 
 const RIG: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
@@ -28,7 +44,7 @@ fn tmp(name: &str) -> PathBuf {
 /// Renders `n` pairs of the demo scene with the head held at θ0 into `dir/left`, `dir/right`.
 fn write_sequence(dir: &Path, n: usize) -> TrackScene {
     let scene = TrackScene::demo().unwrap();
-    let fwd = scene.chain.forward(&scene.spec.theta0).unwrap();
+    let fwd = scene.chain.forward(&scene.resolved.theta0).unwrap();
     let pose = CameraPose {
         center: fwd.camera_center,
         base_from_camera: fwd.base_from_camera.to_rotation_matrix(),
@@ -49,17 +65,8 @@ fn write_sequence(dir: &Path, n: usize) -> TrackScene {
 }
 
 fn sequence(dir: &Path) -> SequenceScenario {
-    SequenceScenario::new(
-        &dir.join("left"),
-        &dir.join("right"),
-        Path::new(RIG),
-        vec!["0,120,60:20,255,255".into()],
-        0.22,
-        None,
-        None,
-        vec![controller_from_name("dismc").unwrap()],
-    )
-    .unwrap()
+    let (l, r) = (dir.join("left"), dir.join("right"));
+    SequenceScenario::new(inputs(&l, &r, Path::new(RIG))).unwrap()
 }
 
 #[test]
@@ -90,7 +97,7 @@ fn offline_sequence_reference_matches_the_rendered_truth_and_survives_a_bad_fram
     assert!(run.summary.unreadable[0].1.contains("frame_005.png"));
     let c = scene
         .chain
-        .forward(&scene.spec.theta0)
+        .forward(&scene.resolved.theta0)
         .unwrap()
         .camera_center;
     for row in &run.trace.rows {
@@ -104,7 +111,7 @@ fn offline_sequence_reference_matches_the_rendered_truth_and_survives_a_bad_fram
             row.extra[col("meas_y")].unwrap(),
             row.extra[col("meas_z")].unwrap(),
         );
-        let p = scene.path.at(row.t) - c;
+        let p = scene.path.point(row.t) - c;
         let err = m.angle(&p).to_degrees();
         assert!(err < 0.2, "k = {}: {err}°", row.k);
         assert!(row.a.iter().chain(row.a_d.iter()).all(|v| v.is_finite()));
@@ -118,17 +125,10 @@ fn left_right_count_mismatch_names_both_folders() {
     let dir = tmp("mismatch");
     write_sequence(&dir, 3);
     std::fs::remove_file(dir.join("right/frame_002.png")).unwrap();
-    let e = SequenceScenario::new(
-        &dir.join("left"),
-        &dir.join("right"),
-        Path::new(RIG),
-        vec!["0,120,60:20,255,255".into()],
-        0.22,
-        None,
-        None,
-        vec![controller_from_name("pid").unwrap()],
-    )
-    .unwrap_err();
+    let (l, r) = (dir.join("left"), dir.join("right"));
+    let mut i = inputs(&l, &r, Path::new(RIG));
+    i.controllers = vec![ControllerSpec::paper_pid()];
+    let e = SequenceScenario::new(i).unwrap_err();
     assert!(matches!(
         e,
         TrackError::CountMismatch {
@@ -183,18 +183,9 @@ fn invalid_rig_file_is_named() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("bad_rig.yml"), "{e}");
-    let e = SequenceScenario::new(
-        &dir,
-        &dir,
-        &bad,
-        vec!["0,120,60:20,255,255".into()],
-        0.22,
-        None,
-        None,
-        vec![],
-    )
-    .unwrap_err()
-    .to_string();
+    let mut i = inputs(&dir, &dir, &bad);
+    i.controllers = vec![];
+    let e = SequenceScenario::new(i).unwrap_err().to_string();
     assert!(e.contains("bad_rig.yml"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -692,8 +692,8 @@ impl<H: Head + 'static> ClosedLoop<H> {
         let (rows, extra_columns) = self.recorder.into_rows(last);
         Trace {
             label: self.opts.label,
-            kind: self.controller.kind().as_str().to_owned(),
-            plant: self.plant.as_str().to_owned(),
+            kind: self.controller.kind(),
+            plant: self.plant,
             sample_time: self.opts.sample_time,
             joint_names: self.state.kin.chain().joint_names().to_vec(),
             rows,
