@@ -37,6 +37,12 @@
 //!   that is not finite and positive, mismatched sizes) returns a typed [`ControlError`], writes
 //!   `u = 0` and leaves the state untouched. A command that would not be finite is never written.
 //!
+//! ## Latency and misalignment
+//! [`latency`] extends Theorem 1 to a loop that sees the world late: the characteristic
+//! polynomial of the nominal tangent loop with a latency `τ = (d + α)T` and a pose/image
+//! misalignment `δ` for every law here, delay margins, admissible gain sets, the best gain and
+//! (G, τ) sweeps (see `docs/latency.md`).
+//!
 //! ## Example
 //! ```
 //! use nalgebra::{Matrix3x2, Vector3, OMatrix, Dyn, U3};
@@ -61,14 +67,24 @@
 
 mod analysis;
 mod dismc;
+mod error;
+pub mod latency;
 mod pid;
+pub mod poly;
 mod smc;
 
 pub use analysis::{
     PerAxisLoop, check_theorem1, jury_stable, stability_bounds, theorem1_bounds, theorem1_default_k,
 };
 pub use dismc::{Dismc, DismcParams, DismcVariant, Reading};
+pub use error::LatencyError;
+pub use latency::{
+    BestGain, CharPoly, DelayMargin, Edge, GainSet, LoopAnalysis, LoopLaw, MisalignmentTolerance,
+    Sweep, SweepPoint, Timing, admissible_gains, analyse, best_gain, char_poly, check_timing,
+    delay_margin, delay_margin_up_to, misalignment_tolerance, sweep,
+};
 pub use pid::{Pid, PidParams, PidPlacement};
+pub use poly::Poly;
 pub use smc::{Smc, SmcParams};
 
 use nalgebra::{MatrixView3xX, MatrixViewXx3, Vector3};
