@@ -252,6 +252,7 @@ impl Timing {
 /// a factor `κ` on all three PID gains (the given gains are `κ = 1`), `q` for SMC.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
 pub enum LoopLaw {
     /// The DISMC family (paper, Xu–Abidi, tangent), either reading.
     Dismc(DismcParams),
