@@ -776,6 +776,30 @@ fn check_limit(name: &'static str, max: f64) -> Result<(), LatencyError> {
     }
 }
 
+/// The first edge along any one-parameter family of timings: the smallest `x ∈ (0, limit]`
+/// (samples) at which `timing_of(x)` is unstable, scanned on [`MARGIN_GRID_SAMPLES`] and
+/// bisected to [`EDGE_TOLERANCE`]. `timing_of(0)` must be stable
+/// ([`LatencyError::UnstableWithoutLatency`] otherwise). [`delay_margin`] is this along
+/// [`Timing::pure_latency`].
+///
+/// ```
+/// use sightline_control::{DismcParams, Edge, LoopLaw, Timing, stability_edge};
+/// // One fresh pose reading used for both y and A_d while the image is x samples old.
+/// let law = LoopLaw::Dismc(DismcParams::default());
+/// let e = stability_edge(&law, 0.22, 4.0, |x| Timing::misaligned(x, -x)).unwrap();
+/// assert!(matches!(e, Edge::At { at, .. } if at > 0.1 && at < 1.0));
+/// ```
+pub fn stability_edge(
+    law: &LoopLaw,
+    sample_time: f64,
+    limit: f64,
+    timing_of: impl Fn(f64) -> Timing,
+) -> Result<Edge, LatencyError> {
+    check_limit("timing", limit)?;
+    stable_at_zero(law, timing_of(0.0), sample_time)?;
+    find_edge(law, sample_time, limit, &timing_of)
+}
+
 /// How much pose/image misalignment a law tolerates, either sign, at a given latency with a
 /// fresh output ([`Timing::misaligned`]).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -81,7 +81,7 @@ pub use error::LatencyError;
 pub use latency::{
     BestGain, CharPoly, DelayMargin, Edge, GainSet, LoopAnalysis, LoopLaw, MisalignmentTolerance,
     Sweep, SweepPoint, Timing, admissible_gains, analyse, best_gain, char_poly, check_timing,
-    delay_margin, delay_margin_up_to, misalignment_tolerance, sweep,
+    delay_margin, delay_margin_up_to, misalignment_tolerance, stability_edge, sweep,
 };
 pub use pid::{Pid, PidParams, PidPlacement};
 pub use poly::Poly;
