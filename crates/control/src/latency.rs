@@ -800,6 +800,81 @@ pub fn stability_edge(
     find_edge(law, sample_time, limit, &timing_of)
 }
 
+/// The exact delay margin of DISMC (paper or tangent variant, or its PI core; e-reading,
+/// `K = (T−1)G`) when it is below one sample: `Some(α*)` with `α* ∈ (0, 1)`, `None` if the loop
+/// is unstable at `τ = 0` or stays stable for every `τ < T`.
+///
+/// For `d = 0` the pure-latency polynomial is the cubic (module docs, `a = 1 − G`,
+/// `b = 1 − G(1−T)`)
+/// `z³ + ((1−α)a − 2) z² + (1 + αa − (1−α)b) z − αb`,
+/// whose coefficients are affine in `α`. Jury's conditions for a monic cubic
+/// (`P(1) > 0`, `−P(−1) > 0`, `|c₀| < 1`, `1 − c₀² > |c₁ − c₀c₂|`) change sign only at the roots
+/// of linear or quadratic equations in `α`; the margin is the first of those roots at which the
+/// test fails (closed form; [`delay_margin`] agrees to its bisection tolerance).
+///
+/// ```
+/// use sightline_control::{DismcParams, LoopLaw, delay_margin, latency::dismc_delay_margin_exact};
+/// let exact = dismc_delay_margin_exact(-0.5, 0.22).unwrap();
+/// let m = delay_margin(&LoopLaw::Dismc(DismcParams::default()), 0.22).unwrap();
+/// assert!((exact - m.samples).abs() < 1e-9);
+/// ```
+pub fn dismc_delay_margin_exact(g: f64, sample_time: f64) -> Option<f64> {
+    if !(g.is_finite() && sample_time.is_finite() && sample_time > 0.0) {
+        return None;
+    }
+    let (a, b) = (1.0 - g, 1.0 - g * (1.0 - sample_time));
+    // c_i(α) = p_i + q_i α.
+    let c2 = (a - 2.0, -a);
+    let c1 = (1.0 - b, a + b);
+    let c0 = (0.0, -b);
+    let at = |c: (f64, f64), x: f64| c.0 + c.1 * x;
+    let jury = |x: f64| {
+        let (k2, k1, k0) = (at(c2, x), at(c1, x), at(c0, x));
+        1.0 + k2 + k1 + k0 > 0.0
+            && 1.0 - k2 + k1 - k0 > 0.0
+            && k0.abs() < 1.0
+            && 1.0 - k0 * k0 > (k1 - k0 * k2).abs()
+    };
+    if !crate::PerAxisLoop::theorem1(g, sample_time).is_stable() {
+        return None;
+    }
+    let mut cand: Vec<f64> = Vec::new();
+    let mut linear = |p: f64, q: f64| {
+        if q != 0.0 {
+            cand.push(-p / q);
+        }
+    };
+    linear(1.0 + c2.0 + c1.0 + c0.0, c2.1 + c1.1 + c0.1);
+    linear(1.0 - c2.0 + c1.0 - c0.0, -c2.1 + c1.1 - c0.1);
+    linear(c0.0 - 1.0, c0.1);
+    linear(c0.0 + 1.0, c0.1);
+    // 1 − c₀² ∓ (c₁ − c₀c₂) = 0: quadratics r0 + r1 α + r2 α².
+    for sgn in [1.0, -1.0] {
+        let r0 = 1.0 - c0.0 * c0.0 - sgn * (c1.0 - c0.0 * c2.0);
+        let r1 = -2.0 * c0.0 * c0.1 - sgn * (c1.1 - c0.0 * c2.1 - c0.1 * c2.0);
+        let r2 = -c0.1 * c0.1 + sgn * c0.1 * c2.1;
+        if r2.abs() < 1e-300 {
+            if r1 != 0.0 {
+                cand.push(-r0 / r1);
+            }
+            continue;
+        }
+        let disc = r1 * r1 - 4.0 * r2 * r0;
+        if disc >= 0.0 {
+            let sq = disc.sqrt();
+            let q = -0.5 * (r1 + if r1 >= 0.0 { sq } else { -sq });
+            if q != 0.0 {
+                cand.push(q / r2);
+                cand.push(r0 / q);
+            }
+        }
+    }
+    cand.retain(|x| *x > 0.0 && *x < 1.0);
+    cand.sort_by(f64::total_cmp);
+    cand.into_iter()
+        .find(|&x| jury(x * (1.0 - 1e-12)) && !jury(x * (1.0 + 1e-12)))
+}
+
 /// How much pose/image misalignment a law tolerates, either sign, at a given latency with a
 /// fresh output ([`Timing::misaligned`]).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -361,6 +361,35 @@ fn dismc_delay_margins_by_simulation() {
     assert!((0.66..0.67).contains(&m), "{m}");
 }
 
+/// The closed form of the first-sample delay margin (Jury on the d = 0 cubic, solved for α)
+/// equals the bisection on the roots, on a grid of (G, T).
+#[test]
+fn exact_first_sample_margin_equals_bisection() {
+    let mut checked = 0;
+    for t in [0.05, 0.1, 0.22, 0.5, 0.9] {
+        for gi in 1..22 {
+            let g = -0.05 * gi as f64;
+            if !PerAxisLoop::theorem1(g, t).is_stable() {
+                assert!(latency::dismc_delay_margin_exact(g, t).is_none());
+                continue;
+            }
+            let m = delay_margin(&dismc(g), t).unwrap();
+            match latency::dismc_delay_margin_exact(g, t) {
+                Some(x) => {
+                    assert!(
+                        (x - m.samples).abs() < 1e-9,
+                        "T={t} G={g}: {x} vs {}",
+                        m.samples
+                    );
+                    checked += 1;
+                }
+                None => assert!(m.samples >= 1.0, "T={t} G={g}: bisection {}", m.samples),
+            }
+        }
+    }
+    assert!(checked > 50, "{checked}");
+}
+
 /// Misalignment tolerance with a fresh output: the paper's DISMC (its `d̂` sees the head's own
 /// motion through the misaligned `A_d`) and the PI core (issue 14's first model), older side at
 /// τ = 0 and both sides at τ = 0.5 T.
