@@ -59,9 +59,9 @@
 //! // τ = 0: Theorem 1's loop, eigenvalues 0.9227 and −0.4227 at T = 0.22 s.
 //! let a = analyse(&law, Timing::ZERO, 0.22).unwrap();
 //! assert!((a.spectral_radius - 0.9227).abs() < 5e-5 && a.stable);
-//! // The paper's gain tolerates about two thirds of a sample of pure latency.
+//! // The paper's gain tolerates about two thirds of a sample of pure latency: 0.664 T.
 //! let m = delay_margin(&law, 0.22).unwrap();
-//! assert!((m.samples - 0.6667).abs() < 1e-3);
+//! assert!((m.samples - 0.6640).abs() < 1e-4);
 //! assert!((m.seconds - m.samples * 0.22).abs() < 1e-15);
 //! ```
 
@@ -606,7 +606,7 @@ pub fn analyse(
 /// match check_timing(&law, Timing::pure_latency(0.8), 0.22) {
 ///     Err(LatencyError::UnstableAtTiming { spectral_radius, delay_margin_samples, .. }) => {
 ///         assert!(spectral_radius > 1.0);
-///         assert!((delay_margin_samples.unwrap() - 0.6667).abs() < 1e-3);
+///         assert!((delay_margin_samples.unwrap() - 0.6640).abs() < 1e-4);
 ///     }
 ///     other => panic!("{other:?}"),
 /// }
@@ -915,9 +915,9 @@ fn edge_value(e: Edge) -> f64 {
 /// ```
 /// use sightline_control::{DismcParams, Edge, LoopLaw, misalignment_tolerance};
 /// let law = LoopLaw::Dismc(DismcParams::default());
-/// let m = misalignment_tolerance(&law, 0.22, 0.5).unwrap();
-/// assert!(m.older_samples() < 0.2); // a slightly old pose is already fatal …
-/// assert!(matches!(m.newer, Edge::Beyond { limit } if limit == 0.5)); // … a new one is not
+/// let m = misalignment_tolerance(&law, 0.22, 0.25).unwrap();
+/// assert!(m.older_samples() < 0.1); // a pose 0.1 T older than the image is already fatal …
+/// assert!(matches!(m.newer, Edge::Beyond { limit } if limit == 0.25)); // … 0.25 T newer is not
 /// ```
 pub fn misalignment_tolerance(
     law: &LoopLaw,
