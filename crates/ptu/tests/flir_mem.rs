@@ -203,7 +203,8 @@ fn fault_tcp_framing_with_banner_and_leading_line_feeds() {
     ptu.goto(&[0.1, 0.1], None, true).unwrap();
     let mut s = JointState::default();
     ptu.read_state(&mut s).unwrap();
-    assert!((s.theta[0] - 100.0 * D46_RAD).abs() < 0.6 * D46_RAD);
+    // 0.1 rad / (185.1428 arc-s) = 111.41 → 111 positions.
+    assert!((s.theta[0] - 111.0 * D46_RAD).abs() < 1e-12);
 }
 
 #[test]
