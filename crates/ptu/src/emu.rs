@@ -91,6 +91,7 @@ pub fn byte_time(baud: u32) -> Duration {
 /// line.poll(Duration::from_millis(20), &mut out);
 /// assert_eq!(out, b"* 0\r\n");
 /// ```
+#[derive(Debug, Clone)]
 pub struct Line<E> {
     inner: E,
     byte_time: Duration,

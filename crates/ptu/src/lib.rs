@@ -36,12 +36,16 @@
 //! head.halt().unwrap();
 //! ```
 
+pub mod dxl;
 pub mod emu;
+pub mod emulated;
 
 mod error;
 pub mod fault;
 pub mod flir;
 pub mod motion;
+pub mod open;
+pub mod server;
 
 pub mod transport;
 

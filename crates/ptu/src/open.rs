@@ -1,0 +1,448 @@
+//! Open a head from a device string, and the operations the command line offers (`info`,
+//! `goto`, `jog`, `halt`, `home`, `watch`) as library calls returning data.
+//!
+//! Device strings:
+//! | string | what |
+//! |---|---|
+//! | `tcp://HOST:PORT` (`:PORT` optional, default 4000) | a FLIR unit's Ethernet interface |
+//! | a serial device path (`/dev/ttyUSB0`, a pty link) | FLIR (default, 9600 baud) or Dynamixel (57 600 baud) per [`OpenOptions::protocol`] |
+//! | `emu:flir` | an emulated FLIR unit (model [`OpenOptions::model`], default `d46`) on simulated time |
+//! | `emu:dynamixel` | two emulated XM430 servos on simulated time |
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use sightline_head::{Head, HeadError, JointLimits, JointState, TimeBase};
+
+use crate::dxl::{DxlBus, DxlConfig, DxlHeadFile, DxlModel, DynamixelHead};
+use crate::emulated::{EmulatedDynamixel, EmulatedFlir};
+use crate::error::PtuError;
+use crate::fault::FaultSpec;
+use crate::flir::{FlirConfig, FlirModel, FlirPtu, Framing};
+use crate::transport::{SerialTransport, TcpTransport, Transport};
+
+/// Which protocol a serial device speaks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Protocol {
+    /// FLIR / Directed Perception ASCII.
+    #[default]
+    Flir,
+    /// Dynamixel Protocol 2.0.
+    Dynamixel,
+}
+
+impl Protocol {
+    /// `flir` or `dynamixel`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Protocol::Flir => "flir",
+            Protocol::Dynamixel => "dynamixel",
+        }
+    }
+}
+
+/// How to open a device.
+#[derive(Debug, Clone, Default)]
+pub struct OpenOptions {
+    /// Protocol of a serial device (`emu:` and `tcp://` imply theirs).
+    pub protocol: Option<Protocol>,
+    /// Baud rate of a serial device (default 9600 FLIR, 57 600 Dynamixel).
+    pub baud: Option<u32>,
+    /// Dynamixel head file (default: ID 1 pan, ID 2 tilt, sign +1, zero 2048).
+    pub head_file: Option<PathBuf>,
+    /// Faults for an emulated device.
+    pub faults: FaultSpec,
+    /// Emulated model: `d46`, `e46` (FLIR), `xm430-w350`, `xm430-w210` (Dynamixel).
+    pub model: Option<String>,
+    /// FLIR driver options.
+    pub flir: FlirConfig,
+    /// Dynamixel driver options.
+    pub dxl: DxlConfig,
+}
+
+/// One joint as `info` reports it (radians, rad/s).
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointInfo {
+    /// `pan` or `tilt`.
+    pub name: &'static str,
+    /// Position now (rad).
+    pub position: f64,
+    /// Limits (rad, rad/s).
+    pub limits: JointLimits,
+    /// One count of the unit (rad).
+    pub resolution: f64,
+    /// Lowest commandable speed (rad/s; 0 where any speed down to zero is accepted).
+    pub min_speed: f64,
+}
+
+/// What `sightline ptu info` prints.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UnitInfo {
+    /// Device string.
+    pub device: String,
+    /// `flir` or `dynamixel`.
+    pub protocol: String,
+    /// Model as reported.
+    pub model: Option<String>,
+    /// Firmware as reported.
+    pub firmware: Option<String>,
+    /// Pan, tilt.
+    pub joints: Vec<JointInfo>,
+}
+
+/// A head with the operations beyond the [`Head`] seam that every driver here has.
+pub trait PtuHead: Head + Send {
+    /// Move to `positions` (rad) at `speed` (rad/s; `None`: the unit's current/default speed);
+    /// with `wait`, return when the move is done. Refused (and the unit halted if it was
+    /// moving) outside the limits or speed bounds.
+    fn goto(&mut self, positions: &[f64], speed: Option<f64>, wait: bool) -> Result<(), HeadError>;
+
+    /// Move to 0 rad on both joints and wait.
+    fn home(&mut self) -> Result<(), HeadError> {
+        self.goto(&[0.0, 0.0], None, true)
+    }
+
+    /// What the unit is and where it is now.
+    fn unit_info(&mut self) -> Result<UnitInfo, HeadError>;
+}
+
+impl std::fmt::Debug for dyn PtuHead {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PtuHead")
+            .field("info", self.info())
+            .finish_non_exhaustive()
+    }
+}
+
+fn joint_infos(
+    head: &mut dyn Head,
+    resolution: [f64; 2],
+    min_speed: [f64; 2],
+) -> Result<Vec<JointInfo>, HeadError> {
+    let mut s = JointState::default();
+    head.read_state(&mut s)?;
+    Ok((0..2)
+        .map(|j| JointInfo {
+            name: ["pan", "tilt"][j],
+            position: s.theta[j],
+            limits: head.limits()[j],
+            resolution: resolution[j],
+            min_speed: min_speed[j],
+        })
+        .collect())
+}
+
+fn unit_info_of(
+    head: &mut dyn Head,
+    resolution: [f64; 2],
+    min_speed: [f64; 2],
+) -> Result<UnitInfo, HeadError> {
+    let joints = joint_infos(head, resolution, min_speed)?;
+    let i = head.info();
+    Ok(UnitInfo {
+        device: i.device.clone(),
+        protocol: i.protocol.clone(),
+        model: i.model.clone(),
+        firmware: i.firmware.clone(),
+        joints,
+    })
+}
+
+fn flir_resolution<T: Transport>(p: &FlirPtu<T>) -> ([f64; 2], [f64; 2]) {
+    let a = &p.unit_info().axes;
+    let r = [a[0].rad_per_position(), a[1].rad_per_position()];
+    (
+        r,
+        [
+            a[0].lower_speed as f64 * r[0],
+            a[1].lower_speed as f64 * r[1],
+        ],
+    )
+}
+
+impl<T: Transport> PtuHead for FlirPtu<T> {
+    fn goto(&mut self, p: &[f64], speed: Option<f64>, wait: bool) -> Result<(), HeadError> {
+        FlirPtu::goto(self, p, speed, wait)
+    }
+    fn home(&mut self) -> Result<(), HeadError> {
+        FlirPtu::home(self)
+    }
+    fn unit_info(&mut self) -> Result<UnitInfo, HeadError> {
+        let (r, m) = flir_resolution(self);
+        unit_info_of(self, r, m)
+    }
+}
+
+impl PtuHead for EmulatedFlir {
+    fn goto(&mut self, p: &[f64], speed: Option<f64>, wait: bool) -> Result<(), HeadError> {
+        self.driver().goto(p, speed, wait)
+    }
+    fn unit_info(&mut self) -> Result<UnitInfo, HeadError> {
+        let (r, m) = flir_resolution(self.driver_ref());
+        unit_info_of(self, r, m)
+    }
+}
+
+const DXL_RES: [f64; 2] = [crate::dxl::table::RAD_PER_PULSE; 2];
+
+impl PtuHead for DynamixelHead {
+    fn goto(&mut self, p: &[f64], speed: Option<f64>, wait: bool) -> Result<(), HeadError> {
+        DynamixelHead::goto(self, p, speed, wait)
+    }
+    fn unit_info(&mut self) -> Result<UnitInfo, HeadError> {
+        unit_info_of(self, DXL_RES, [0.0; 2])
+    }
+}
+
+impl PtuHead for EmulatedDynamixel {
+    fn goto(&mut self, p: &[f64], speed: Option<f64>, wait: bool) -> Result<(), HeadError> {
+        self.driver().goto(p, speed, wait)
+    }
+    fn unit_info(&mut self) -> Result<UnitInfo, HeadError> {
+        unit_info_of(self, DXL_RES, [0.0; 2])
+    }
+}
+
+fn device_err(device: &str, reason: impl Into<String>) -> PtuError {
+    PtuError::Device {
+        device: device.to_owned(),
+        reason: reason.into(),
+    }
+}
+
+/// Open `device` (see the [module docs](self) for the strings).
+///
+/// ```
+/// use sightline_ptu::open::{open, OpenOptions};
+/// let e = open("udp://10.0.0.1", &OpenOptions::default()).unwrap_err();
+/// assert_eq!(e.to_string(), "udp://10.0.0.1: unknown device scheme `udp` (expected \
+///     tcp://HOST:PORT, a serial device path, emu:flir or emu:dynamixel)");
+/// let e = open("/dev/does-not-exist", &OpenOptions::default()).unwrap_err();
+/// assert!(e.to_string().starts_with("/dev/does-not-exist: cannot open: "), "{e}");
+/// let mut head = open("emu:dynamixel", &OpenOptions::default()).unwrap();
+/// assert_eq!(head.unit_info().unwrap().protocol, "dynamixel");
+/// ```
+pub fn open(device: &str, opts: &OpenOptions) -> Result<Box<dyn PtuHead>, PtuError> {
+    if let Some(emu) = device.strip_prefix("emu:") {
+        return open_emulated(device, emu, opts);
+    }
+    if !opts.faults.faults().is_empty() {
+        return Err(device_err(
+            device,
+            "faults can only be injected into an emulated device (emu:flir, emu:dynamixel)",
+        ));
+    }
+    if let Some((scheme, rest)) = device.split_once("://") {
+        if scheme != "tcp" {
+            return Err(device_err(
+                device,
+                format!(
+                    "unknown device scheme `{scheme}` (expected tcp://HOST:PORT, a serial device \
+                     path, emu:flir or emu:dynamixel)"
+                ),
+            ));
+        }
+        if opts.protocol == Some(Protocol::Dynamixel) {
+            return Err(device_err(
+                device,
+                "Dynamixel over TCP is not supported (use the serial device)",
+            ));
+        }
+        let addr = if rest.contains(':') {
+            rest.to_owned()
+        } else {
+            format!("{rest}:4000")
+        };
+        let link = TcpTransport::connect(&addr, opts.flir.reply_timeout).map_err(|source| {
+            PtuError::Open {
+                device: device.to_owned(),
+                source,
+            }
+        })?;
+        let link: Box<dyn Transport> = Box::new(link);
+        return Ok(Box::new(FlirPtu::connect(link, device, opts.flir.clone())?));
+    }
+    if device.contains(':') && !device.starts_with('/') && !device.starts_with('.') {
+        let scheme = device.split(':').next().unwrap_or("");
+        return Err(device_err(
+            device,
+            format!(
+                "unknown device scheme `{scheme}` (expected tcp://HOST:PORT, a serial device \
+                 path, emu:flir or emu:dynamixel)"
+            ),
+        ));
+    }
+    let protocol = opts.protocol.unwrap_or_default();
+    match protocol {
+        Protocol::Flir => {
+            let baud = opts.baud.unwrap_or(9600);
+            let link = SerialTransport::open(device, baud).map_err(|source| PtuError::Open {
+                device: device.to_owned(),
+                source,
+            })?;
+            let link: Box<dyn Transport> = Box::new(link);
+            Ok(Box::new(FlirPtu::connect(link, device, opts.flir.clone())?))
+        }
+        Protocol::Dynamixel => {
+            let head = head_file(opts)?;
+            let baud = opts.baud.unwrap_or(57_600);
+            let port =
+                crate::transport::open_serial(device, baud).map_err(|source| PtuError::Open {
+                    device: device.to_owned(),
+                    source,
+                })?;
+            Ok(Box::new(DynamixelHead::new(
+                port,
+                baud,
+                head,
+                device,
+                opts.dxl.clone(),
+            )?))
+        }
+    }
+}
+
+fn head_file(opts: &OpenOptions) -> Result<DxlHeadFile, PtuError> {
+    match &opts.head_file {
+        Some(p) => DxlHeadFile::load(p),
+        None => Ok(DxlHeadFile::default()),
+    }
+}
+
+fn open_emulated(
+    device: &str,
+    emu: &str,
+    opts: &OpenOptions,
+) -> Result<Box<dyn PtuHead>, PtuError> {
+    let model = opts.model.as_deref().map(str::to_ascii_lowercase);
+    match emu {
+        "flir" => {
+            if let Some(f) = opts.faults.foreign_to("flir") {
+                return Err(device_err(
+                    device,
+                    format!("fault {f:?} is not a FLIR fault"),
+                ));
+            }
+            let m = match model.as_deref() {
+                None => FlirModel::d46(),
+                Some(name) => FlirModel::by_name(name).ok_or_else(|| {
+                    device_err(
+                        device,
+                        format!("unknown FLIR model `{name}` (expected d46, e46)"),
+                    )
+                })?,
+            };
+            Ok(Box::new(EmulatedFlir::with_device(
+                device,
+                m,
+                Framing::Serial,
+                &opts.faults,
+                opts.flir.clone(),
+            )?))
+        }
+        "dynamixel" => {
+            if let Some(f) = opts.faults.foreign_to("dynamixel") {
+                return Err(device_err(
+                    device,
+                    format!("fault {f:?} is not a Dynamixel fault"),
+                ));
+            }
+            let m = match model.as_deref() {
+                None | Some("xm430-w350") => DxlModel::xm430_w350(),
+                Some("xm430-w210") => DxlModel::xm430_w210(),
+                Some(name) => {
+                    return Err(device_err(
+                        device,
+                        format!(
+                            "unknown Dynamixel model `{name}` (expected xm430-w350, xm430-w210)"
+                        ),
+                    ));
+                }
+            };
+            let head = head_file(opts)?;
+            let bus = DxlBus::with_faults(m, &[head.pan.id, head.tilt.id], &opts.faults);
+            Ok(Box::new(EmulatedDynamixel::with_device(device, bus, head)?))
+        }
+        other => Err(device_err(
+            device,
+            format!("unknown emulator `{other}` (expected emu:flir or emu:dynamixel)"),
+        )),
+    }
+}
+
+/// Run `rates` (rad/s) for `seconds` in steps of `period`, recording the state each step, then
+/// halt (also on error). On a simulated head no wall time passes; on a real one the calls are
+/// paced to the wall clock.
+pub fn jog(
+    head: &mut dyn Head,
+    rates: &[f64],
+    seconds: f64,
+    period: f64,
+) -> Result<Vec<JointState>, HeadError> {
+    let steps = step_count(head, seconds, period)?;
+    let result = run_steps(head, steps, period, |h, dt, s| {
+        h.apply_and_read(rates, dt, s)
+    });
+    let halted = head.halt();
+    let trace = result?;
+    halted?;
+    Ok(trace)
+}
+
+/// Read the state at `hz` for `seconds` (the head holds still on a simulated time base).
+pub fn watch(head: &mut dyn Head, hz: f64, seconds: f64) -> Result<Vec<JointState>, HeadError> {
+    let period = 1.0 / hz;
+    let steps = step_count(head, seconds, period)?;
+    let zero = vec![0.0; head.dof()];
+    let simulated = head.time_base() == TimeBase::Simulated;
+    run_steps(head, steps, period, |h, dt, s| {
+        if simulated {
+            // Time passes on a simulated head only through apply_rates.
+            h.apply_and_read(&zero, dt, s)
+        } else {
+            h.read_state(s)
+        }
+    })
+}
+
+fn step_count(head: &dyn Head, seconds: f64, period: f64) -> Result<usize, HeadError> {
+    if !(seconds.is_finite() && seconds >= 0.0 && period.is_finite() && period > 0.0) {
+        return Err(HeadError::Device {
+            head: head.info().device.clone(),
+            message: format!("duration {seconds} s at period {period} s is not a valid schedule"),
+            source: None,
+        });
+    }
+    let n = (seconds / period).round();
+    if n > 1.0e7 {
+        return Err(HeadError::Device {
+            head: head.info().device.clone(),
+            message: format!("{n} samples is more than 10 million"),
+            source: None,
+        });
+    }
+    Ok(n as usize)
+}
+
+fn run_steps(
+    head: &mut dyn Head,
+    steps: usize,
+    period: f64,
+    mut step: impl FnMut(&mut dyn Head, f64, &mut JointState) -> Result<(), HeadError>,
+) -> Result<Vec<JointState>, HeadError> {
+    let wall = head.time_base() != TimeBase::Simulated;
+    let start = Instant::now();
+    let mut trace = Vec::with_capacity(steps);
+    for k in 0..steps {
+        if wall {
+            let due = start + Duration::from_secs_f64(period * k as f64);
+            if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                std::thread::sleep(wait);
+            }
+        }
+        let mut s = JointState::default();
+        step(head, period, &mut s)?;
+        trace.push(s);
+    }
+    Ok(trace)
+}
