@@ -142,6 +142,8 @@ impl Head for EmulatedFlir {
 struct DxlSim {
     bus: DxlBus,
     clock: Duration,
+    /// What the bus sent while time advanced (a late status), for the server thread to write.
+    pending: Vec<u8>,
 }
 
 struct DxlShared {
@@ -161,8 +163,9 @@ fn advance(shared: &DxlShared, dt: Duration) {
     let mut s = shared.lock();
     s.clock += dt;
     let now = s.clock;
-    let mut out = Vec::new();
+    let mut out = std::mem::take(&mut s.pending);
     s.bus.poll(now, &mut out);
+    s.pending = out;
 }
 
 /// Two X-series servos emulated on a pseudo-terminal on simulated time.
@@ -205,8 +208,25 @@ impl EmulatedDynamixel {
     /// As [`EmulatedDynamixel::new`], naming the device `device`.
     pub fn with_device(
         device: &str,
+        bus: DxlBus,
+        head: DxlHeadFile,
+    ) -> Result<EmulatedDynamixel, HeadError> {
+        // Exchanges take no simulated time, but the host may wait on a thread of a busy
+        // machine: a generous wall-clock deadline.
+        let config = DxlConfig {
+            reply_timeout: Duration::from_secs(2),
+            ..DxlConfig::default()
+        };
+        EmulatedDynamixel::with_config(device, bus, head, config)
+    }
+
+    /// As [`EmulatedDynamixel::with_device`], with the driver's timeouts (a test of a missing
+    /// status wants a short one).
+    pub fn with_config(
+        device: &str,
         mut bus: DxlBus,
         head: DxlHeadFile,
+        config: DxlConfig,
     ) -> Result<EmulatedDynamixel, HeadError> {
         let io = |e: std::io::Error| HeadError::Device {
             head: device.to_owned(),
@@ -221,6 +241,7 @@ impl EmulatedDynamixel {
             sim: Mutex::new(DxlSim {
                 bus,
                 clock: Duration::ZERO,
+                pending: Vec::new(),
             }),
             processed: Condvar::new(),
             stop: AtomicBool::new(false),
@@ -231,12 +252,6 @@ impl EmulatedDynamixel {
                 .name("emu-dynamixel".into())
                 .spawn(move || serve_virtual(unit, &shared))
                 .map_err(io)?
-        };
-        // Exchanges take no simulated time, but the host may wait on a thread of a busy
-        // machine: a generous wall-clock deadline.
-        let config = DxlConfig {
-            reply_timeout: Duration::from_secs(2),
-            ..DxlConfig::default()
         };
         let mut em = EmulatedDynamixel {
             head: match DynamixelHead::new(host, 1_000_000, head, device, config) {
@@ -317,17 +332,25 @@ fn serve_virtual(mut port: SerialPort, shared: &DxlShared) {
     let _ = port.set_read_timeout(Duration::from_millis(20));
     while !shared.stop.load(Ordering::Relaxed) {
         let n = match port.read(&mut buf) {
-            Ok(0) => break,
             Ok(n) => n,
-            Err(e) if e.kind() == std::io::ErrorKind::TimedOut => continue,
-            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => continue,
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::TimedOut | std::io::ErrorKind::WouldBlock
+                ) =>
+            {
+                0
+            }
             Err(_) => break,
         };
         out.clear();
         {
             let mut s = shared.lock();
+            out.append(&mut s.pending);
             let now = s.clock;
-            s.bus.receive(now, &buf[..n]);
+            if n > 0 {
+                s.bus.receive(now, &buf[..n]);
+            }
             s.bus.poll(now, &mut out);
         }
         shared.processed.notify_all();

@@ -98,10 +98,11 @@ impl Axis {
         // Each pass ends a phase (reach speed, start decelerating, arrive) or uses up `left`;
         // a trapezoid has at most four phases, a reversal two more.
         for _ in 0..16 {
-            if left <= 0.0 {
+            let (alpha, tau) = self.phase();
+            // An instant speed change happens even when no time passes.
+            if left <= 0.0 && alpha.is_finite() {
                 break;
             }
-            let (alpha, tau) = self.phase();
             let tau = tau.min(left);
             let (x0, v0) = (self.x, self.v);
             if alpha.is_infinite() {

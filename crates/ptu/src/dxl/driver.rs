@@ -189,6 +189,7 @@ impl DynamixelHead {
 
     fn start_up(&mut self) -> Result<(), HeadError> {
         let mut models = Vec::new();
+        let mut torque = [false; 2];
         for j in 0..2 {
             let id = self.joints[j].id;
             let r = self.transfer(id, PING, &[], Some(3), &format!("ping ID {id}"))?;
@@ -211,7 +212,10 @@ impl DynamixelHead {
         );
         for j in 0..2 {
             let id = self.joints[j].id;
-            let srl = self.read(id, STATUS_RETURN_LEVEL, 1)?[0];
+            // Torque Enable (64) .. Status Return Level (68) in one read.
+            let ram = self.read(id, TORQUE_ENABLE, 5)?;
+            let srl = ram[4];
+            torque[j] = ram[0] != 0;
             if srl == 0 {
                 return Err(self.device_error(format!(
                     "ID {id}: Status Return Level 0 answers pings only; set it to 1 or 2"
@@ -242,7 +246,8 @@ impl DynamixelHead {
             }
             self.servos.push(s);
         }
-        if self.servos[0].operating_mode == self.servos[1].operating_mode {
+        // A mode counts as set only with torque on in both servos (otherwise nothing moves).
+        if self.servos[0].operating_mode == self.servos[1].operating_mode && torque == [true; 2] {
             self.mode = Some(self.servos[0].operating_mode);
         }
         self.limits = (0..2).map(|j| self.joint_limits(j)).collect();
@@ -365,6 +370,17 @@ impl DynamixelHead {
         expect: Option<usize>,
         what: &str,
     ) -> Result<(Vec<u8>, bool), HeadError> {
+        self.read_status_from(&[id], expect, what)
+            .map(|(_, data, alert)| (data, alert))
+    }
+
+    /// Read one status from one of `ids`: (its ID, parameters, alert bit).
+    fn read_status_from(
+        &mut self,
+        ids: &[u8],
+        expect: Option<usize>,
+        what: &str,
+    ) -> Result<(u8, Vec<u8>, bool), HeadError> {
         let timeout = self.status_timeout(expect.unwrap_or(4));
         let deadline = Instant::now() + timeout;
         let (pid, alert, data) = match self.bus.read_status_response_deadline(deadline) {
@@ -372,9 +388,9 @@ impl DynamixelHead {
             Err(e) => return Err(self.read_error(e, what, timeout)),
         };
         self.stats.bytes_in += 11 + data.len() as u64;
-        if pid != id {
+        if !ids.contains(&pid) {
             return Err(
-                self.device_error(format!("{what}: status from ID {pid}, expected ID {id}"))
+                self.device_error(format!("{what}: status from ID {pid}, expected ID {ids:?}"))
             );
         }
         if let Some(n) = expect {
@@ -385,7 +401,7 @@ impl DynamixelHead {
                 )));
             }
         }
-        Ok((data, alert))
+        Ok((pid, data, alert))
     }
 
     /// The fault of servo `id`, which just sent a status with the alert bit.
@@ -477,20 +493,40 @@ impl DynamixelHead {
         let sent = Instant::now();
         self.write_packet(BROADCAST, SYNC_READ, &p, &what)?;
         let sampled = sent + self.byte_time * (10 + p.len()) as u32;
-        let mut out = [Vec::new(), Vec::new()];
+        let ids = [self.joints[0].id, self.joints[1].id];
+        let mut out: [Option<Vec<u8>>; 2] = [None, None];
         let mut first_err = None;
         let mut alerted = None;
-        for j in 0..2 {
-            // Read both statuses even after an error, so the next exchange starts clean.
-            match self.read_status(self.joints[j].id, Some(usize::from(len)), &what) {
-                Ok((d, alert)) => {
-                    out[j] = d;
+        // Each status names its ID: a missing one is detected by the other's arriving, and
+        // both are read even after an error so the next exchange starts clean.
+        for _ in 0..2 {
+            let expect_id = if out[0].is_none() { ids[0] } else { ids[1] };
+            match self.read_status_from(&ids, Some(usize::from(len)), &what) {
+                Ok((pid, d, alert)) => {
+                    let j = usize::from(pid == ids[1] && pid != ids[0]);
+                    if out[j].is_some() {
+                        first_err.get_or_insert(
+                            self.device_error(format!("{what}: a second status from ID {pid}")),
+                        );
+                        continue;
+                    }
+                    if pid != expect_id {
+                        first_err.get_or_insert(HeadError::Timeout {
+                            head: self.info.device.clone(),
+                            command: format!("{what} (no status from ID {expect_id})"),
+                            timeout_ms: self.status_timeout(usize::from(len)).as_millis() as u64,
+                        });
+                    }
+                    out[j] = Some(d);
                     if alert && alerted.is_none() {
-                        alerted = Some(self.joints[j].id);
+                        alerted = Some(pid);
                     }
                 }
                 Err(e) => {
                     first_err.get_or_insert(e);
+                    if matches!(first_err, Some(HeadError::Timeout { .. })) {
+                        break;
+                    }
                 }
             }
         }
@@ -500,19 +536,25 @@ impl DynamixelHead {
         if let Some(id) = alerted {
             return Err(self.alert_fault(id));
         }
+        let [Some(a), Some(b)] = out else {
+            return Err(self.device_error(format!("{what}: statuses missing")));
+        };
+        let out = [a, b];
         Ok((out, sampled))
     }
 
+    /// Put both servos in `mode` with torque on: EEPROM (Operating Mode) is writable only with
+    /// torque off, so torque off, mode, torque on, for a servo not already there.
     fn ensure_mode(&mut self, mode: u8) -> Result<(), HeadError> {
         if self.mode == Some(mode) {
             return Ok(());
         }
         for j in 0..2 {
             let id = self.joints[j].id;
-            // EEPROM (Operating Mode) is writable only with torque off.
             self.write(id, TORQUE_ENABLE, &[0])?;
             self.write(id, OPERATING_MODE, &[mode])?;
             self.write(id, TORQUE_ENABLE, &[1])?;
+            self.servos[j].operating_mode = mode;
         }
         self.mode = Some(mode);
         Ok(())

@@ -185,6 +185,8 @@ impl Motor {
             }
             _ => Goal::Velocity(0.0),
         };
+        // With Profile Acceleration 0 the new speed holds at once.
+        self.axis.advance(0.0, None);
     }
 
     /// Refresh the read-only registers from the mechanism.
@@ -525,6 +527,8 @@ impl DxlBus {
                     single.into_iter().collect()
                 };
                 for i in targets {
+                    // The level in force when the instruction arrived decides the status.
+                    let srl = self.motors[i].srl();
                     let r = if p.len() < 3 {
                         Err(ERR_LENGTH)
                     } else if ins.inst == WRITE {
@@ -534,7 +538,7 @@ impl DxlBus {
                         Ok(())
                     };
                     let m = &self.motors[i];
-                    if ins.id != BROADCAST && m.srl() >= 2 {
+                    if ins.id != BROADCAST && srl >= 2 {
                         let e = r.err().unwrap_or(0);
                         replies.push((m.return_delay(), status(m.id(), m.error_byte(e), &[])));
                     }
