@@ -73,6 +73,10 @@ pub struct JointInfo {
     pub resolution: f64,
     /// Lowest commandable speed (rad/s; 0 where any speed down to zero is accepted).
     pub min_speed: f64,
+    /// Acceleration the unit ramps its speed with (rad/s²; infinite for an instant change).
+    /// A loop should not ask for more than `max_acceleration · T` of speed change per sample,
+    /// or it winds up against the ramp.
+    pub max_acceleration: f64,
 }
 
 /// What `sightline ptu info` prints.
@@ -114,11 +118,14 @@ impl std::fmt::Debug for dyn PtuHead {
     }
 }
 
-fn joint_infos(
-    head: &mut dyn Head,
+/// Per-joint figures of a unit: resolution (rad), lowest speed (rad/s), acceleration (rad/s²).
+struct Figures {
     resolution: [f64; 2],
     min_speed: [f64; 2],
-) -> Result<Vec<JointInfo>, HeadError> {
+    accel: [f64; 2],
+}
+
+fn joint_infos(head: &mut dyn Head, f: &Figures) -> Result<Vec<JointInfo>, HeadError> {
     let mut s = JointState::default();
     head.read_state(&mut s)?;
     Ok((0..2)
@@ -126,18 +133,15 @@ fn joint_infos(
             name: ["pan", "tilt"][j],
             position: s.theta[j],
             limits: head.limits()[j],
-            resolution: resolution[j],
-            min_speed: min_speed[j],
+            resolution: f.resolution[j],
+            min_speed: f.min_speed[j],
+            max_acceleration: f.accel[j],
         })
         .collect())
 }
 
-fn unit_info_of(
-    head: &mut dyn Head,
-    resolution: [f64; 2],
-    min_speed: [f64; 2],
-) -> Result<UnitInfo, HeadError> {
-    let joints = joint_infos(head, resolution, min_speed)?;
+fn unit_info_of(head: &mut dyn Head, f: &Figures) -> Result<UnitInfo, HeadError> {
+    let joints = joint_infos(head, f)?;
     let i = head.info();
     Ok(UnitInfo {
         device: i.device.clone(),
@@ -148,16 +152,18 @@ fn unit_info_of(
     })
 }
 
-fn flir_resolution<T: Transport>(p: &FlirPtu<T>) -> ([f64; 2], [f64; 2]) {
+fn flir_figures<T: Transport>(p: &FlirPtu<T>) -> Figures {
     let a = &p.unit_info().axes;
     let r = [a[0].rad_per_position(), a[1].rad_per_position()];
-    (
-        r,
-        [
+    Figures {
+        resolution: r,
+        // PL bounds position moves; in pure velocity mode any speed down to 0 is sent.
+        min_speed: [
             a[0].lower_speed as f64 * r[0],
             a[1].lower_speed as f64 * r[1],
         ],
-    )
+        accel: [a[0].accel as f64 * r[0], a[1].accel as f64 * r[1]],
+    }
 }
 
 impl<T: Transport> PtuHead for FlirPtu<T> {
@@ -168,8 +174,8 @@ impl<T: Transport> PtuHead for FlirPtu<T> {
         FlirPtu::home(self)
     }
     fn unit_info(&mut self) -> Result<UnitInfo, HeadError> {
-        let (r, m) = flir_resolution(self);
-        unit_info_of(self, r, m)
+        let f = flir_figures(self);
+        unit_info_of(self, &f)
     }
 }
 
@@ -178,19 +184,24 @@ impl PtuHead for EmulatedFlir {
         self.driver().goto(p, speed, wait)
     }
     fn unit_info(&mut self) -> Result<UnitInfo, HeadError> {
-        let (r, m) = flir_resolution(self.driver_ref());
-        unit_info_of(self, r, m)
+        let f = flir_figures(self.driver_ref());
+        unit_info_of(self, &f)
     }
 }
 
-const DXL_RES: [f64; 2] = [crate::dxl::table::RAD_PER_PULSE; 2];
+/// The driver leaves Profile Acceleration at 0 in velocity mode: an instant change.
+const DXL: Figures = Figures {
+    resolution: [crate::dxl::table::RAD_PER_PULSE; 2],
+    min_speed: [0.0; 2],
+    accel: [f64::INFINITY; 2],
+};
 
 impl PtuHead for DynamixelHead {
     fn goto(&mut self, p: &[f64], speed: Option<f64>, wait: bool) -> Result<(), HeadError> {
         DynamixelHead::goto(self, p, speed, wait)
     }
     fn unit_info(&mut self) -> Result<UnitInfo, HeadError> {
-        unit_info_of(self, DXL_RES, [0.0; 2])
+        unit_info_of(self, &DXL)
     }
 }
 
@@ -199,7 +210,7 @@ impl PtuHead for EmulatedDynamixel {
         self.driver().goto(p, speed, wait)
     }
     fn unit_info(&mut self) -> Result<UnitInfo, HeadError> {
-        unit_info_of(self, DXL_RES, [0.0; 2])
+        unit_info_of(self, &DXL)
     }
 }
 
