@@ -378,3 +378,26 @@ fn head_file_errors_name_the_file_and_key() {
     assert!(e.contains("unknown field `roll`"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn regression_dynamixel2_unstuffing_after_an_ff() {
+    // Present Velocity −1 unit (FF FF FF FF) followed by Present Position 2045 (FD 07 00 00):
+    // the servo stuffs the `FF FF FD` (Protocol 2.0: after every FF FF FD in the body an extra
+    // FD), and dynamixel2 0.9.1's unstuffer misses it; the driver must still read 8 bytes.
+    let mut bus = DxlBus::pan_tilt();
+    // −1 unit = −0.229·4096/60 = −15.633 pulses/s; after 0.5 s from here it is at 2045.08.
+    bus.place(1, 2045.08 + 0.5 * 0.229 * 4096.0 / 60.0);
+    let mut head = EmulatedDynamixel::new(bus, DxlHeadFile::default()).unwrap();
+    let mut s = JointState::default();
+    head.apply_and_read(&[-RAD_S_PER_VELOCITY_UNIT, 0.0], 0.5, &mut s)
+        .unwrap();
+    assert!(
+        (s.theta[0] - (2045.0 - 2048.0) * RAD_PER_PULSE).abs() < 1e-12,
+        "{}",
+        s.theta[0]
+    );
+    assert!((s.theta_dot.unwrap()[0] + RAD_S_PER_VELOCITY_UNIT).abs() < 1e-12);
+    // The status really is stuffed: our codec puts the extra FD in.
+    let st = status(1, 0, &[0xFF, 0xFF, 0xFF, 0xFF, 0xFD, 0x07, 0x00, 0x00]);
+    assert_eq!(u16::from_le_bytes([st[5], st[6]]), 8 + 1 + 4);
+}

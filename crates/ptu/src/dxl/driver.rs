@@ -383,7 +383,7 @@ impl DynamixelHead {
     ) -> Result<(u8, Vec<u8>, bool), HeadError> {
         let timeout = self.status_timeout(expect.unwrap_or(4));
         let deadline = Instant::now() + timeout;
-        let (pid, alert, data) = match self.bus.read_status_response_deadline(deadline) {
+        let (pid, alert, mut data) = match self.bus.read_status_response_deadline(deadline) {
             Ok(s) => (s.packet_id(), s.alert(), s.parameters().to_vec()),
             Err(e) => return Err(self.read_error(e, what, timeout)),
         };
@@ -394,6 +394,16 @@ impl DynamixelHead {
             );
         }
         if let Some(n) = expect {
+            // dynamixel2 0.9.1 misses a stuffing byte when the pattern `FF FF FD` follows
+            // another `FF` (its unstuffer restarts its match on the third `FF`): e.g. Present
+            // Velocity −1 (`FF FF FF FF`) then a position whose low byte is `FD` comes back
+            // one byte long. Unstuff the remainder properly; a count still wrong is an error.
+            if data.len() > n {
+                let fixed = super::packet::unstuff(&data);
+                if fixed.len() == n {
+                    data = fixed;
+                }
+            }
             if data.len() != n {
                 return Err(self.device_error(format!(
                     "{what}: status with {} parameters, expected {n}",
