@@ -56,7 +56,17 @@ fn rates(k: &mut u64) -> [f64; 2] {
     [1.9 * s, -1.9 * s]
 }
 
-fn report(what: &str, steps: u64, bytes_out: u64, bytes_in: u64, baud: u32) {
+/// Print the bytes per step and the wire's lower bound for them: on a full-duplex line (FLIR
+/// RS-232) the longer direction; on a half-duplex bus (Dynamixel) both directions plus the
+/// servos' Return Delay Times.
+fn report(
+    what: &str,
+    steps: u64,
+    bytes_out: u64,
+    bytes_in: u64,
+    baud: u32,
+    half_duplex: Option<Duration>,
+) {
     if steps == 0 {
         return;
     }
@@ -64,11 +74,23 @@ fn report(what: &str, steps: u64, bytes_out: u64, bytes_in: u64, baud: u32) {
         bytes_out as f64 / steps as f64,
         bytes_in as f64 / steps as f64,
     );
+    if baud == 0 {
+        eprintln!("{what}: {o:.1} bytes host→unit + {i:.1} bytes unit→host per step");
+        return;
+    }
     let bt = byte_time(baud).as_secs_f64() * 1e3;
+    let bound = match half_duplex {
+        None => o.max(i) * bt,
+        Some(rdt) => (o + i) * bt + rdt.as_secs_f64() * 1e3,
+    };
     eprintln!(
-        "{what}: {o:.1} bytes host→unit + {i:.1} bytes unit→host per step; at {baud} baud the \
-         line needs ≥ {:.2} ms (full duplex, the longer direction)",
-        o.max(i) * bt
+        "{what}: {o:.1} bytes host→unit + {i:.1} bytes unit→host per step; the line needs \
+         ≥ {bound:.2} ms at {baud} baud ({})",
+        if half_duplex.is_some() {
+            "half duplex, incl. Return Delay Times"
+        } else {
+            "full duplex"
+        }
     );
 }
 
@@ -98,6 +120,7 @@ fn flir_step_9600_baud_pty(bencher: Bencher) {
         after.bytes_out - before.bytes_out,
         after.bytes_in - before.bytes_in,
         9600,
+        None,
     );
     stop.store(true, Ordering::Relaxed);
 }
@@ -142,6 +165,7 @@ fn flir_step_tcp_loopback(bencher: Bencher) {
         after.bytes_out - before.bytes_out,
         after.bytes_in - before.bytes_in,
         0,
+        None,
     );
     stop.store(true, Ordering::Relaxed);
 }
@@ -179,6 +203,8 @@ fn dxl_step(bencher: Bencher, baud: u32, name: &str) {
         after.bytes_out - before.bytes_out,
         after.bytes_in - before.bytes_in,
         baud,
+        // Two statuses, each after the default Return Delay Time of 500 µs.
+        Some(Duration::from_micros(1000)),
     );
     stop.store(true, Ordering::Relaxed);
 }

@@ -236,6 +236,7 @@ impl EmulatedDynamixel {
         for id in bus.ids() {
             bus.poke(id, table::RETURN_DELAY, &[0]);
         }
+        bus.set_status_byte_time(Duration::ZERO);
         let (host, unit) = SerialPort::pair().map_err(io)?;
         let shared = Arc::new(DxlShared {
             sim: Mutex::new(DxlSim {

@@ -321,6 +321,9 @@ pub struct DxlBus {
     instructions: u64,
     faults: Vec<Fault>,
     disconnected: bool,
+    /// Time per byte of a status, for chaining the statuses of a SYNC_READ; `None`: from the
+    /// Baud Rate register.
+    status_byte_time: Option<Duration>,
 }
 
 impl DxlBus {
@@ -340,7 +343,21 @@ impl DxlBus {
             instructions: 0,
             faults: faults.faults().to_vec(),
             disconnected: false,
+            status_byte_time: None,
         }
+    }
+
+    /// Chain statuses as if bytes took `byte_time` (the emulated heads on simulated time use
+    /// zero: exchanges take no simulated time). By default the Baud Rate register decides.
+    pub fn set_status_byte_time(&mut self, byte_time: Duration) {
+        self.status_byte_time = Some(byte_time);
+    }
+
+    fn byte_time_of(&self, motor: usize) -> Duration {
+        self.status_byte_time.unwrap_or_else(|| {
+            let code = self.motors[motor].table[usize::from(BAUD_RATE)];
+            crate::emu::byte_time(baud_of(code).unwrap_or(57_600))
+        })
     }
 
     /// Two XM430-W350, ID 1 (pan) and ID 2 (tilt): the default head.
@@ -425,12 +442,21 @@ impl DxlBus {
                 _ => {}
             }
         }
+        // Each status goes out after the previous one has left the bus, plus the replying
+        // servo's Return Delay Time (a half-duplex bus: one talker at a time).
+        let bt = if self.motors.is_empty() {
+            Duration::ZERO
+        } else {
+            self.byte_time_of(0)
+        };
         let mut t = self.now;
         for (k, (delay, mut packet)) in replies.into_iter().enumerate() {
             t += delay;
+            let sent_at = t;
+            t += bt * packet.len() as u32;
             if k == 0 {
                 if !garbage.is_empty() {
-                    self.push_out(t, std::mem::take(&mut garbage));
+                    self.push_out(sent_at, std::mem::take(&mut garbage));
                 }
                 if drop_first {
                     continue;
@@ -440,7 +466,7 @@ impl DxlBus {
                     packet[n - 1] ^= 0x5A;
                 }
             }
-            self.push_out(t + late, packet);
+            self.push_out(sent_at + late, packet);
         }
     }
 
