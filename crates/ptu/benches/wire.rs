@@ -125,6 +125,44 @@ fn flir_step_9600_baud_pty(bencher: Bencher) {
     stop.store(true, Ordering::Relaxed);
 }
 
+/// The peer: the exchange pattern of ros-drivers/flir_ptu (one command per write, one line
+/// read per command: `ps`, `ts`, `pp`, `tp`), through the same transport and emulator.
+#[divan::bench(sample_count = 20, sample_size = 1)]
+fn flir_step_9600_baud_pty_ros_pattern(bencher: Bencher) {
+    use sightline_ptu::flir::Expect;
+    let (stop, link) = pty("flir9600ros", FlirEmu::new(FlirModel::d46()), 9600);
+    let link_t = SerialTransport::open(&link, 9600).expect("open pty");
+    let config = FlirConfig {
+        quiet: Duration::from_millis(50),
+        ..FlirConfig::default()
+    };
+    let mut head = FlirPtu::connect(link_t, "bench-pty", config).expect("start-up");
+    head.exchange(&[("cv".into(), Expect::Ack)]).expect("cv");
+    let mut k = 0u64;
+    let before = head.wire_stats();
+    bencher.bench_local(|| {
+        let [p, t] = rates(&mut k).map(|r| (r / 8.975979e-4).round() as i64);
+        for cmd in [
+            (format!("ps{p}"), Expect::Ack),
+            (format!("ts{t}"), Expect::Ack),
+            ("pp".to_string(), Expect::Number),
+            ("tp".to_string(), Expect::Number),
+        ] {
+            head.exchange(&[cmd]).expect("exchange");
+        }
+    });
+    let after = head.wire_stats();
+    report(
+        "FLIR 9600 baud, ROS flir_ptu pattern",
+        k,
+        after.bytes_out - before.bytes_out,
+        after.bytes_in - before.bytes_in,
+        9600,
+        None,
+    );
+    stop.store(true, Ordering::Relaxed);
+}
+
 #[divan::bench(sample_count = 200, sample_size = 1)]
 fn flir_step_tcp_loopback(bencher: Bencher) {
     let server = TcpServer::bind("127.0.0.1:0", false).expect("bind");
