@@ -52,7 +52,7 @@ fn pty<E: Emulator + 'static>(
 /// are sent every step) with 4-digit signed counts.
 fn rates(k: &mut u64) -> [f64; 2] {
     *k += 1;
-    let s = if *k % 2 == 0 { 1.0 } else { -1.0 };
+    let s = if (*k).is_multiple_of(2) { 1.0 } else { -1.0 };
     [1.9 * s, -1.9 * s]
 }
 

@@ -30,7 +30,7 @@ use crate::transport::{MemLink, Transport};
 pub type FlirMemLink = MemLink<Line<FlirEmu>>;
 
 fn check_dt(device: &str, dt: f64) -> Result<Duration, HeadError> {
-    if dt.is_finite() && dt >= 0.0 && dt < 1.0e6 {
+    if dt.is_finite() && (0.0..1.0e6).contains(&dt) {
         Ok(Duration::from_secs_f64(dt))
     } else {
         Err(HeadError::Device {

@@ -242,7 +242,7 @@ fn parse_item(item: &str) -> Result<Fault, String> {
 
 fn parse_hex(hex: &str) -> Result<Vec<u8>, String> {
     let digits: String = hex.chars().filter(|c| !c.is_whitespace()).collect();
-    if digits.is_empty() || digits.len() % 2 != 0 {
+    if digits.is_empty() || !digits.len().is_multiple_of(2) {
         return Err(format!("`{hex}` is not an even number of hex digits"));
     }
     (0..digits.len())

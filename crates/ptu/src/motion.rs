@@ -114,14 +114,14 @@ impl Axis {
             }
             left -= tau;
             self.snap();
-            if let Some(s) = stops {
-                if let Some(side) = self.clamp_to(s, x0) {
-                    hit.get_or_insert(side);
-                    if matches!(self.goal, Goal::Velocity(_)) {
-                        self.goal = Goal::Velocity(0.0);
-                    }
-                    break;
+            if let Some(s) = stops
+                && let Some(side) = self.clamp_to(s, x0)
+            {
+                hit.get_or_insert(side);
+                if matches!(self.goal, Goal::Velocity(_)) {
+                    self.goal = Goal::Velocity(0.0);
                 }
+                break;
             }
         }
         hit
@@ -220,11 +220,11 @@ impl Axis {
             self.v = 0.0;
         }
         match self.goal {
-            Goal::Position { target, .. } if (self.x - target).abs() <= 1e-6 => {
-                if self.v.abs() <= 1e-6 {
-                    self.x = target;
-                    self.v = 0.0;
-                }
+            Goal::Position { target, .. }
+                if (self.x - target).abs() <= 1e-6 && self.v.abs() <= 1e-6 =>
+            {
+                self.x = target;
+                self.v = 0.0;
             }
             Goal::Velocity(vd) if (self.v - vd).abs() <= 1e-9 * vd.abs().max(1.0) => self.v = vd,
             _ => {}

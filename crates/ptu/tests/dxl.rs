@@ -34,7 +34,10 @@ impl Drop for Rig {
     }
 }
 
-fn rig(faults: &str) -> Result<Rig, (HeadError, Arc<Mutex<Vec<u8>>>)> {
+/// A start-up that failed, with what the host had sent.
+type Failed = (HeadError, Arc<Mutex<Vec<u8>>>);
+
+fn rig(faults: &str) -> Result<Rig, Failed> {
     let (host, mut unit) = SerialPort::pair().unwrap();
     let bus = Arc::new(Mutex::new(DxlBus::with_faults(
         DxlModel::xm430_w350(),

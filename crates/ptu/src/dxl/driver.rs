@@ -486,9 +486,9 @@ impl DynamixelHead {
         let mut p = Vec::with_capacity(14);
         p.extend_from_slice(&addr.to_le_bytes());
         p.extend_from_slice(&4u16.to_le_bytes());
-        for j in 0..2 {
-            p.push(self.joints[j].id);
-            p.extend_from_slice(&values[j].to_le_bytes());
+        for (joint, value) in self.joints.iter().zip(values) {
+            p.push(joint.id);
+            p.extend_from_slice(&value.to_le_bytes());
         }
         self.write_packet(BROADCAST, SYNC_WRITE, &p, &format!("sync write at {addr}"))
     }

@@ -110,12 +110,7 @@ impl Motor {
         put(t, MODEL_NUMBER, 2, u32::from(self.model.model_number));
         put(t, FIRMWARE, 1, u32::from(self.model.firmware));
         put(t, ID, 1, u32::from(id));
-        put(
-            t,
-            BAUD_RATE,
-            1,
-            u32::from(if keep_baud { baud.max(0) } else { 1 }),
-        );
+        put(t, BAUD_RATE, 1, u32::from(if keep_baud { baud } else { 1 }));
         put(t, RETURN_DELAY, 1, 250);
         put(t, OPERATING_MODE, 1, 3);
         put(t, MOVING_THRESHOLD, 4, 10);
@@ -628,29 +623,29 @@ impl DxlBus {
             SYNC_WRITE if ins.id == BROADCAST && p.len() >= 4 => {
                 let (addr, len) = (u16_at(0), usize::from(u16_at(2)));
                 for chunk in p[4..].chunks(1 + len) {
-                    if chunk.len() == 1 + len {
-                        if let Some(i) = self.motor_index(chunk[0]) {
-                            let _ = self.motors[i].write(addr, &chunk[1..]);
-                        }
+                    if chunk.len() == 1 + len
+                        && let Some(i) = self.motor_index(chunk[0])
+                    {
+                        let _ = self.motors[i].write(addr, &chunk[1..]);
                     }
                 }
             }
             BULK_READ if ins.id == BROADCAST => {
                 for c in p.chunks(5) {
-                    if c.len() == 5 {
-                        if let Some(i) = self.motor_index(c[0]) {
-                            let (addr, len) = (
-                                u16::from_le_bytes([c[1], c[2]]),
-                                u16::from_le_bytes([c[3], c[4]]),
-                            );
-                            let m = &self.motors[i];
-                            if m.srl() >= 1 {
-                                let pkt = match m.read(addr, len) {
-                                    Ok(data) => status(c[0], m.error_byte(0), &data),
-                                    Err(e) => status(c[0], m.error_byte(e), &[]),
-                                };
-                                replies.push((m.return_delay(), pkt));
-                            }
+                    if c.len() == 5
+                        && let Some(i) = self.motor_index(c[0])
+                    {
+                        let (addr, len) = (
+                            u16::from_le_bytes([c[1], c[2]]),
+                            u16::from_le_bytes([c[3], c[4]]),
+                        );
+                        let m = &self.motors[i];
+                        if m.srl() >= 1 {
+                            let pkt = match m.read(addr, len) {
+                                Ok(data) => status(c[0], m.error_byte(0), &data),
+                                Err(e) => status(c[0], m.error_byte(e), &[]),
+                            };
+                            replies.push((m.return_delay(), pkt));
                         }
                     }
                 }

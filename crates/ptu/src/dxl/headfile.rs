@@ -145,18 +145,18 @@ impl DxlHeadFile {
                 return Err(err(format!("{key}.sign {} is not 1 or -1", j.sign)));
             }
             for (k, v) in [("lower", j.lower), ("upper", j.upper)] {
-                if let Some(v) = v {
-                    if !v.is_finite() {
-                        return Err(err(format!("{key}.{k} {v} is not a finite angle")));
-                    }
+                if let Some(v) = v
+                    && !v.is_finite()
+                {
+                    return Err(err(format!("{key}.{k} {v} is not a finite angle")));
                 }
             }
-            if let (Some(lo), Some(hi)) = (j.lower, j.upper) {
-                if lo >= hi {
-                    return Err(err(format!(
-                        "{key}.lower {lo} is not below {key}.upper {hi}"
-                    )));
-                }
+            if let (Some(lo), Some(hi)) = (j.lower, j.upper)
+                && lo >= hi
+            {
+                return Err(err(format!(
+                    "{key}.lower {lo} is not below {key}.upper {hi}"
+                )));
             }
         }
         Ok(head)

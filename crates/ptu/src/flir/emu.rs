@@ -405,12 +405,10 @@ impl FlirEmu {
                 }
             }
         };
-        match self.command(name, arg, index, &token) {
-            Some(body) => {
-                let r = self.frame(&token, &body);
-                self.reply(index, r);
-            }
-            None => {} // deferred (A, R) or blocked
+        // `None`: the reply is deferred (A, R).
+        if let Some(body) = self.command(name, arg, index, &token) {
+            let r = self.frame(&token, &body);
+            self.reply(index, r);
         }
     }
 

@@ -22,8 +22,11 @@ pub fn flir_link(faults: &str, framing: Framing) -> FlirLink {
     ))
 }
 
-/// The driver on a D46 emulator with `faults`, plus a handle on the link.
-pub fn flir(faults: &str) -> (FlirPtu<Recording<FlirLink>>, FlirLink, Arc<Mutex<Vec<u8>>>) {
+/// Every byte written, shared with the test.
+pub type Log = Arc<Mutex<Vec<u8>>>;
+
+/// The driver on a D46 emulator with `faults`, plus a handle on the link and the write log.
+pub fn flir(faults: &str) -> (FlirPtu<Recording<FlirLink>>, FlirLink, Log) {
     let link = flir_link(faults, Framing::Serial);
     let rec = Recording::new(link.clone());
     let log = rec.log.clone();
