@@ -404,3 +404,45 @@ fn regression_dynamixel2_unstuffing_after_an_ff() {
     let st = status(1, 0, &[0xFF, 0xFF, 0xFF, 0xFF, 0xFD, 0x07, 0x00, 0x00]);
     assert_eq!(u16::from_le_bytes([st[5], st[6]]), 8 + 1 + 4);
 }
+
+#[test]
+fn random_bytes_never_panic_either_emulator() {
+    // 200 kB of deterministic noise (a 64-bit LCG, Knuth's MMIX constants), with valid packets
+    // mixed in: the emulators skip what does not parse and keep answering what does.
+    use sightline_ptu::flir::{FlirEmu, FlirModel};
+    let mut x: u64 = 0x5EED;
+    let mut next = || {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (x >> 33) as u8
+    };
+    let mut bus = DxlBus::pan_tilt();
+    let mut flir = FlirEmu::new(FlirModel::d46());
+    let mut out = Vec::new();
+    let mut t = Duration::ZERO;
+    for round in 0..400 {
+        let noise: Vec<u8> = (0..500).map(|_| next()).collect();
+        t += Duration::from_millis(3);
+        bus.receive(t, &noise);
+        flir.receive(t, &noise);
+        if round % 50 == 0 {
+            bus.receive(t, &encode(1, 0x01, &[]));
+        }
+        out.clear();
+        bus.poll(t + Duration::from_millis(1), &mut out);
+        flir.poll(t + Duration::from_millis(1), &mut out);
+        assert!(out.len() < 1 << 20);
+    }
+    // Still a working bus and unit afterwards.
+    let ping = encode(2, 0x01, &[]);
+    // Flush any partial packet the noise left: a header-less run of bytes cannot start one.
+    bus.receive(t, &[0u8; 2048]);
+    bus.receive(t, &ping);
+    out.clear();
+    bus.poll(t + Duration::from_millis(5), &mut out);
+    assert!(
+        out.ends_with(&status(2, 0, &[0xFC, 0x03, 45])),
+        "{out:02X?}"
+    );
+}

@@ -307,3 +307,21 @@ fn state_stamp_counts_the_bytes_before_the_query_at_9600_baud() {
     ptu.read_state(&mut s).unwrap();
     assert!((s.t - (t_write + bt * 3).as_secs_f64()).abs() < 1e-12);
 }
+
+#[test]
+fn hostile_input_to_the_emulator_gets_errors_not_panics() {
+    // Out-of-range numbers, huge offsets, junk bytes: each token is answered (manual texts).
+    let mut emu = FlirEmu::new(FlirModel::d46());
+    let t = Duration::ZERO;
+    emu.receive(
+        t,
+        b"pp99999999999999999999 po9223372036854775807 ps-9223372036854775808 \xff\xfe pd9223372036854775807 ",
+    );
+    let out = drain(&mut emu, t);
+    assert_eq!(
+        out,
+        "! Illegal argument\r\n! Maximum allowable Pan position is 3090\r\n\
+         ! Pan speed cannot exceed 2902 pos/sec\r\n! Illegal Command Entered\r\n\
+         ! Pan speed cannot exceed 2902 pos/sec\r\n"
+    );
+}

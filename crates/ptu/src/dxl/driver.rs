@@ -268,12 +268,14 @@ impl DynamixelHead {
 
     fn theta(&self, j: usize, count: i32) -> f64 {
         let jt = &self.joints[j];
-        f64::from(jt.sign) * f64::from(count - jt.zero) * RAD_PER_PULSE
+        f64::from(jt.sign) * (f64::from(count) - f64::from(jt.zero)) * RAD_PER_PULSE
     }
 
+    /// Counts for `theta` (inside the joint's limits, so inside the servo's range).
     fn count(&self, j: usize, theta: f64) -> i32 {
         let jt = &self.joints[j];
-        jt.zero + i32::from(jt.sign) * (theta / RAD_PER_PULSE).round() as i32
+        let c = f64::from(jt.zero) + f64::from(jt.sign) * (theta / RAD_PER_PULSE).round();
+        c.clamp(f64::from(i32::MIN), f64::from(i32::MAX)) as i32
     }
 
     fn velocity_units(&self, j: usize, rate: f64) -> i32 {

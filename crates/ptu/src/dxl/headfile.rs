@@ -144,6 +144,13 @@ impl DxlHeadFile {
             if j.sign != 1 && j.sign != -1 {
                 return Err(err(format!("{key}.sign {} is not 1 or -1", j.sign)));
             }
+            // The widest range of Present Position: extended position mode, ±256 turns.
+            if j.zero.unsigned_abs() > 1_048_575 {
+                return Err(err(format!(
+                    "{key}.zero {} is outside the servo's range ±1048575 counts",
+                    j.zero
+                )));
+            }
             for (k, v) in [("lower", j.lower), ("upper", j.upper)] {
                 if let Some(v) = v
                     && !v.is_finite()

@@ -393,6 +393,11 @@ impl FlirEmu {
             .find(|c: char| !c.is_ascii_alphabetic())
             .unwrap_or(upper.len());
         let (name, arg) = upper.split_at(split);
+        if name.is_empty() {
+            let r = self.frame(&token, "! Illegal Command Entered");
+            self.reply(index, r);
+            return;
+        }
         let arg = if arg.is_empty() {
             None
         } else {
@@ -436,7 +441,7 @@ impl FlirEmu {
                 }
                 ("P", Some(n)) => return self.set_position(axis, n, echo),
                 ("O", Some(n)) => {
-                    let target = a.position() + n;
+                    let target = a.position().saturating_add(n);
                     return self.set_position(axis, target, echo);
                 }
                 ("R", None) => {
@@ -497,7 +502,7 @@ impl FlirEmu {
                     );
                 }
                 ("D", Some(n)) => {
-                    let target = a.speed + n;
+                    let target = a.speed.saturating_add(n);
                     return self.set_speed(axis, target);
                 }
                 ("A", None) => {
@@ -750,7 +755,7 @@ impl FlirEmu {
     fn set_speed(&mut self, axis: usize, n: i64) -> Option<String> {
         let word = if axis == 0 { "Pan" } else { "Tilt" };
         let a = &mut self.axes[axis];
-        if n.abs() > a.upper {
+        if n.unsigned_abs() > a.upper.unsigned_abs() {
             return Some(format!("! {word} speed cannot exceed {} pos/sec", a.upper));
         }
         if self.velocity_mode {
