@@ -60,8 +60,9 @@ pub struct OpenOptions {
     pub dxl: DxlConfig,
 }
 
-/// One joint as `info` reports it (radians, rad/s).
-#[derive(Debug, Clone, PartialEq)]
+/// One joint as `info` reports it (radians, rad/s). Serialises for `--json` (infinite
+/// values, "no bound", become `null` in JSON).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct JointInfo {
     /// `pan` or `tilt`.
     pub name: &'static str,
@@ -80,7 +81,7 @@ pub struct JointInfo {
 }
 
 /// What `sightline ptu info` prints.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct UnitInfo {
     /// Device string.
     pub device: String,
