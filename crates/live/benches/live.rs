@@ -1,0 +1,2 @@
+//! Benchmarks of sightline-live (written below).
+fn main() {}
