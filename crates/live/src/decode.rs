@@ -5,6 +5,10 @@ use image::{ImageFormat, RgbImage};
 /// Decode one JPEG into RGB (greyscale JPEGs are replicated into the three channels). The
 /// error is one line saying why (it is attached to a frame number by the caller).
 ///
+/// A JPEG cut short (a frame lost mid-transfer) is refused: it must end with the end-of-image
+/// marker `FF D9`, after any padding of `00`/`FF` bytes or white space some cameras append. The
+/// decoder alone would fill the missing rows with grey, which a tracker must never see.
+///
 /// ```
 /// let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"),
 ///     "/../../data/opencv-stereo-chessboard/left01.jpg")).unwrap();
@@ -23,6 +27,16 @@ pub fn decode_jpeg(bytes: &[u8]) -> Result<RgbImage, String> {
             } else {
                 head.join(" ")
             }
+        ));
+    }
+    let end = bytes
+        .iter()
+        .rposition(|&b| !matches!(b, 0x00 | 0xFF | b'\r' | b'\n' | b' '))
+        .map_or(0, |i| i + 1);
+    if !bytes[..end].ends_with(&[0xFF, 0xD9]) {
+        return Err(format!(
+            "truncated JPEG ({} bytes, no end-of-image marker FF D9)",
+            bytes.len()
         ));
     }
     let img = image::load_from_memory_with_format(bytes, ImageFormat::Jpeg)

@@ -525,6 +525,11 @@ impl Pairer {
         Some(newest)
     }
 
+    /// Frames of `side` waiting for a partner.
+    pub fn waiting(&self, side: Side) -> usize {
+        self.waiting[side.index()].len()
+    }
+
     /// Pairs ready.
     pub fn ready(&self) -> usize {
         self.ready.len()

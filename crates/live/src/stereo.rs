@@ -112,7 +112,7 @@ fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
 /// Why a capture thread stopped.
 #[derive(Debug)]
 enum End {
-    Finished(String),
+    Finished(Side),
     Failed(LiveError),
 }
 
@@ -156,7 +156,10 @@ pub struct StereoStream {
     events: Vec<(Side, SourceEvent)>,
     sources: [SourceStats; 2],
     failed: Option<LiveError>,
-    finished: Option<String>,
+    /// Which sides' sources have ended.
+    finished: [bool; 2],
+    /// A failure was returned: every later call says the input has ended.
+    dead: bool,
     queue: usize,
 }
 
@@ -227,7 +230,8 @@ impl StereoStream {
             events: Vec::new(),
             sources: Default::default(),
             failed: None,
-            finished: None,
+            finished: [false; 2],
+            dead: false,
             queue: opts.queue.max(2),
         }
     }
@@ -282,7 +286,12 @@ impl StereoStream {
                         false
                     }
                     Ok(None) => {
-                        inbox.ended.push(End::Finished(uri.clone()));
+                        if split {
+                            inbox.ended.push(End::Finished(Side::Left));
+                            inbox.ended.push(End::Finished(Side::Right));
+                        } else {
+                            inbox.ended.push(End::Finished(side));
+                        }
                         true
                     }
                     Err(e) => {
@@ -333,11 +342,7 @@ impl StereoStream {
                         self.failed = Some(e);
                     }
                 }
-                End::Finished(uri) => {
-                    if self.finished.is_none() {
-                        self.finished = Some(uri);
-                    }
-                }
+                End::Finished(side) => self.finished[side as usize] = true,
             }
         }
         any
@@ -360,13 +365,20 @@ impl StereoStream {
                 return Ok(Some(pair));
             }
             if let Some(e) = self.failed.take() {
-                self.finished = Some(self.uris[0].clone());
+                self.dead = true;
                 self.stop.store(true, Ordering::Relaxed);
                 return Err(e);
             }
-            if let Some(uri) = &self.finished {
+            // No pair can come once a side has ended with no frame left waiting for a partner.
+            let over = [Side::Left, Side::Right]
+                .into_iter()
+                .find(|&s| self.finished[s as usize] && self.pairer.waiting(s) == 0);
+            if self.dead || over.is_some() || self.finished == [true, true] {
                 self.pairer.flush();
-                return Err(LiveError::Ended { uri: uri.clone() });
+                let side = over.unwrap_or(Side::Left);
+                return Err(LiveError::Ended {
+                    uri: self.uris[side as usize].clone(),
+                });
             }
             let now = Instant::now();
             if now >= deadline {
