@@ -4,8 +4,9 @@
 //! Timestamps: a part's `X-Timestamp` header (seconds, as mjpg-streamer and our
 //! [`crate::MjpegServer`] send it) mapped by [`ClockMapper`] ([`StampSource::Stream`]); without
 //! it, the instant the part's first bytes were read ([`StampSource::Arrival`]). Sequence
-//! numbers: the part's `X-Sequence` header when present (our server), else the count of parts
-//! received since the source was opened.
+//! numbers: the part's `X-Sequence` header when present (our server; a part repeating the
+//! last delivered number, as a server re-sending its newest frame to a new connection does, is
+//! not delivered twice), else the count of parts received since the source was opened.
 
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream, ToSocketAddrs};
@@ -43,6 +44,9 @@ pub struct MjpegCamera {
     stats: SourceStats,
     events: EventLog,
     resyncs_seen: u64,
+    /// The `X-Sequence` of the last frame delivered: a server that re-sends its newest frame
+    /// on a new connection (ours does) would otherwise deliver it twice.
+    last_stream_seq: Option<u64>,
 }
 
 impl MjpegCamera {
@@ -62,6 +66,7 @@ impl MjpegCamera {
             stats: SourceStats::default(),
             events: EventLog::default(),
             resyncs_seen: 0,
+            last_stream_seq: None,
         };
         let conn = cam.connect()?;
         cam.conn = Some(conn);
@@ -145,10 +150,13 @@ impl MjpegCamera {
     fn frame_from(&mut self, part: Part, started: Instant) -> Option<Frame> {
         self.parts += 1;
         self.stats.bytes += part.body.len() as u64;
-        let seq = part
+        let stream_seq = part
             .header("x-sequence")
-            .and_then(|s| s.trim().parse::<u64>().ok())
-            .unwrap_or(self.parts - 1);
+            .and_then(|s| s.trim().parse::<u64>().ok());
+        if stream_seq.is_some() && stream_seq == self.last_stream_seq {
+            return None; // the same frame again, after a reconnection
+        }
+        let seq = stream_seq.unwrap_or(self.parts - 1);
         let skip = |me: &mut Self, reason: String| {
             me.stats.skipped += 1;
             me.events
@@ -191,6 +199,7 @@ impl MjpegCamera {
             None => (started, StampSource::Arrival),
         };
         self.stats.frames += 1;
+        self.last_stream_seq = stream_seq;
         Some(Frame {
             image,
             captured,

@@ -1,0 +1,83 @@
+//! Pixel conversions against a peer. Expected values: OpenCV 5.1.0's
+//! `cvtColor(…, COLOR_YUV2RGB_YUYV)` on the same buffer (tests/data/yuyv_opencv.py, output
+//! stored as a lossless PNG), and the sample JPEGs' own decode.
+
+use sightline_live::{decode_jpeg, yuyv_to_rgb};
+
+/// The YUYV buffer of tests/data/yuyv_opencv.py: every Y value, U and V sweeping their range.
+fn yuyv_input(w: usize, h: usize) -> Vec<u8> {
+    let mut buf = vec![0u8; w * 2 * h];
+    for r in 0..h {
+        for p in 0..w / 2 {
+            let o = r * w * 2 + 4 * p;
+            buf[o] = (p % 256) as u8;
+            buf[o + 1] = ((r * 4 + p) % 256) as u8;
+            buf[o + 2] = ((255 - p as i64).rem_euclid(256)) as u8;
+            buf[o + 3] = ((r * 37 + 3 * p) % 256) as u8;
+        }
+    }
+    buf
+}
+
+#[test]
+fn yuyv_to_rgb_is_bit_identical_to_opencv() {
+    let want = image::open(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/yuyv_512x64_opencv_rgb.png"
+    ))
+    .unwrap()
+    .to_rgb8();
+    let mut got = image::RgbImage::new(0, 0);
+    yuyv_to_rgb(&yuyv_input(512, 64), 512, 64, 1024, &mut got).unwrap();
+    assert_eq!(got.dimensions(), want.dimensions());
+    let diff = got
+        .as_raw()
+        .iter()
+        .zip(want.as_raw())
+        .filter(|(a, b)| a != b)
+        .count();
+    assert_eq!(diff, 0, "{diff} bytes differ from OpenCV");
+}
+
+#[test]
+fn yuyv_honours_the_stride_and_refuses_short_buffers() {
+    // Rows padded to 1100 bytes (a driver's bytesperline): the same pixels as packed rows.
+    let packed = yuyv_input(512, 4);
+    let mut padded = vec![0xAAu8; 1100 * 4];
+    for r in 0..4 {
+        padded[r * 1100..r * 1100 + 1024].copy_from_slice(&packed[r * 1024..(r + 1) * 1024]);
+    }
+    let (mut a, mut b) = (image::RgbImage::new(0, 0), image::RgbImage::new(0, 0));
+    yuyv_to_rgb(&packed, 512, 4, 1024, &mut a).unwrap();
+    yuyv_to_rgb(&padded, 512, 4, 1100, &mut b).unwrap();
+    assert_eq!(a, b);
+    let e = yuyv_to_rgb(&padded[..1100 * 3], 512, 4, 1100, &mut b).unwrap_err();
+    assert_eq!(
+        e,
+        "YUYV buffer of 3300 bytes is too short for 512x4 (stride 1100): needs 4324"
+    );
+    assert!(yuyv_to_rgb(&packed, 511, 4, 1024, &mut b).is_err());
+    assert!(yuyv_to_rgb(&packed, 512, 4, 1000, &mut b).is_err());
+}
+
+#[test]
+fn jpegs_that_are_not_or_not_whole_are_refused() {
+    let j = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/opencv-stereo-chessboard/right02.jpg"
+    ))
+    .unwrap();
+    // Zero padding after the end-of-image marker (some UVC cameras) is accepted.
+    let mut padded = j.clone();
+    padded.extend_from_slice(&[0u8; 64]);
+    assert_eq!(decode_jpeg(&padded).unwrap(), decode_jpeg(&j).unwrap());
+    assert_eq!(
+        decode_jpeg(&j[..j.len() - 100]).unwrap_err(),
+        format!("truncated JPEG ({} bytes, no end-of-image marker FF D9)", j.len() - 100)
+    );
+    assert_eq!(
+        decode_jpeg(b"<html>").unwrap_err(),
+        "not a JPEG (6 bytes starting 3C 68 74 6D)"
+    );
+    assert_eq!(decode_jpeg(b"").unwrap_err(), "not a JPEG (0 bytes starting with nothing)");
+}
