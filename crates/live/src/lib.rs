@@ -45,19 +45,19 @@
 //! assert!((pose.theta[0] - 0.20).abs() < 1e-9 && (pose.theta[1] - 1.10).abs() < 1e-9);
 //! ```
 
-mod decode;
-mod dir;
+pub mod decode;
+pub mod dir;
 mod error;
-mod frame;
-mod history;
-mod http;
+pub mod frame;
+pub mod history;
+pub mod http;
 pub mod multipart;
-mod pairing;
-mod server;
-mod stereo;
-mod uri;
+pub mod pairing;
+pub mod server;
+pub mod stereo;
+pub mod uri;
 #[cfg(feature = "v4l2")]
-mod v4l2;
+pub mod v4l2;
 
 pub use decode::{decode_jpeg, yuyv_to_rgb};
 pub use dir::{DirCamera, IMAGE_EXTENSIONS, list_images};

@@ -180,6 +180,8 @@ impl Camera for V4l2Camera {
             let used = (meta.bytesused as usize).min(data.len());
             let bytes = &data[..used];
             let flags = meta.flags;
+            // `time_t` is i64 on 64-bit Linux, i32 on some 32-bit targets.
+            #[allow(clippy::unnecessary_cast)]
             let (sec, usec, raw_seq) = (
                 meta.timestamp.sec as i64,
                 meta.timestamp.usec as i64,

@@ -73,11 +73,17 @@ fn jpegs_that_are_not_or_not_whole_are_refused() {
     assert_eq!(decode_jpeg(&padded).unwrap(), decode_jpeg(&j).unwrap());
     assert_eq!(
         decode_jpeg(&j[..j.len() - 100]).unwrap_err(),
-        format!("truncated JPEG ({} bytes, no end-of-image marker FF D9)", j.len() - 100)
+        format!(
+            "truncated JPEG ({} bytes, no end-of-image marker FF D9)",
+            j.len() - 100
+        )
     );
     assert_eq!(
         decode_jpeg(b"<html>").unwrap_err(),
         "not a JPEG (6 bytes starting 3C 68 74 6D)"
     );
-    assert_eq!(decode_jpeg(b"").unwrap_err(), "not a JPEG (0 bytes starting with nothing)");
+    assert_eq!(
+        decode_jpeg(b"").unwrap_err(),
+        "not a JPEG (0 bytes starting with nothing)"
+    );
 }
