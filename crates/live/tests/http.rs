@@ -68,7 +68,16 @@ fn frames_served_arrive_intact_with_their_numbers_and_stamps() {
         cam.take_events()[0],
         SourceEvent::Connected { .. }
     ));
-    let st = stream.stats();
+    // The server counts a part as sent after its write returns, which may be after the client
+    // has read it: wait (bounded) for the count.
+    let mut st = stream.stats();
+    for _ in 0..200 {
+        if st.sent == 3 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+        st = stream.stats();
+    }
     assert_eq!((st.published, st.sent, st.connections), (3, 3, 1));
 }
 
@@ -121,15 +130,18 @@ fn a_stream_that_stays_down_is_lost_after_the_attempts() {
     let server = MjpegServer::bind("127.0.0.1:0").unwrap();
     let addr = server.local_addr();
     server
-        .stream("/s")
+        .stream("/stays-down")
         .publish_jpeg(jpeg("left01.jpg"), Instant::now());
-    let mut cam = open(&format!("http://{addr}/s#timeout_ms=2000&reconnect=2")).unwrap();
+    let mut cam = open(&format!(
+        "http://{addr}/stays-down#timeout_ms=2000&reconnect=2"
+    ))
+    .unwrap();
     cam.next_frame().unwrap().unwrap();
     drop(server);
     let e = cam.next_frame().unwrap_err().to_string();
     assert!(
         e.starts_with(&format!(
-            "http://{addr}/s: stream lost after 2 reconnection attempts; last error:"
+            "http://{addr}/stays-down: stream lost after 2 reconnection attempts; last error:"
         )),
         "{e}"
     );
@@ -328,19 +340,21 @@ fn a_slow_client_never_blocks_the_producer_or_other_clients() {
     for _ in 0..300 {
         stream.publish_jpeg(jpg.clone(), Instant::now());
     }
-    let mut last = 0;
+    let mut seqs = Vec::new();
     for _ in 0..301 {
-        last = cam.next_frame().unwrap().unwrap().seq;
-        if last == 300 {
+        let seq = cam.next_frame().unwrap().unwrap().seq;
+        seqs.push(seq);
+        if seq == 300 {
             break;
         }
     }
-    assert_eq!(last, 300);
+    // The reading client got the newest frame, and only ever newer frames (newest-first: a
+    // frame skipped is never sent late).
+    assert_eq!(seqs.last(), Some(&300));
+    assert!(seqs.windows(2).all(|w| w[0] < w[1]), "{seqs:?}");
     let st = stream.stats();
     assert_eq!(st.published, 301);
-    assert_eq!(st.clients, 2);
-    // The reading client skipped what was published while it was busy (newest-first).
-    assert!(st.dropped > 0 || st.sent >= 301);
+    assert_eq!(st.clients, 2, "the stuck client is still connected");
     drop(stuck);
 }
 
