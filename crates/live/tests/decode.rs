@@ -87,3 +87,42 @@ fn jpegs_that_are_not_or_not_whole_are_refused() {
         "not a JPEG (0 bytes starting with nothing)"
     );
 }
+
+/// Remove every DHT (FF C4) segment from a JPEG, as UVC cameras in MJPEG mode send their
+/// frames (the decoder must use the standard tables of ITU T.81 Annex K.3).
+fn strip_dht(j: &[u8]) -> Vec<u8> {
+    let mut out = j[..2].to_vec();
+    let mut i = 2;
+    while i + 4 <= j.len() && j[i] == 0xFF {
+        let marker = j[i + 1];
+        let len = usize::from(u16::from_be_bytes([j[i + 2], j[i + 3]]));
+        if marker == 0xDA {
+            out.extend_from_slice(&j[i..]);
+            return out;
+        }
+        if marker != 0xC4 {
+            out.extend_from_slice(&j[i..i + 2 + len]);
+        }
+        i += 2 + len;
+    }
+    out
+}
+
+#[test]
+fn mjpeg_frames_without_huffman_tables_decode_with_the_standard_ones() {
+    // Expected: the same pixels as the complete JPEG. The `image` encoder writes the standard
+    // Annex K tables, so stripping them leaves exactly what a UVC camera sends.
+    let img = decode_jpeg(
+        &std::fs::read(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../data/robocup-msl-yellow-ball/20230709_r6_cam0_20230709_154825.jpg"
+        ))
+        .unwrap(),
+    )
+    .unwrap();
+    let full = sightline_live::encode_jpeg(&img, 85).unwrap();
+    let bare = strip_dht(&full);
+    assert!(bare.len() < full.len(), "DHT segments were removed");
+    assert!(!bare.windows(2).any(|w| w == [0xFF, 0xC4]));
+    assert_eq!(decode_jpeg(&bare).unwrap(), decode_jpeg(&full).unwrap());
+}
