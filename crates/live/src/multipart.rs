@@ -146,6 +146,8 @@ enum State {
     Open(Vec<(String, String)>, usize),
     /// The close delimiter was seen.
     Closed,
+    /// An error was returned: nothing more comes from this stream.
+    Failed,
 }
 
 /// The `multipart/x-mixed-replace` parser (sans-IO). See the [module docs](self) for what it
@@ -223,7 +225,7 @@ impl MultipartParser {
 
     /// Append received bytes (any amount, split anywhere).
     pub fn feed(&mut self, data: &[u8]) {
-        if matches!(self.state, State::Closed) {
+        if matches!(self.state, State::Closed | State::Failed) {
             return;
         }
         // Compact before growing: the consumed prefix is dead.
@@ -251,15 +253,28 @@ impl MultipartParser {
                 state: "body",
                 buffered,
             }),
-            State::Seek | State::Closed => Ok(()),
+            State::Seek | State::Closed | State::Failed => Ok(()),
         }
     }
 
     /// The next complete part, `Ok(None)` when more bytes are needed (or the stream is closed).
+    /// After an error the parser stays failed: `Ok(None)` from then on.
     pub fn next_part(&mut self) -> Result<Option<Part>, MultipartError> {
+        let r = self.step();
+        if r.is_err() {
+            self.state = State::Failed;
+        }
+        r
+    }
+
+    fn step(&mut self) -> Result<Option<Part>, MultipartError> {
         loop {
             match std::mem::replace(&mut self.state, State::Closed) {
                 State::Closed => return Ok(None),
+                State::Failed => {
+                    self.state = State::Failed;
+                    return Ok(None);
+                }
                 State::Seek => match self.seek()? {
                     Some(next) => self.state = next,
                     None => {

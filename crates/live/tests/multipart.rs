@@ -388,3 +388,37 @@ proptest! {
         prop_assert_eq!(bodies_of(&parts), bodies);
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    /// Bad input never panics: arbitrary bytes (biased towards the characters framing is made
+    /// of) through the response-head parser, the chunked decoder and the multipart parser, in
+    /// arbitrary pieces, end in parts, `Ok(None)` or a typed error.
+    #[test]
+    fn garbage_never_panics(
+        bytes in prop::collection::vec(
+            prop_oneof![any::<u8>(), Just(b'-'), Just(b'\r'), Just(b'\n'), Just(b'b'), Just(b':')],
+            0..2000,
+        ),
+        sizes in prop::collection::vec(1usize..300, 1..6),
+        boundary in prop_oneof![Just(None), Just(Some("b")), Just(Some("--b")), Just(Some("\"\""))],
+    ) {
+        let _ = sightline_live::multipart::parse_response_head(&bytes);
+        let mut d = ChunkedDecoder::default();
+        let mut out = Vec::new();
+        let mut p = MultipartParser::new(boundary).with_limits(4096, 256);
+        let (mut off, mut k) = (0, 0);
+        while off < bytes.len() {
+            let n = sizes[k % sizes.len()].min(bytes.len() - off);
+            k += 1;
+            let _ = d.feed(&bytes[off..off + n], &mut out);
+            p.feed(&bytes[off..off + n]);
+            off += n;
+            while let Ok(Some(part)) = p.next_part() {
+                prop_assert!(part.body.len() <= 4096);
+            }
+        }
+        let _ = p.finish();
+    }
+}
