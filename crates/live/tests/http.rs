@@ -275,7 +275,8 @@ fn camera_style_framings_over_a_real_socket() {
     }
     resp.extend_from_slice(b"--boundarydonotcross\n");
     let (url, h) = raw_server(resp, 1);
-    let mut cam = open(&url).unwrap();
+    // With credentials in the URL: sent as Basic authorisation (RFC 7617: base64 of "u:p").
+    let mut cam = open(&url.replace("http://", "http://u:p@")).unwrap();
     let f0 = cam.next_frame().unwrap().unwrap();
     let f1 = cam.next_frame().unwrap().unwrap();
     assert_eq!(&*f0.encoded.unwrap().jpeg, &b[..]);
@@ -286,7 +287,8 @@ fn camera_style_framings_over_a_real_socket() {
         "no X-Timestamp: arrival time"
     );
     drop(cam);
-    h.join().unwrap();
+    let req = h.join().unwrap();
+    assert!(req.contains("\r\nAuthorization: Basic dTpw\r\n"), "{req}");
 }
 
 #[test]
