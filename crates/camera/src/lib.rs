@@ -43,7 +43,6 @@
 //! assert!((dir.norm() - 1.0).abs() < 1e-15);
 //! ```
 
-#![warn(missing_docs)]
 
 mod error;
 mod middlebury;
