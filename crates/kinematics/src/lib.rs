@@ -33,6 +33,7 @@ mod error;
 mod limits;
 pub mod pinv;
 pub mod ptu;
+mod scale;
 mod svd3;
 mod urdf;
 

@@ -12,6 +12,7 @@
 //! and `λ_max =` [`MAX_DAMPING`]. The result is continuous in J, exact (undamped) away from the
 //! singularity, and never NaN or infinite.
 
+use crate::scale::pow2_scale;
 use nalgebra::{Dyn, Matrix2, Matrix2x3, Matrix3x2, Matrix3xX, OMatrix, U3};
 
 /// `ε`: below this value of [`min_singular_value`] the automatic pseudo-inverses damp
@@ -62,18 +63,6 @@ pub fn damping_squared(sigma_min: f64) -> f64 {
     } else {
         let r = sigma_min / SINGULAR_THRESHOLD;
         MAX_DAMPING * MAX_DAMPING * (1.0 - r * r)
-    }
-}
-
-/// A power of two near `max |J_ij|` when that is outside `[1e-150, 1e150]` (where `JᵀJ` would
-/// underflow or overflow), else 1 (so ordinary inputs are computed bit for bit unscaled); 1 for
-/// a zero or non-finite matrix. Dividing by it is exact.
-#[inline]
-pub(crate) fn pow2_scale(amax: f64) -> f64 {
-    if (1e-150..=1e150).contains(&amax) || !(amax.is_finite() && amax > 0.0) {
-        1.0
-    } else {
-        2f64.powi(amax.log2().round() as i32)
     }
 }
 

@@ -20,7 +20,7 @@ pub(crate) struct Svd3 {
 
 pub(crate) fn svd_3xn(j: &Matrix3xX<f64>) -> Svd3 {
     // Exact power-of-two scaling (1 for a zero or non-finite matrix).
-    let scale = crate::pinv::pow2_scale(j.amax());
+    let scale = crate::scale::pow2_scale(j.amax());
     let mut b: OMatrix<f64, Dyn, U3> = j.transpose() / scale;
     let mut u = Matrix3::identity();
     for _sweep in 0..60 {
