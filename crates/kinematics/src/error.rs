@@ -90,16 +90,20 @@ pub enum KinematicsError {
         upper: f64,
     },
     /// A link name that the robot does not have.
-    #[error("link `{link}` not found in URDF robot `{robot}`")]
+    #[error("{file}: link `{link}` not found in URDF robot `{robot}`")]
     UnknownLink {
+        /// The URDF file (or the label given to the parser).
+        file: String,
         /// The link asked for.
         link: String,
         /// The robot's name.
         robot: String,
     },
     /// The tip link is not a descendant of the base link.
-    #[error("link `{tip}` is not below link `{base}` in the URDF tree")]
+    #[error("{file}: link `{tip}` is not below link `{base}` in the URDF tree")]
     NotBelow {
+        /// The URDF file.
+        file: String,
         /// Base link.
         base: String,
         /// Tip link.
@@ -107,12 +111,14 @@ pub enum KinematicsError {
     },
     /// A joint type other than revolute, continuous or fixed on the base → tip path.
     #[error(
-        "joint `{joint}` on the path from `{base}` to `{tip}` is {kind}; only revolute, continuous and fixed joints are supported"
+        "{file}: joint `{joint}` on the path from `{base}` to `{tip}` is {kind}; only revolute, continuous and fixed joints are supported"
     )]
     UnsupportedJoint {
+        /// The URDF file.
+        file: String,
         /// Joint name.
         joint: String,
-        /// Joint type (`prismatic`, `floating`, `planar`, `spherical`).
+        /// Joint type (`prismatic`, `floating`, `planar`).
         kind: &'static str,
         /// Base link.
         base: String,
@@ -127,12 +133,69 @@ pub enum KinematicsError {
         /// The OS error message.
         message: String,
     },
-    /// A URDF document does not parse.
+    /// A URDF document is not XML (or not UTF-8).
     #[error("URDF `{source_name}` does not parse: {message}")]
     UrdfParse {
         /// The file name, or `<string>`.
         source_name: String,
-        /// The parser's message.
+        /// The XML parser's message, with line and column.
+        message: String,
+    },
+    /// A URDF document nests elements deeper than [`crate::urdf::MAX_XML_DEPTH`] (refused
+    /// before anything recursive can overflow the stack).
+    #[error("{file}: URDF elements nest deeper than {limit} levels (at line {line})")]
+    UrdfTooDeep {
+        /// The file.
+        file: String,
+        /// The limit.
+        limit: usize,
+        /// 1-based line of the first element beyond it.
+        line: u32,
+    },
+    /// A URDF attribute that is present but not acceptable (not a number, three numbers
+    /// expected, an unknown joint type or version, a zero axis, `lower > upper`).
+    #[error("{file}: {element}: {field} = \"{value}\": expected {expected}")]
+    UrdfValue {
+        /// The file.
+        file: String,
+        /// The element, e.g. ``joint `head_1_joint` ``.
+        element: String,
+        /// The field, e.g. `<origin xyz>`.
+        field: String,
+        /// The value as written.
+        value: String,
+        /// What it should be.
+        expected: &'static str,
+    },
+    /// A required URDF attribute or element is absent (urdfdom's rules, see [`crate::urdf`]).
+    #[error("{file}: {element}: missing {field}")]
+    UrdfMissing {
+        /// The file.
+        file: String,
+        /// The element, e.g. ``joint `j` ``.
+        element: String,
+        /// What is missing, e.g. `<limit velocity>`.
+        field: String,
+    },
+    /// Two links or two joints have the same name.
+    #[error("{file}: two {kind}s are named `{name}` (lines {} and {})", .lines[0], .lines[1])]
+    UrdfDuplicate {
+        /// The file.
+        file: String,
+        /// `"link"` or `"joint"`.
+        kind: &'static str,
+        /// The name.
+        name: String,
+        /// 1-based lines of the two elements.
+        lines: [u32; 2],
+    },
+    /// The links and joints of a URDF do not form one tree (an undeclared link, two roots, a
+    /// cycle, a link with two parent joints on the requested path), or its origins overflow.
+    #[error("{file}: {message}")]
+    UrdfStructure {
+        /// The file.
+        file: String,
+        /// What is wrong, naming the links and joints.
         message: String,
     },
 }

@@ -5,8 +5,10 @@
 //!   returns the optical axis `A(θ)`, the analytic Jacobian `J_A = ∂A/∂θ` (column `i` is
 //!   `L_i × A`), the camera centre `O_c(θ)` and its Jacobian, and the camera frame rotor.
 //! - [`Chain::ptu`]: the paper's pan-tilt unit; [`ptu::evaluate`] is its fixed-size fast path.
-//! - [`Chain::from_urdf_file`]: real heads from URDF (fixed joints folded, revolute and
-//!   continuous joints become rotor joints).
+//! - [`urdf::Robot`]: our own URDF reader with urdfdom's rules (reads links, joints, origins,
+//!   axes, limits and mimic tags; ignores the rest), and [`urdf::Robot::chain`] /
+//!   [`Chain::from_urdf_file`]: real heads from it (fixed joints folded, revolute and continuous
+//!   joints become rotor joints), with [`UrdfWarning`]s for joints without a usable limit.
 //! - [`pseudo_inverse`], [`min_singular_value`]: closed-form, SVD and damped least-squares
 //!   pseudo-inverses; nothing returns NaN at a singularity (see [`pinv`] for the threshold).
 //!
@@ -35,9 +37,10 @@ pub mod pinv;
 pub mod ptu;
 mod scale;
 mod svd3;
-mod urdf;
+pub mod urdf;
 
 pub use chain::{CameraHome, Chain, Forward, RevoluteJoint};
 pub use error::KinematicsError;
 pub use limits::JointLimits;
 pub use pinv::{PinvMethod, min_singular_value, pseudo_inverse, singular_values};
+pub use urdf::{UrdfChain, UrdfWarning};

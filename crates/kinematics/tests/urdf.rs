@@ -3,6 +3,8 @@
 //!    (origin xyz/rpy, axis), with explicit Rx, Ry, Rz matrices (URDF: R = Rz(y) Ry(p) Rx(r));
 //! 2. central finite differences of A and O_c for the Jacobians;
 //! 3. the `k` crate 0.32 (openrr), a peer URDF kinematics library, on the same files.
+//!
+//! Files: `data/urdf/` (see its README: PyPI `example-robot-data` 6.0.0, unchanged copies).
 #![allow(clippy::approx_constant)] // the URDF files write π/2 and π/4 with these digits
 
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
@@ -13,6 +15,15 @@ use std::path::Path;
 
 const TIAGO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/urdf/tiago.urdf");
 const PANDA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/urdf/panda.urdf");
+const ROMEO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/urdf/romeo.urdf");
+const ROMEO_LAAS: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../data/urdf/romeo_laas_small.urdf"
+);
+const UR5: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../data/urdf/ur5_robot.urdf"
+);
 
 fn rx(a: f64) -> Matrix3<f64> {
     let (s, c) = a.sin_cos();
@@ -126,6 +137,37 @@ fn panda_joints() -> Vec<J> {
     ]
 }
 
+/// romeo_laas_small.urdf, torso → CameraLeft_sensor (copied from the file).
+fn romeo_laas_head_joints() -> Vec<J> {
+    vec![
+        J {
+            xyz: [0.0548, 0.0, 0.1675],
+            rpy: [0.0, -2.98023e-08, 0.0],
+            axis: Some([0.173651, 0.0, 0.984807]),
+        }, // NeckYaw_joint
+        J {
+            xyz: [0.0, 0.0, 0.0],
+            rpy: [0.0, -2.98023e-08, 0.0],
+            axis: Some([0.0, 1.0, 0.0]),
+        }, // NeckPitch_joint
+        J {
+            xyz: [0.0, 0.0, 0.0951],
+            rpy: [0.0, -0.0, 0.0],
+            axis: Some([0.0, 1.0, 0.0]),
+        }, // HeadPitch_joint
+        J {
+            xyz: [0.0, 0.0, 0.0],
+            rpy: [0.0, -0.0, 0.0],
+            axis: Some([1.0, 0.0, 0.0]),
+        }, // HeadRoll_joint
+        J {
+            xyz: [0.11229, 0.04, 0.09938],
+            rpy: [0.0, -0.0, 0.0],
+            axis: None,
+        }, // CameraLeft_sensor_fixedjoint
+    ]
+}
+
 /// base_from_tip(θ) = Π origin_i · Rot(axis_i, θ_i) (Rodrigues for the joint rotation).
 fn matrix_chain(joints: &[J], theta: &[f64]) -> Matrix4<f64> {
     let mut t = Matrix4::identity();
@@ -149,9 +191,21 @@ fn check_against_matrices(
     theta: &[f64],
     tol: f64,
 ) -> Result<(), TestCaseError> {
+    check_against_matrices_camera(chain, joints, theta, tol, &Matrix3::identity())
+}
+
+/// As [`check_against_matrices`], with the camera frame turned by `tip_from_camera` (its
+/// columns: camera x, y, z in the tip frame).
+fn check_against_matrices_camera(
+    chain: &Chain,
+    joints: &[J],
+    theta: &[f64],
+    tol: f64,
+    tip_from_camera: &Matrix3<f64>,
+) -> Result<(), TestCaseError> {
     let f = chain.forward(theta).unwrap();
     let t = matrix_chain(joints, theta);
-    let r = t.fixed_view::<3, 3>(0, 0).into_owned();
+    let r = t.fixed_view::<3, 3>(0, 0).into_owned() * tip_from_camera;
     let oc = (t * Vector4::new(0.0, 0.0, 0.0, 1.0)).xyz();
     prop_assert!(
         (f.a - r.column(2)).norm() < tol,
@@ -284,6 +338,155 @@ proptest! {
     }
 }
 
+/// A's, O_c's and both Jacobians of our chain `base → tip` equal those of the `k` crate's serial
+/// chain from the root to `tip` (`base` must be the file's root link).
+fn check_against_k(file: &str, base: &str, tip: &str, theta: &[f64]) -> Result<(), TestCaseError> {
+    let robot = k::Chain::<f64>::from_urdf_file(file).unwrap();
+    let arm = k::SerialChain::from_end(robot.find_link(tip).unwrap());
+    arm.set_joint_positions_unchecked(theta);
+    let t = arm.end_transform();
+    let j6 = k::jacobian(&arm);
+    let a_k = t.rotation * k::nalgebra::Vector3::z();
+    let ours = Chain::from_urdf_file(Path::new(file), base, tip, Vector3::z()).unwrap();
+    prop_assert_eq!(ours.dof(), theta.len());
+    let f = ours.forward(theta).unwrap();
+    prop_assert!((f.a - Vector3::new(a_k.x, a_k.y, a_k.z)).norm() < 1e-12);
+    let p = t.translation.vector;
+    prop_assert!((f.camera_center - Vector3::new(p.x, p.y, p.z)).norm() < 1e-12);
+    for i in 0..theta.len() {
+        let w = k::nalgebra::Vector3::new(j6[(3, i)], j6[(4, i)], j6[(5, i)]);
+        let c = w.cross(&a_k);
+        prop_assert!((f.jacobian.column(i) - Vector3::new(c.x, c.y, c.z)).norm() < 1e-12);
+        let v = Vector3::new(j6[(0, i)], j6[(1, i)], j6[(2, i)]);
+        prop_assert!((f.center_jacobian.column(i) - v).norm() < 1e-12);
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// Romeo (LAAS variant) carries `<texture />` without `filename` in its materials, which
+    /// urdf-rs 0.10 refused ("missing field `filename`") and urdfdom 3.0.1 (`check_urdf`) loads.
+    /// Its 4-joint head to the left camera, optical axis = the sensor frame's +x (NAOqi frames
+    /// look along x), against the matrix chain written from the file's numbers.
+    #[test]
+    fn issue12_item11_romeo_texture_without_filename_head(
+        theta in proptest::collection::vec(-0.3..0.3f64, 4)
+    ) {
+        let chain = Chain::from_urdf_file(Path::new(ROMEO_LAAS), "torso", "CameraLeft_sensor", Vector3::x())
+            .unwrap();
+        // Shortest arc from +z to +x: a quarter turn about +y (camera x = tip −z, y = tip y, z = tip x).
+        let tip_from_camera = Matrix3::new(0.0, 0.0, 1.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.0);
+        check_against_matrices_camera(&chain, &romeo_laas_head_joints(), &theta, 1e-12, &tip_from_camera)?;
+    }
+
+    /// Romeo's trunk and head (TrunkYaw, NeckYaw, NeckPitch, HeadPitch, HeadRoll) to the left
+    /// eye camera, against `k` 0.32.
+    #[test]
+    fn romeo_head_matches_k_crate(theta in proptest::collection::vec(-0.3..0.3f64, 5)) {
+        check_against_k(ROMEO, "base_link", "CameraLeftEye_frame", &theta)?;
+    }
+
+    /// UR5 (ros-industrial's xacro output, with `<transmission>` elements that contain `<joint>`
+    /// children, which are not robot joints): world → tool0, against `k` 0.32.
+    #[test]
+    fn ur5_matches_k_crate(theta in proptest::collection::vec(-3.0..3.0f64, 6)) {
+        check_against_k(UR5, "world", "tool0", &theta)?;
+    }
+}
+
+/// Root link and link/joint counts of every fixture equal those urdfdom 3.0.1 reports
+/// (`check_urdf FILE` on Debian 12's liburdfdom-tools: the root line, then one `child(…):` line
+/// per joint; links = joints + 1).
+#[test]
+fn fixtures_have_the_tree_urdfdom_reports() {
+    let expected = [
+        (PANDA, "panda", "panda_link0", 12),
+        (TIAGO, "tiago", "base_footprint", 77),
+        (ROMEO, "romeo", "base_link", 81),
+        (ROMEO_LAAS, "RomeoH37", "base_link", 82),
+        (UR5, "ur5", "world", 10),
+    ];
+    for (file, name, root, joints) in expected {
+        let r = sightline_kinematics::urdf::Robot::read(Path::new(file)).unwrap();
+        assert_eq!((r.name.as_str(), r.root.as_str()), (name, root), "{file}");
+        assert_eq!(
+            (r.joints.len(), r.links.len()),
+            (joints, joints + 1),
+            "{file}"
+        );
+    }
+}
+
+/// Romeo's left hand: `velocity="0"` on LHand, LFinger12 and LFinger13 (the file's way of saying
+/// "not given"), and `<mimic joint="LHand">` on the two fingers. The chain loads, those joints
+/// are unlimited in velocity (their position limits stay), and the warnings say it once.
+#[test]
+fn issue12_item9_velocity_zero_loads_with_one_warning() {
+    use sightline_kinematics::UrdfWarning;
+    let robot = sightline_kinematics::urdf::Robot::read(Path::new(ROMEO)).unwrap();
+    let loaded = robot
+        .chain("l_wrist", "LFinger13Link", Vector3::z())
+        .unwrap();
+    assert_eq!(
+        loaded.chain.joint_names(),
+        ["LHand", "LFinger12", "LFinger13"]
+    );
+    // Position limits from the file (LHand 0..1, fingers 0..1.06465082555556).
+    assert_eq!(
+        (
+            loaded.chain.limits()[0].lower,
+            loaded.chain.limits()[0].upper
+        ),
+        (0.0, 1.0)
+    );
+    assert_eq!(loaded.chain.limits()[2].upper, 1.06465082555556);
+    assert!(
+        loaded
+            .chain
+            .limits()
+            .iter()
+            .all(|l| l.max_velocity == f64::INFINITY)
+    );
+    let zero = |n: &str| (n.to_string(), Some(0.0));
+    assert_eq!(
+        loaded.warnings,
+        vec![
+            UrdfWarning::NoVelocityLimit {
+                file: ROMEO.into(),
+                joints: vec![zero("LHand"), zero("LFinger12"), zero("LFinger13")],
+            },
+            UrdfWarning::Mimic {
+                file: ROMEO.into(),
+                joint: "LFinger12".into(),
+                mimicked: "LHand".into(),
+                multiplier: 1.0,
+                offset: 0.0,
+            },
+            UrdfWarning::Mimic {
+                file: ROMEO.into(),
+                joint: "LFinger13".into(),
+                mimicked: "LHand".into(),
+                multiplier: 1.0,
+                offset: 0.0,
+            },
+        ]
+    );
+    assert_eq!(
+        loaded.warnings[0].to_string(),
+        format!(
+            "{ROMEO}: no usable velocity limit on `LHand` (velocity = 0), `LFinger12` (velocity = 0), `LFinger13` (velocity = 0): treated as unlimited"
+        )
+    );
+    // The head of the same file is fully specified: no warning.
+    let head = robot
+        .chain("torso", "CameraLeftEye_frame", Vector3::x())
+        .unwrap();
+    assert_eq!(head.chain.dof(), 4);
+    assert!(head.warnings.is_empty(), "{:?}", head.warnings);
+}
+
 #[test]
 fn prismatic_joint_on_path_is_named() {
     let e = Chain::from_urdf_file(
@@ -332,6 +535,7 @@ fn unknown_and_unrelated_links() {
     assert_eq!(
         e,
         KinematicsError::NotBelow {
+            file: TIAGO.into(),
             base: "xtion_rgb_optical_frame".into(),
             tip: "torso_lift_link".into()
         }
@@ -364,19 +568,16 @@ fn bad_documents_and_files() {
         <limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>"#;
     let e = Chain::from_urdf_str(zero_axis, "a", "b", Vector3::z()).unwrap_err();
     assert_eq!(
-        e,
-        KinematicsError::BadAxis {
-            joint: "j".into(),
-            axis: [0.0; 3]
-        }
+        e.to_string(),
+        "<string>: joint `j`: <axis xyz> = \"0 0 0\": expected a non-zero direction"
     );
     let bad_limits = zero_axis
         .replace("0 0 0", "0 0 1")
         .replace("lower=\"-1\"", "lower=\"2\"");
     let e = Chain::from_urdf_str(&bad_limits, "a", "b", Vector3::z()).unwrap_err();
-    assert!(
-        matches!(&e, KinematicsError::BadLimits { joint, .. } if joint == "j"),
-        "{e}"
+    assert_eq!(
+        e.to_string(),
+        "<string>: joint `j`: <limit lower upper> = \"2 1\": expected lower <= upper"
     );
     // Continuous joints have no position limit.
     let cont = zero_axis
@@ -399,13 +600,7 @@ fn bad_documents_and_files() {
         </robot>"#;
     let e = Chain::from_urdf_str(two, "a", "c", Vector3::z()).unwrap_err();
     assert!(
-        matches!(
-            &e,
-            KinematicsError::NonFinitePosition {
-                what: "camera centre",
-                ..
-            }
-        ),
+        matches!(&e, KinematicsError::UrdfStructure { message, .. } if message.contains("[inf, 0, 0]")),
         "{e}"
     );
 }
