@@ -30,6 +30,19 @@ pub enum CameraError {
         /// What the parser said (with line/column when known).
         message: String,
     },
+    /// The document nests deeper than [`crate::MAX_DEPTH`] (refused before anything recursive
+    /// can overflow the stack).
+    #[error("{file}: {format} nests deeper than {limit} levels (at line {line})")]
+    TooDeep {
+        /// The file (or `<string>`).
+        file: String,
+        /// "OpenCV YAML" or "OpenCV XML".
+        format: &'static str,
+        /// The limit.
+        limit: usize,
+        /// 1-based line where the limit was passed.
+        line: u64,
+    },
     /// The file extension does not say which format it is.
     #[error("{file}: unknown calibration file type (expected .yml, .yaml or .xml)")]
     UnknownFormat {
@@ -81,6 +94,14 @@ pub enum CameraError {
         /// Why it is not acceptable, with the offending value.
         message: String,
     },
+}
+
+/// A [`crate::Frame`] name that is neither `left` nor `right` (from `str::parse`).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown frame {value:?} (expected left or right)")]
+pub struct ParseFrameError {
+    /// The text given.
+    pub value: String,
 }
 
 impl CameraError {

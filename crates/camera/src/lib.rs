@@ -27,7 +27,13 @@
 //!   non-standard `%YAML:1.0` line, XML through `roxmltree`; the writers are hand-written in
 //!   OpenCV's layout and are checked by reading them back with `cv2.FileStorage`.
 //! - **No panics on input.** Every reader returns [`CameraError`] naming the file, key, expected
-//!   and found values; [`triangulate`] never fails but says why a result is not valid.
+//!   and found values; documents nested deeper than [`MAX_DEPTH`] and matrices of an unknown
+//!   element type are refused; [`triangulate`] never fails but says why a result is not valid.
+//! - **Plausible rigs only.** Files load only within documented ranges (focal length,
+//!   principal point, distortion, rotation orthonormality, baseline: [`CameraModel::check`],
+//!   [`StereoRig::check`]), so every real calibration loads and an absurd one (fx = 1e-200,
+//!   |T| = 1e308, a zero baseline) is refused naming the field; every iterative solver is bounded
+//!   by [`MAX_SOLVER_ITERATIONS`] whatever the input.
 //!
 //! ```
 //! use sightline_camera::{triangulate, Frame, StereoRig, TriangulateOptions};
@@ -43,7 +49,7 @@
 //! assert!((dir.norm() - 1.0).abs() < 1e-15);
 //! ```
 
-
+mod atomic;
 mod error;
 mod middlebury;
 mod model;
@@ -52,12 +58,15 @@ mod stereo;
 mod storage;
 mod triangulate;
 
-pub use error::CameraError;
+pub use atomic::write_atomic;
+pub use error::{CameraError, ParseFrameError};
 pub use middlebury::{MiddleburyCalib, Pfm, parse_pfm, read_pfm};
-pub use model::{CameraModel, Distortion, ProjectionJacobian, UndistortMethod};
+pub use model::{
+    CameraModel, Distortion, MAX_SOLVER_ITERATIONS, ProjectionJacobian, UndistortMethod,
+};
 pub use ros::RosCameraInfo;
 pub use stereo::{StereoRig, rodrigues};
-pub use storage::{FileStorage, MatNode, Node, write_atomic};
+pub use storage::{FileStorage, MAX_DEPTH, MatNode, Node};
 pub use triangulate::{
     Frame, InvalidReason, TriangulateOptions, Triangulation, TriangulationMethod, dlt,
     epipolar_distance, triangulate,

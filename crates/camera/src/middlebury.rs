@@ -154,13 +154,21 @@ impl MiddleburyCalib {
                     ),
                 ));
             }
+            CameraModel::pinhole(m[(0, 0)], m[(1, 1)], m[(0, 2)], m[(1, 2)], 0, 0)
+                .check(file, k, k)?;
         }
         let baseline = scalar("baseline")?;
-        if baseline <= 0.0 {
+        // Millimetres in the file, metres in the rig (see `stereo_rig`).
+        let range = StereoRig::BASELINE_RANGE;
+        if !range.contains(&(baseline / 1000.0)) {
             return Err(CameraError::invalid(
                 file,
                 "baseline",
-                format!("must be positive, got {baseline}"),
+                format!(
+                    "{baseline:?} mm is outside the accepted [{:e}, {:e}] mm",
+                    range.start() * 1000.0,
+                    range.end() * 1000.0
+                ),
             ));
         }
         Ok(MiddleburyCalib {

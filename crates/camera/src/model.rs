@@ -1,8 +1,15 @@
 //! Pinhole camera with Brown–Conrady (and rational) lens distortion, in OpenCV's conventions.
 
+use std::ops::RangeInclusive;
+
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, SMatrix, Unit, Vector3};
 
 use crate::CameraError;
+
+/// The most iterations any iterative solver of this crate runs (undistortion, Gauss–Newton,
+/// the DLT's SVD), whatever an option asks for: 1000. With the accepted ranges of
+/// [`CameraModel::check`] they converge in under 20; the cap only keeps absurd input bounded.
+pub const MAX_SOLVER_ITERATIONS: usize = 1000;
 
 /// Lens distortion coefficients in OpenCV's order `(k1, k2, p1, p2, k3, k4, k5, k6)`.
 ///
@@ -40,6 +47,10 @@ pub struct Distortion {
 }
 
 impl Distortion {
+    /// The largest accepted `|coefficient|` at load time: 1e6 (real calibrations, also
+    /// rational-model fits of wide-angle lenses, stay below about 1e3).
+    pub const MAX_ABS_COEFFICIENT: f64 = 1e6;
+
     /// The eight coefficients in OpenCV order `(k1, k2, p1, p2, k3, k4, k5, k6)`.
     pub fn to_array(&self) -> [f64; 8] {
         [
@@ -62,7 +73,8 @@ impl Distortion {
     }
 
     /// From an OpenCV distortion vector of length 0, 4, 5, 8, 12 or 14 (missing coefficients are
-    /// zero). Thin-prism / tilt coefficients (entries 8..14) must be zero.
+    /// zero). Thin-prism / tilt coefficients (entries 8..14) must be zero, and every coefficient
+    /// within `±`[`Distortion::MAX_ABS_COEFFICIENT`].
     ///
     /// `file`/`key` only label the error.
     pub fn from_opencv_slice(d: &[f64], file: &str, key: &str) -> Result<Self, CameraError> {
@@ -81,6 +93,24 @@ impl Distortion {
                 file,
                 key,
                 format!("coefficient {i} is not finite ({v})"),
+            ));
+        }
+        if let Some((i, v)) = d
+            .iter()
+            .enumerate()
+            .find(|(_, v)| v.abs() > Self::MAX_ABS_COEFFICIENT)
+        {
+            let name = ["k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"]
+                .get(i)
+                .copied()
+                .unwrap_or("s/τ");
+            return Err(CameraError::invalid(
+                file,
+                key,
+                format!(
+                    "coefficient {i} ({name}) = {v:?} is outside the accepted ±{:e}",
+                    Self::MAX_ABS_COEFFICIENT
+                ),
             ));
         }
         if let Some((i, v)) = d.iter().enumerate().skip(8).find(|(_, v)| **v != 0.0) {
@@ -123,7 +153,8 @@ pub enum UndistortMethod {
     /// convergence test. Reproduces OpenCV to rounding, including its residual error, which grows
     /// towards the image corners for strong distortion (see the crate's accuracy table).
     OpenCv {
-        /// Number of fixed-point iterations (OpenCV's default is 5).
+        /// Number of fixed-point iterations (OpenCV's default is 5; at most
+        /// [`MAX_SOLVER_ITERATIONS`] are run).
         iterations: usize,
     },
     /// OpenCV's 5 iterations followed by Newton steps on `distort(x) − x_d` with the analytic 2×2
@@ -132,7 +163,7 @@ pub enum UndistortMethod {
     Accurate {
         /// Stop when the Newton step's norm is below this (normalised image units).
         tolerance: f64,
-        /// Hard cap on Newton iterations.
+        /// Hard cap on Newton iterations (itself capped at [`MAX_SOLVER_ITERATIONS`]).
         max_iterations: usize,
     },
 }
@@ -186,6 +217,14 @@ pub struct CameraModel {
 }
 
 impl CameraModel {
+    /// The accepted focal lengths `fx`, `fy` at load time: `[1e-3, 1e7]` px. Real cameras lie
+    /// between about 10 px (a fisheye on a thumbnail) and 5·10⁵ px (a 2 m lens on 3.76 µm
+    /// pixels); `K = I` (normalised coordinates, f = 1) loads too.
+    pub const FOCAL_RANGE_PX: RangeInclusive<f64> = 1e-3..=1e7;
+
+    /// The largest accepted `|cx|`, `|cy|` at load time: 1e7 px.
+    pub const MAX_PRINCIPAL_POINT_PX: f64 = 1e7;
+
     /// Names of the intrinsic parameters, in the column order of
     /// [`ProjectionJacobian::d_intrinsics`].
     pub const INTRINSIC_NAMES: [&'static str; 12] = [
@@ -259,7 +298,7 @@ impl CameraModel {
                 ),
             ));
         }
-        Ok(CameraModel {
+        let cam = CameraModel {
             fx: k[(0, 0)],
             fy: k[(1, 1)],
             cx: k[(0, 2)],
@@ -267,7 +306,52 @@ impl CameraModel {
             distortion: Distortion::from_opencv_slice(dist, file, key_d)?,
             width,
             height,
-        })
+        };
+        cam.check(file, key_k, key_d)?;
+        Ok(cam)
+    }
+
+    /// Checks the accepted ranges (the load-time rule for every calibration file):
+    /// `fx, fy ∈` [`CameraModel::FOCAL_RANGE_PX`], `|cx|, |cy| ≤`
+    /// [`CameraModel::MAX_PRINCIPAL_POINT_PX`], every distortion coefficient finite and within
+    /// `±`[`Distortion::MAX_ABS_COEFFICIENT`]. Within them every solver of this crate works in
+    /// finite arithmetic. `file`, `key_k` (camera matrix) and `key_d` (distortion) label errors.
+    ///
+    /// ```
+    /// use sightline_camera::CameraModel;
+    /// let cam = CameraModel::pinhole(1e-200, 1e-200, 320.0, 240.0, 640, 480);
+    /// let e = cam.check("rig.yml", "M1", "D1").unwrap_err();
+    /// assert_eq!(e.to_string(), "rig.yml: `M1`: focal length fx = 1e-200 px is outside the accepted [1e-3, 1e7] px");
+    /// assert!(CameraModel::pinhole(500.0, 500.0, 320.0, 240.0, 640, 480).check("rig.yml", "M1", "D1").is_ok());
+    /// ```
+    pub fn check(&self, file: &str, key_k: &str, key_d: &str) -> Result<(), CameraError> {
+        let range = Self::FOCAL_RANGE_PX;
+        for (name, f) in [("fx", self.fx), ("fy", self.fy)] {
+            if !range.contains(&f) {
+                return Err(CameraError::invalid(
+                    file,
+                    key_k,
+                    format!(
+                        "focal length {name} = {f:?} px is outside the accepted [{:e}, {:e}] px",
+                        range.start(),
+                        range.end()
+                    ),
+                ));
+            }
+        }
+        for (name, c) in [("cx", self.cx), ("cy", self.cy)] {
+            if !(c.is_finite() && c.abs() <= Self::MAX_PRINCIPAL_POINT_PX) {
+                return Err(CameraError::invalid(
+                    file,
+                    key_k,
+                    format!(
+                        "principal point {name} = {c:?} px is outside the accepted ±{:e} px",
+                        Self::MAX_PRINCIPAL_POINT_PX
+                    ),
+                ));
+            }
+        }
+        Distortion::from_opencv_slice(&self.distortion.to_array(), file, key_d).map(|_| ())
     }
 
     /// The camera matrix `K = [fx 0 cx; 0 fy cy; 0 0 1]`.
@@ -442,11 +526,14 @@ impl CameraModel {
     /// Pixel to undistorted normalised coordinates with an explicit [`UndistortMethod`].
     pub fn undistort_pixel_with(&self, px: [f64; 2], method: UndistortMethod) -> [f64; 2] {
         let (iters, newton) = match method {
-            UndistortMethod::OpenCv { iterations } => (iterations, None),
+            UndistortMethod::OpenCv { iterations } => (iterations.min(MAX_SOLVER_ITERATIONS), None),
             UndistortMethod::Accurate {
                 tolerance,
                 max_iterations,
-            } => (5, Some((tolerance, max_iterations))),
+            } => (
+                5,
+                Some((tolerance, max_iterations.min(MAX_SOLVER_ITERATIONS))),
+            ),
         };
         let d = &self.distortion;
         // OpenCV: ifx = 1./fx; x = (x - cx)*ifx.

@@ -6,7 +6,8 @@ use std::path::Path;
 
 use nalgebra::{Matrix3, Matrix3x4};
 
-use crate::storage::{fmt_real, write_atomic};
+use crate::atomic::write_atomic;
+use crate::storage::fmt_real;
 use crate::{CameraError, CameraModel, Distortion, FileStorage, Node};
 
 /// A ROS `camera_info` calibration file.

@@ -1,5 +1,6 @@
 //! A calibrated stereo pair in OpenCV's `stereoCalibrate` convention.
 
+use std::ops::RangeInclusive;
 use std::path::Path;
 
 use nalgebra::{DMatrix, Matrix3, Vector3};
@@ -26,12 +27,48 @@ pub struct StereoRig {
 }
 
 impl StereoRig {
+    /// The accepted baselines `|T|` at load time: `[1e-6, 1e6]` in the file's length unit (metres
+    /// in this crate; a file in millimetres, as OpenCV writes when the board was measured in mm,
+    /// is inside too). Zero is refused: a rig needs two distinct camera centres.
+    pub const BASELINE_RANGE: RangeInclusive<f64> = 1e-6..=1e6;
+
+    /// The accepted departure of `R` from a rotation at load time: `|RᵀR − I|max ≤ 1e-3` and
+    /// `det R > 0`. A rotation printed with 4 significant digits is off by about 1e-4, so every
+    /// real file loads; `R` is used as written.
+    pub const ROTATION_TOLERANCE: f64 = 1e-3;
+
+    /// Checks the accepted ranges of a rig built in code (the files' readers check the same):
+    /// both cameras ([`CameraModel::check`], labelled `M1 D1` / `M2 D2`), `R` a rotation within
+    /// [`StereoRig::ROTATION_TOLERANCE`], `|T|` within [`StereoRig::BASELINE_RANGE`]. `file`
+    /// labels errors.
+    ///
+    /// ```
+    /// use nalgebra::{Matrix3, Vector3};
+    /// use sightline_camera::{CameraModel, StereoRig};
+    /// let cam = CameraModel::pinhole(500.0, 500.0, 320.0, 240.0, 640, 480);
+    /// let mut rig = StereoRig { left: cam, right: cam, rotation: Matrix3::identity(),
+    ///                           translation: Vector3::new(-0.1, 0.0, 0.0) };
+    /// assert!(rig.check("rig").is_ok());
+    /// rig.translation = Vector3::zeros();
+    /// assert!(rig.check("rig").unwrap_err().to_string().contains("baseline |T| = 0.0"));
+    /// ```
+    pub fn check(&self, file: &str) -> Result<(), CameraError> {
+        self.left.check(file, "M1", "D1")?;
+        self.right.check(file, "M2", "D2")?;
+        check_rotation(&self.rotation, file, "R")?;
+        check_baseline(&self.translation, file, "T")
+    }
+
     /// Reads an OpenCV FileStorage (`.yml`, `.yaml` or `.xml`) with `M1, D1, M2, D2, R, T`.
     ///
     /// Image size, when present, is taken from `image_width`/`image_height`, `width`/`height`, or
     /// `imageSize`/`image_size` (`[w, h]`); otherwise it is 0 (unknown). `R` must be 3×3 and a
-    /// rotation (orthonormal to 1e-6, det > 0); a 3×1 (or 1×3) `R` is accepted as a Rodrigues
+    /// rotation (orthonormal to [`StereoRig::ROTATION_TOLERANCE`], det > 0); a 3×1 (or 1×3) `R` is accepted as a Rodrigues
     /// vector, as OpenCV does. `T` must be 3×1 or 1×3. Errors name the file and key.
+    ///
+    /// Physically absurd rigs are refused at load time, naming the field: the accepted ranges are
+    /// those of [`StereoRig::check`] (focal length, principal point, distortion, rotation
+    /// orthonormality, baseline; a zero baseline is refused).
     pub fn from_file(path: &Path) -> Result<StereoRig, CameraError> {
         let fs = FileStorage::read(path)?;
         Self::from_storage(&fs)
@@ -80,7 +117,21 @@ impl StereoRig {
         let r = fs.matrix("R")?;
         let rotation = match (r.nrows(), r.ncols()) {
             (3, 3) => to_matrix3(&r),
-            (3, 1) | (1, 3) => rodrigues(&Vector3::new(r[0], r[1], r[2])),
+            (3, 1) | (1, 3) => {
+                let v = Vector3::new(r[0], r[1], r[2]);
+                let m = rodrigues(&v);
+                if !m.iter().all(|e| e.is_finite()) {
+                    return Err(CameraError::invalid(
+                        &fs.source,
+                        "R",
+                        format!(
+                            "the Rodrigues vector [{:?}, {:?}, {:?}] gives no finite rotation",
+                            v.x, v.y, v.z
+                        ),
+                    ));
+                }
+                m
+            }
             (rows, cols) => {
                 return Err(CameraError::WrongShape {
                     file: fs.source.clone(),
@@ -91,26 +142,7 @@ impl StereoRig {
                 });
             }
         };
-        if let Some(v) = rotation.iter().find(|v| !v.is_finite()) {
-            return Err(CameraError::invalid(
-                &fs.source,
-                "R",
-                format!("non-finite entry {v}"),
-            ));
-        }
-        let ortho = (rotation.transpose() * rotation - Matrix3::identity())
-            .abs()
-            .max();
-        if ortho > 1e-6 || rotation.determinant() <= 0.0 {
-            return Err(CameraError::invalid(
-                &fs.source,
-                "R",
-                format!(
-                    "not a rotation matrix (|RᵀR − I|max = {ortho:.3e}, det = {:.6})",
-                    rotation.determinant()
-                ),
-            ));
-        }
+        check_rotation(&rotation, &fs.source, "R")?;
         let t = fs.matrix("T")?;
         if t.len() != 3 || (t.nrows() != 1 && t.ncols() != 1) {
             return Err(CameraError::WrongShape {
@@ -122,13 +154,7 @@ impl StereoRig {
             });
         }
         let translation = Vector3::new(t[0], t[1], t[2]);
-        if let Some(v) = translation.iter().find(|v| !v.is_finite()) {
-            return Err(CameraError::invalid(
-                &fs.source,
-                "T",
-                format!("non-finite entry {v}"),
-            ));
-        }
+        check_baseline(&translation, &fs.source, "T")?;
         Ok((rotation, translation))
     }
 
@@ -150,14 +176,7 @@ impl StereoRig {
             let file = format!("<{name} camera_info>");
             let cam = info.camera_model()?;
             let r = info.rectification_matrix;
-            let ortho = (r.transpose() * r - Matrix3::identity()).abs().max();
-            if !ortho.is_finite() || ortho > 1e-6 || r.determinant() <= 0.0 {
-                return Err(CameraError::invalid(
-                    &file,
-                    "rectification_matrix",
-                    format!("not a rotation matrix (|RᵀR − I|max = {ortho:.3e})"),
-                ));
-            }
+            check_rotation(&r, &file, "rectification_matrix")?;
             let p = info.projection_matrix;
             if p[(2, 3)] != 0.0 || p[(0, 0)] <= 0.0 || p[(1, 1)] <= 0.0 {
                 return Err(CameraError::invalid(
@@ -179,11 +198,13 @@ impl StereoRig {
         };
         let (lcam, r1, t1) = side(left, "left")?;
         let (rcam, r2, t2) = side(right, "right")?;
+        let translation = r2.transpose() * (t2 - t1);
+        check_baseline(&translation, "<right camera_info>", "projection_matrix")?;
         Ok(StereoRig {
             left: lcam,
             right: rcam,
             rotation: r2.transpose() * r1,
-            translation: r2.transpose() * (t2 - t1),
+            translation,
         })
     }
 
@@ -259,6 +280,60 @@ impl StereoRig {
     pub fn write(&self, path: &Path) -> Result<(), CameraError> {
         self.to_storage().write(path)
     }
+}
+
+/// `r` is finite and a rotation within [`StereoRig::ROTATION_TOLERANCE`].
+fn check_rotation(r: &Matrix3<f64>, file: &str, key: &str) -> Result<(), CameraError> {
+    if let Some(v) = r.iter().find(|v| !v.is_finite()) {
+        return Err(CameraError::invalid(
+            file,
+            key,
+            format!("non-finite entry {v}"),
+        ));
+    }
+    let ortho = (r.transpose() * r - Matrix3::identity()).abs().max();
+    let det = r.determinant();
+    if !(ortho <= StereoRig::ROTATION_TOLERANCE && det > 0.0) {
+        return Err(CameraError::invalid(
+            file,
+            key,
+            format!(
+                "not a rotation matrix (|RᵀR − I|max = {ortho:.3e}, accepted ≤ {:e}; det = {det:.6})",
+                StereoRig::ROTATION_TOLERANCE
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// `t` is finite and `|t|` within [`StereoRig::BASELINE_RANGE`]; the message shows `t` as written.
+fn check_baseline(t: &Vector3<f64>, file: &str, key: &str) -> Result<(), CameraError> {
+    if let Some(v) = t.iter().find(|v| !v.is_finite()) {
+        return Err(CameraError::invalid(
+            file,
+            key,
+            format!("non-finite entry {v}"),
+        ));
+    }
+    // |t| without overflow for components up to f64::MAX.
+    let m = t.amax();
+    let b = if m > 0.0 { m * (t / m).norm() } else { 0.0 };
+    let range = StereoRig::BASELINE_RANGE;
+    if !range.contains(&b) {
+        return Err(CameraError::invalid(
+            file,
+            key,
+            format!(
+                "baseline |T| = {b:?} (T = [{:?}, {:?}, {:?}]) is outside the accepted [{:e}, {:e}]: a stereo rig needs two distinct camera centres at a plausible distance",
+                t.x,
+                t.y,
+                t.z,
+                range.start(),
+                range.end()
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn to_matrix3(m: &DMatrix<f64>) -> Matrix3<f64> {

@@ -3,6 +3,7 @@
 
 use nalgebra::{Matrix3, Matrix4, Unit, Vector3, Vector4};
 
+use crate::model::MAX_SOLVER_ITERATIONS;
 use crate::{StereoRig, UndistortMethod};
 
 /// Which triangulation to run.
@@ -30,13 +31,22 @@ pub enum Frame {
     Right,
 }
 
+/// `"left"` or `"right"`, any case.
+///
+/// ```
+/// use sightline_camera::{Frame, ParseFrameError};
+/// assert_eq!("Right".parse::<Frame>(), Ok(Frame::Right));
+/// let e = "up".parse::<Frame>().unwrap_err();
+/// assert_eq!(e, ParseFrameError { value: "up".into() });
+/// assert_eq!(e.to_string(), "unknown frame \"up\" (expected left or right)");
+/// ```
 impl std::str::FromStr for Frame {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = crate::ParseFrameError;
+    fn from_str(s: &str) -> Result<Self, crate::ParseFrameError> {
         match s.to_ascii_lowercase().as_str() {
             "left" => Ok(Frame::Left),
             "right" => Ok(Frame::Right),
-            other => Err(format!("unknown frame {other:?} (expected left or right)")),
+            _ => Err(crate::ParseFrameError { value: s.into() }),
         }
     }
 }
@@ -54,7 +64,8 @@ pub struct TriangulateOptions {
     /// The point must be farther than this in front of both cameras (metres, default 0.0:
     /// strictly positive depth).
     pub min_depth: f64,
-    /// Gauss–Newton iterations of the refined method (default 10; it usually converges in 2–3).
+    /// Gauss–Newton iterations of the refined method (default 10; it usually converges in 2–3;
+    /// at most [`crate::MAX_SOLVER_ITERATIONS`] are run).
     pub max_iterations: usize,
 }
 
@@ -221,7 +232,9 @@ impl Triangulation {
 /// Steps: undistort both pixels (`opts.undistort`), linear DLT in ideal pixel coordinates (like
 /// `cv::triangulatePoints`), optionally refine by Gauss–Newton on the pixel reprojection error
 /// ([`TriangulationMethod::Refined`]), then the verdict (finite, depth > `min_depth` in both
-/// cameras, epipolar distance ≤ `max_epipolar_px`). Never panics; bad input gives `valid = false`.
+/// cameras, epipolar distance ≤ `max_epipolar_px`). Never panics and always returns: every solver
+/// is bounded ([`crate::MAX_SOLVER_ITERATIONS`]), also for a rig built in code outside the
+/// accepted ranges of [`StereoRig::check`]; bad input gives `valid = false`.
 ///
 /// ```
 /// use sightline_camera::{triangulate, CameraModel, StereoRig, TriangulateOptions};
@@ -264,7 +277,8 @@ pub fn triangulate(
     let linear = dlt(rig, ul, ur);
     let mut point = linear;
     if opts.method == TriangulationMethod::Refined && point.iter().all(|v| v.is_finite()) {
-        point = refine(rig, point, px_left, px_right, opts.max_iterations);
+        let iterations = opts.max_iterations.min(MAX_SOLVER_ITERATIONS);
+        point = refine(rig, point, px_left, px_right, iterations);
     }
     let point_right = rig.left_to_right(&point);
     let reproj = |cam: &crate::CameraModel, p: &Vector3<f64>, px: [f64; 2]| {
@@ -337,8 +351,24 @@ pub fn dlt(rig: &StereoRig, ul: [f64; 2], ur: [f64; 2]) -> Vector3<f64> {
         a.set_row(2 * row + 1, &(p.row(2) * u[1] - p.row(1)));
     }
     // Smallest right singular vector = eigenvector of AᵀA with the smallest eigenvalue; SVD of
-    // the 4×4 for accuracy.
-    let svd = a.svd(false, true);
+    // the 4×4 for accuracy. Bounded: a non-finite system has no answer, entries beyond
+    // [1e-150, 1e150] are first scaled by an exact power of two (the singular vectors do not
+    // change; ordinary rigs are not scaled, so their results are bit for bit those of an
+    // unscaled SVD), and the SVD runs at most MAX_SOLVER_ITERATIONS sweeps (nalgebra's
+    // `svd()` has no cap and may not return, or panics on a NaN singular value).
+    if !a.iter().all(|v| v.is_finite()) {
+        return Vector3::repeat(f64::NAN);
+    }
+    let amax = a.amax();
+    if amax == 0.0 {
+        return Vector3::repeat(f64::NAN);
+    }
+    if !(1e-150..=1e150).contains(&amax) {
+        a /= 2f64.powi(amax.log2().round() as i32);
+    }
+    let Some(svd) = a.try_svd(false, true, f64::EPSILON * 5.0, MAX_SOLVER_ITERATIONS) else {
+        return Vector3::repeat(f64::NAN);
+    };
     let Some(vt) = svd.v_t else {
         return Vector3::repeat(f64::NAN);
     };
