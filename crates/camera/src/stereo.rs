@@ -282,15 +282,25 @@ impl StereoRig {
     }
 }
 
-/// `r` is finite and a rotation within [`StereoRig::ROTATION_TOLERANCE`].
-fn check_rotation(r: &Matrix3<f64>, file: &str, key: &str) -> Result<(), CameraError> {
-    if let Some(v) = r.iter().find(|v| !v.is_finite()) {
-        return Err(CameraError::invalid(
+/// Every value is finite, else an error naming the first that is not.
+fn all_finite<'a>(
+    mut values: impl Iterator<Item = &'a f64>,
+    file: &str,
+    key: &str,
+) -> Result<(), CameraError> {
+    match values.find(|v| !v.is_finite()) {
+        Some(v) => Err(CameraError::invalid(
             file,
             key,
             format!("non-finite entry {v}"),
-        ));
+        )),
+        None => Ok(()),
     }
+}
+
+/// `r` is finite and a rotation within [`StereoRig::ROTATION_TOLERANCE`].
+fn check_rotation(r: &Matrix3<f64>, file: &str, key: &str) -> Result<(), CameraError> {
+    all_finite(r.iter(), file, key)?;
     let ortho = (r.transpose() * r - Matrix3::identity()).abs().max();
     let det = r.determinant();
     if !(ortho <= StereoRig::ROTATION_TOLERANCE && det > 0.0) {
@@ -308,13 +318,7 @@ fn check_rotation(r: &Matrix3<f64>, file: &str, key: &str) -> Result<(), CameraE
 
 /// `t` is finite and `|t|` within [`StereoRig::BASELINE_RANGE`]; the message shows `t` as written.
 fn check_baseline(t: &Vector3<f64>, file: &str, key: &str) -> Result<(), CameraError> {
-    if let Some(v) = t.iter().find(|v| !v.is_finite()) {
-        return Err(CameraError::invalid(
-            file,
-            key,
-            format!("non-finite entry {v}"),
-        ));
-    }
+    all_finite(t.iter(), file, key)?;
     // |t| without overflow for components up to f64::MAX.
     let m = t.amax();
     let b = if m > 0.0 { m * (t / m).norm() } else { 0.0 };

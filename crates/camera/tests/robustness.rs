@@ -200,7 +200,7 @@ fn issue12_item4_triangulation_returns_on_absurd_rigs() {
 }
 
 /// Issue 12 item 4 (load time): physically absurd rigs are refused, naming the field and the
-/// value as written (1e308 is reported as 1e308, not as `[0, 0, 0]`).
+/// value as written (1e308 is reported as 1e308).
 #[test]
 fn issue12_item4_absurd_rigs_are_refused_at_load() {
     let good = rig_text();

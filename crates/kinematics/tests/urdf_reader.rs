@@ -480,7 +480,7 @@ fn issue12_item9_urdf_value_errors_name_file_field_value() {
             expected
         );
     }
-    // Huge but finite values are reported as written, not as a normalised [0, 0, 0].
+    // Huge but finite axis components are still a direction (scaled before normalising).
     let huge = one_joint(
         "revolute",
         &format!(r#"<axis xyz="1e308 1e308 0"/>{LIMIT}"#),

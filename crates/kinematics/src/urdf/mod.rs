@@ -25,9 +25,10 @@
 //! Where we are more lenient than urdfdom (we accept, it refuses): the ignored elements are not
 //! checked; tabs and line breaks between the numbers of a vector are accepted (XML normalises
 //! them to spaces); trailing spaces around a number are accepted. Where we are stricter (we
-//! refuse, it accepts): only documents that are not well-formed XML, which tinyxml2 tolerates
+//! refuse, it accepts): documents that are not well-formed XML, which tinyxml2 tolerates
 //! (several top-level elements, an undefined entity such as `&foo;`, a raw `<` inside an
-//! attribute); every description package we tried is well-formed. Namespace prefixes that are
+//! attribute), and documents nested deeper than [`MAX_XML_DEPTH`]; every description package we
+//! tried is well-formed and nests less than 10 deep. Namespace prefixes that are
 //! used but never declared (e.g. `xacro:` left over by a tool) are accepted like tinyxml2 does;
 //! elements with a prefix (`<xacro:link>`) are not URDF elements, as in urdfdom.
 //!
