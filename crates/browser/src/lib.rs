@@ -329,19 +329,41 @@ fn http_get(port: u16, path: &str) -> Result<String, BrowserError> {
         "GET {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nConnection: close\r\n\r\n"
     )
     .map_err(io)?;
+    // Chromium keeps the connection open: read the head, then exactly Content-Length bytes.
     let mut raw = Vec::new();
-    s.read_to_end(&mut raw).map_err(io)?;
-    let text = String::from_utf8_lossy(&raw);
-    let (head, body) = text
-        .split_once("\r\n\r\n")
-        .ok_or_else(|| BrowserError::Protocol {
-            what: format!("{what}: no HTTP response"),
-        })?;
-    if !head.starts_with("HTTP/1.1 200") {
-        return Err(BrowserError::Protocol {
-            what: format!("{what}: {}", head.lines().next().unwrap_or("")),
-        });
+    let mut chunk = [0u8; 8192];
+    let protocol = |what: String| BrowserError::Protocol { what };
+    let (head_len, body_len) = loop {
+        if let Some(i) = raw.windows(4).position(|w| w == b"\r\n\r\n") {
+            let head = String::from_utf8_lossy(&raw[..i]).to_string();
+            if !head.starts_with("HTTP/1.1 200") {
+                return Err(protocol(format!(
+                    "{what}: {}",
+                    head.lines().next().unwrap_or("")
+                )));
+            }
+            let len = head
+                .lines()
+                .filter_map(|l| l.split_once(':'))
+                .find(|(n, _)| n.trim().eq_ignore_ascii_case("content-length"))
+                .and_then(|(_, v)| v.trim().parse::<usize>().ok())
+                .ok_or_else(|| protocol(format!("{what}: no Content-Length")))?;
+            break (i + 4, len);
+        }
+        let n = s.read(&mut chunk).map_err(io)?;
+        if n == 0 {
+            return Err(protocol(format!("{what}: closed before the response head")));
+        }
+        raw.extend_from_slice(&chunk[..n]);
+    };
+    while raw.len() < head_len + body_len {
+        let n = s.read(&mut chunk).map_err(io)?;
+        if n == 0 {
+            return Err(protocol(format!("{what}: closed inside the body")));
+        }
+        raw.extend_from_slice(&chunk[..n]);
     }
+    let body = String::from_utf8_lossy(&raw[head_len..head_len + body_len]);
     Ok(body.to_string())
 }
 
@@ -493,8 +515,7 @@ impl Page {
     ) -> Result<Value, BrowserError> {
         let start = Instant::now();
         loop {
-            let last;
-            match self.eval(expr) {
+            let last = match self.eval(expr) {
                 Ok(v) => {
                     let truthy = match &v {
                         Value::Null => false,
@@ -506,12 +527,12 @@ impl Page {
                     if truthy {
                         return Ok(v);
                     }
-                    last = v;
+                    v
                 }
                 // The document may be between navigations: retry.
-                Err(BrowserError::Js { message, .. }) => last = Value::String(message),
+                Err(BrowserError::Js { message, .. }) => Value::String(message),
                 Err(e) => return Err(e),
-            }
+            };
             if start.elapsed() > timeout {
                 return Err(BrowserError::Timeout {
                     what: what.into(),

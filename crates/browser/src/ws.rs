@@ -193,7 +193,7 @@ impl WebSocket {
         loop {
             while let Some((fin, opcode, payload)) = self.parse_frame()? {
                 match opcode {
-                    0x0 | 0x1 | 0x2 => {
+                    0x0..=0x2 => {
                         self.partial.extend_from_slice(&payload);
                         if self.partial.len() > MAX_MESSAGE {
                             return Err(BrowserError::Protocol {

@@ -24,6 +24,16 @@ pub enum ConsoleError {
         /// The operating system's reason.
         source: std::io::Error,
     },
+    /// An image could not be encoded as JPEG.
+    #[error("console: cannot encode a {width}x{height} image as JPEG: {reason}")]
+    Jpeg {
+        /// Image width (px).
+        width: u32,
+        /// Image height (px).
+        height: u32,
+        /// The encoder's reason.
+        reason: String,
+    },
     /// A server thread could not be started.
     #[error("console: cannot start the {what} thread: {source}")]
     Thread {

@@ -154,6 +154,9 @@ pub struct ConsoleStats {
     pub commands: u64,
 }
 
+/// A cached delay margin: ((controller index, gain bits), margin in s).
+type MarginEntry = ((usize, u64), Option<f64>);
+
 /// Everything the server threads and the publisher share.
 pub(crate) struct Hub {
     pub cfg: ConsoleConfig,
@@ -171,7 +174,7 @@ pub(crate) struct Hub {
     pub commands: SyncSender<Command>,
     pub queued: AtomicUsize,
     pub range: Mutex<ColorSpec>,
-    margins: Mutex<Vec<((usize, u64), Option<f64>)>>,
+    margins: Mutex<Vec<MarginEntry>>,
     pub stop: AtomicBool,
     pub halt: HaltHook,
     pub counters: Counters,

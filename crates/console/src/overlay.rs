@@ -5,6 +5,8 @@ use std::sync::Arc;
 use image::RgbImage;
 use serde::Serialize;
 
+use crate::ConsoleError;
+
 /// The detected blob as the overlay shows it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct BlobMark {
@@ -121,25 +123,28 @@ pub(crate) fn draw(img: &mut RgbImage, overlay: &Overlay) {
     }
 }
 
-/// The JPEG of `view`'s image with its overlay drawn.
-pub(crate) fn render_jpeg(view: &CameraView, quality: u8) -> Result<Vec<u8>, String> {
-    let mut img = (*view.image).clone();
-    draw(&mut img, &view.overlay);
-    encode_jpeg(&img, quality)
-}
-
-/// Baseline JPEG (the `image` crate's encoder).
-pub(crate) fn encode_jpeg(img: &RgbImage, quality: u8) -> Result<Vec<u8>, String> {
-    let mut out = Vec::with_capacity(img.as_raw().len() / 8);
-    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, quality)
-        .encode(
-            img.as_raw(),
-            img.width(),
-            img.height(),
-            image::ExtendedColorType::Rgb8,
-        )
-        .map_err(|e| e.to_string())?;
-    Ok(out)
+impl CameraView {
+    /// The image with its overlay drawn, as a baseline JPEG of `quality` (1..=100; the `image`
+    /// crate's encoder). This is what `/left.mjpg` and `/right.mjpg` send; the console calls it
+    /// on its renderer thread, never on the control thread.
+    pub fn to_jpeg(&self, quality: u8) -> Result<Vec<u8>, ConsoleError> {
+        let mut img = (*self.image).clone();
+        draw(&mut img, &self.overlay);
+        let mut out = Vec::with_capacity(img.as_raw().len() / 8);
+        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, quality.clamp(1, 100))
+            .encode(
+                img.as_raw(),
+                img.width(),
+                img.height(),
+                image::ExtendedColorType::Rgb8,
+            )
+            .map_err(|e| ConsoleError::Jpeg {
+                width: img.width(),
+                height: img.height(),
+                reason: e.to_string(),
+            })?;
+        Ok(out)
+    }
 }
 
 #[cfg(test)]
@@ -196,7 +201,7 @@ mod tests {
             image: Arc::new(RgbImage::from_pixel(40, 30, image::Rgb([200, 100, 50]))),
             overlay: Overlay::default(),
         };
-        let jpeg = render_jpeg(&view, 80).unwrap();
+        let jpeg = view.to_jpeg(80).unwrap();
         assert_eq!(&jpeg[..2], &[0xFF, 0xD8], "SOI marker");
         let back = image::load_from_memory(&jpeg).unwrap().to_rgb8();
         assert_eq!(back.dimensions(), (40, 30));

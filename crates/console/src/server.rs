@@ -20,7 +20,6 @@ use crate::command::{
 };
 use crate::config::{ConsoleConfig, HaltHook, gain_set};
 use crate::hub::{COMMAND_QUEUE, ConsoleStats, FramePair, Hub, Publisher, lock};
-use crate::overlay::render_jpeg;
 use crate::wire::{
     MJPEG_BOUNDARY, ReadError, Request, read_request, sse_event, write_mjpeg_part, write_response,
     write_stream_head,
@@ -227,7 +226,13 @@ fn accept_loop(listener: TcpListener, hub: &Arc<Hub>, conns: &Arc<Mutex<Vec<Join
         if list.len() >= hub.cfg.limits.max_clients {
             drop(list);
             hub.counters.rejected.fetch_add(1, Ordering::Relaxed);
-            let _ = stream.set_write_timeout(Some(Duration::from_millis(200)));
+            // Read what the client has sent (briefly: this is the accept thread), so that
+            // closing does not reset the connection before the 503 is read.
+            let short = Some(Duration::from_millis(50));
+            let _ = stream.set_write_timeout(short);
+            let _ = stream.set_read_timeout(short);
+            let mut head = [0u8; MAX_HEAD];
+            let _ = std::io::Read::read(&mut stream, &mut head);
             let body = json!({
                 "error": format!("too many clients: {} connections are open (the limit)",
                                  hub.cfg.limits.max_clients)
@@ -240,6 +245,8 @@ fn accept_loop(listener: TcpListener, hub: &Arc<Hub>, conns: &Arc<Mutex<Vec<Join
                 "",
                 body.as_bytes(),
             );
+            let _ = stream.shutdown(Shutdown::Write);
+            let _ = std::io::Read::read(&mut stream, &mut head);
             continue;
         }
         let h = hub.clone();
@@ -263,6 +270,7 @@ fn serve(mut stream: TcpStream, hub: &Hub) {
         Err(ReadError::Closed) => return,
         Err(ReadError::Api(e)) => {
             reply_error(&mut stream, &e);
+            linger_close(stream);
             return;
         }
     };
@@ -313,7 +321,39 @@ fn serve(mut stream: TcpStream, hub: &Hub) {
             reply_error(&mut stream, &e);
         }
     }
+    linger_close(stream);
+}
+
+/// Close after a response without resetting the connection: stop writing, then read and
+/// discard what the client still sends (bounded: 64 KiB or 200 ms), so that a response sent
+/// before the request was read in full (e.g. `413`) reaches the client instead of an RST.
+fn linger_close(mut stream: TcpStream) {
     let _ = stream.shutdown(Shutdown::Write);
+    let _ = stream.set_read_timeout(Some(Duration::from_millis(200)));
+    let mut sink = [0u8; 4096];
+    let mut total = 0;
+    while total < 64 * 1024 {
+        match std::io::Read::read(&mut stream, &mut sink) {
+            Ok(0) | Err(_) => break,
+            Ok(n) => total += n,
+        }
+    }
+}
+
+/// Whether the peer has closed the connection (a non-blocking peek sees end of stream).
+/// A streaming response writes only when it has data; this notices a client that left while
+/// nothing was sent.
+fn peer_closed(stream: &TcpStream) -> bool {
+    if stream.set_nonblocking(true).is_err() {
+        return true;
+    }
+    let mut b = [0u8; 1];
+    let closed = match stream.peek(&mut b) {
+        Ok(0) => true,
+        Ok(_) => false, // the client sent more bytes: still there
+        Err(e) => e.kind() != std::io::ErrorKind::WouldBlock,
+    };
+    stream.set_nonblocking(false).is_err() || closed
 }
 
 fn reply_json(stream: &mut TcpStream, body: &str) {
@@ -583,11 +623,18 @@ fn stream_events(stream: &mut TcpStream, hub: &Hub, req: &Request) {
                 if idle.elapsed() >= KEEPALIVE {
                     break;
                 }
-                ring = hub
+                let (g, waited) = hub
                     .ring_cv
                     .wait_timeout(ring, TICK)
-                    .map(|(g, _)| g)
-                    .unwrap_or_else(|e| e.into_inner().0);
+                    .unwrap_or_else(|e| e.into_inner());
+                ring = g;
+                if waited.timed_out() {
+                    drop(ring);
+                    if peer_closed(stream) {
+                        break 'stream;
+                    }
+                    ring = lock(&hub.ring);
+                }
             }
             if cursor < ring.oldest() {
                 gap = ring.oldest() - cursor;
@@ -648,11 +695,19 @@ fn stream_mjpeg(stream: &mut TcpStream, hub: &Hub, side: Side) {
                 {
                     break (j.seq, b);
                 }
-                j = hub
+                let (g, waited) = hub
                     .jpegs_cv
                     .wait_timeout(j, TICK)
-                    .map(|(g, _)| g)
-                    .unwrap_or_else(|e| e.into_inner().0);
+                    .unwrap_or_else(|e| e.into_inner());
+                j = g;
+                if waited.timed_out() {
+                    // Idle: notice a client that has left (outside the lock).
+                    drop(j);
+                    if peer_closed(stream) {
+                        break 'stream;
+                    }
+                    j = lock(&hub.jpegs);
+                }
             }
         };
         if last > 0 && seq > last + 1 {
@@ -711,8 +766,8 @@ fn render_loop(hub: &Hub) {
             continue;
         }
         let started = Instant::now();
-        let l = render_jpeg(&pair.views[0], quality);
-        let r = render_jpeg(&pair.views[1], quality);
+        let l = pair.views[0].to_jpeg(quality);
+        let r = pair.views[1].to_jpeg(quality);
         if let (Ok(l), Ok(r)) = (l, r) {
             let mut j = lock(&hub.jpegs);
             j.seq += 1;

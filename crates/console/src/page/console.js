@@ -63,6 +63,21 @@
     if (j.sample) onSample(j.sample);
   }
 
+  // Console counters and the range in use (another page may have changed it), every 2 s.
+  async function refreshConsole() {
+    try {
+      const j = await (await fetch("/api/state")).json();
+      const c = j.console, st = c.stats;
+      S.config = c;
+      $("range").textContent = c.range;
+      $("n-console").textContent =
+        st.connections + " connections · images sent " + st.frames_sent + ", dropped " +
+        st.frames_dropped + " · samples " + st.samples + (st.samples_lost ? ", lost " + st.samples_lost : "");
+    } catch (e) {
+      $("n-console").textContent = "cannot read /api/state";
+    }
+  }
+
   // ---- the live samples -------------------------------------------------------------------
   function controllerInfo(name) {
     return S.config ? S.config.controllers.find((c) => c.name === name) : undefined;
@@ -262,4 +277,5 @@
   startImage("left");
   startImage("right");
   loadConfig().catch((e) => message("cannot read /api/state: " + e.message, true)).finally(connect);
+  setInterval(refreshConsole, 2000);
 })();
