@@ -100,7 +100,7 @@ fn views() -> (CameraView, CameraView) {
     (v.clone(), v)
 }
 
-#[divan::bench]
+#[divan::bench(sample_count = 2000, sample_size = 50)]
 fn publish_no_client(b: Bencher) {
     let (_console, mut p) = console();
     let mut k = 0;
@@ -110,7 +110,7 @@ fn publish_no_client(b: Bencher) {
     });
 }
 
-#[divan::bench]
+#[divan::bench(sample_count = 2000, sample_size = 50)]
 fn publish_stream_client(b: Bencher) {
     let (console, mut p) = console();
     let _r = reader(console.local_addr(), "/api/stream");
@@ -122,7 +122,7 @@ fn publish_stream_client(b: Bencher) {
     });
 }
 
-#[divan::bench]
+#[divan::bench(sample_count = 2000, sample_size = 50)]
 fn publish_page_connected(b: Bencher) {
     let (console, mut p) = console();
     let addr = console.local_addr();
@@ -151,7 +151,7 @@ fn step(p: &mut Publisher, k: u64, v: &(CameraView, CameraView)) {
     }
 }
 
-#[divan::bench]
+#[divan::bench(sample_count = 2000, sample_size = 50)]
 fn step_no_client(b: Bencher) {
     let (_console, mut p) = console();
     let v = views();
@@ -162,7 +162,7 @@ fn step_no_client(b: Bencher) {
     });
 }
 
-#[divan::bench]
+#[divan::bench(sample_count = 2000, sample_size = 50)]
 fn step_page_connected(b: Bencher) {
     let (console, mut p) = console();
     let addr = console.local_addr();
@@ -188,7 +188,7 @@ fn step_page_connected(b: Bencher) {
     );
 }
 
-#[divan::bench]
+#[divan::bench(sample_count = 30)]
 fn render_pair_640x480(b: Bencher) {
     let (l, r) = views();
     b.bench_local(|| {

@@ -47,6 +47,9 @@ pub struct Limits {
     pub pick_radius: u32,
     /// How long `POST /api/range` with a click waits for a camera frame when none is recent.
     pub pick_wait: Duration,
+    /// Added to the nice value of the console's own threads (renderer, connections) on Linux,
+    /// so that they yield the CPU to the control thread (0: leave them as they are).
+    pub nice: i32,
 }
 
 impl Default for Limits {
@@ -54,11 +57,12 @@ impl Default for Limits {
         Limits {
             max_clients: 16,
             history: 4096,
-            max_fps: 15.0,
+            max_fps: 10.0,
             jpeg_quality: 80,
             io_timeout: Duration::from_secs(5),
             pick_radius: 4,
             pick_wait: Duration::from_secs(2),
+            nice: 10,
         }
     }
 }
@@ -185,6 +189,9 @@ impl ConsoleConfig {
                 l.jpeg_quality.to_string(),
                 "must be in 1..=100",
             );
+        }
+        if !(0..=39).contains(&l.nice) {
+            return bad("limits.nice", l.nice.to_string(), "must be in 0..=39");
         }
         if l.io_timeout.is_zero() {
             return bad("limits.io_timeout", "0 s".into(), "must be > 0");

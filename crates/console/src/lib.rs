@@ -78,6 +78,7 @@ mod command;
 mod config;
 mod error;
 mod hub;
+mod os;
 mod overlay;
 mod sample;
 pub mod server;

@@ -119,7 +119,10 @@ impl Console {
         let conns = Arc::new(Mutex::new(Vec::new()));
         let renderer = spawn("console-render", {
             let hub = hub.clone();
-            move || render_loop(&hub)
+            move || {
+                crate::os::lower_priority(hub.cfg.limits.nice);
+                render_loop(&hub)
+            }
         })?;
         let accept = spawn("console-accept", {
             let hub = hub.clone();
@@ -253,6 +256,7 @@ fn accept_loop(listener: TcpListener, hub: &Arc<Hub>, conns: &Arc<Mutex<Vec<Join
         let spawned = std::thread::Builder::new()
             .name("console-conn".into())
             .spawn(move || {
+                crate::os::lower_priority(h.cfg.limits.nice);
                 h.counters.connections.fetch_add(1, Ordering::Relaxed);
                 serve(stream, &h);
                 h.counters.connections.fetch_sub(1, Ordering::Relaxed);

@@ -16,10 +16,8 @@ use sightline_console::{
 };
 use sightline_vision::{ColorSpec, Segmenter, SelectPolicy};
 
-/// Image size of the synthetic cameras.
-pub const W: u32 = 320;
-/// Image height.
-pub const H: u32 = 240;
+/// Default image size of the synthetic cameras.
+pub const SIZE: (u32, u32) = (320, 240);
 /// Focal length (px per rad of head angle).
 const F: f64 = 250.0;
 /// Ball radius (px).
@@ -48,6 +46,11 @@ pub struct Shared {
     pub found_since_range: AtomicU64,
     /// Commands received, as debug text.
     pub commands: Mutex<Vec<String>>,
+    /// Deadline statistics since the start (or the last reset), the sum of work times (s) and
+    /// the number of steps they cover.
+    pub deadlines: Mutex<(Deadlines, f64, u64)>,
+    /// Set to restart the deadline statistics at the next step.
+    pub reset: AtomicBool,
 }
 
 impl Shared {
@@ -66,9 +69,19 @@ pub struct SyntheticRig {
 }
 
 impl SyntheticRig {
+    /// Whether the loop has run all its steps (or was stopped).
+    pub fn finished(&self) -> bool {
+        self.thread.as_ref().is_none_or(|t| t.is_finished())
+    }
+
     /// Start the console with `cfg` and the loop at sample time `cfg.sample_time` (wall clock),
-    /// for at most `max_steps` steps.
+    /// for at most `max_steps` steps, with 320×240 images.
     pub fn start(cfg: ConsoleConfig, max_steps: u64) -> SyntheticRig {
+        SyntheticRig::start_sized(cfg, max_steps, SIZE)
+    }
+
+    /// [`SyntheticRig::start`] with images of `size` (w, h).
+    pub fn start_sized(cfg: ConsoleConfig, max_steps: u64, size: (u32, u32)) -> SyntheticRig {
         let halt_flag = Arc::new(AtomicBool::new(false));
         let (console, publisher) =
             Console::start(cfg.clone(), HaltHook::flag(halt_flag.clone())).unwrap();
@@ -76,7 +89,7 @@ impl SyntheticRig {
         let stop = Arc::new(AtomicBool::new(false));
         let thread = {
             let (shared, stop, flag) = (shared.clone(), stop.clone(), halt_flag.clone());
-            std::thread::spawn(move || run(cfg, publisher, &shared, &stop, &flag, max_steps))
+            std::thread::spawn(move || run(cfg, publisher, &shared, &stop, &flag, max_steps, size))
         };
         SyntheticRig {
             console,
@@ -109,14 +122,14 @@ fn direction([pan, tilt]: [f64; 2]) -> [f64; 3] {
 
 /// Draw one camera: a backdrop that moves with the head (a checkerboard fixed in the world),
 /// and the shaded ball at the target's image position.
-fn draw(theta: [f64; 2], tgt: [f64; 2], shift: f64) -> (RgbImage, [f64; 2]) {
-    let (cx0, cy0) = (W as f64 / 2.0 - 0.5, H as f64 / 2.0 - 0.5);
+fn draw((w, h): (u32, u32), theta: [f64; 2], tgt: [f64; 2], shift: f64) -> (RgbImage, [f64; 2]) {
+    let (cx0, cy0) = (w as f64 / 2.0 - 0.5, h as f64 / 2.0 - 0.5);
     let ball = [
         cx0 + F * (tgt[0] - theta[0]) + shift,
         cy0 + F * (tgt[1] - theta[1]),
     ];
     let (ox, oy) = (F * theta[0], F * theta[1]);
-    let img = RgbImage::from_fn(W, H, |x, y| {
+    let img = RgbImage::from_fn(w, h, |x, y| {
         let (wx, wy) = (x as f64 + ox, y as f64 + oy);
         let cell = ((wx / 24.0).floor() as i64 + (wy / 24.0).floor() as i64).rem_euclid(2);
         let base = if cell == 0 {
@@ -146,7 +159,9 @@ fn run(
     stop: &AtomicBool,
     halt_flag: &AtomicBool,
     max_steps: u64,
+    size: (u32, u32),
 ) {
+    let (w_px, h_px) = size;
     let t_s = cfg.sample_time;
     let period = Duration::from_secs_f64(t_s);
     let mut seg = Segmenter::new(cfg.range.clone());
@@ -168,6 +183,10 @@ fn run(
             std::thread::sleep(deadline - now);
         }
         let woke = Instant::now();
+        if shared.reset.swap(false, Ordering::SeqCst) {
+            deadlines = Deadlines::default();
+            *shared.deadlines.lock().unwrap() = (deadlines, 0.0, 0);
+        }
         let lateness = woke.saturating_duration_since(deadline).as_secs_f64();
         deadlines.lateness_s = lateness;
         deadlines.max_lateness_s = deadlines.max_lateness_s.max(lateness);
@@ -193,17 +212,17 @@ fn run(
         let stopped = halted || halt_flag.load(Ordering::SeqCst);
         let t = k as f64 * t_s;
         let tgt = target(t);
-        let (left, _) = draw(theta, tgt, DISPARITY);
-        let (right, _) = draw(theta, tgt, 0.0);
+        let (left, _) = draw(size, theta, tgt, DISPARITY);
+        let (right, _) = draw(size, theta, tgt, 0.0);
         let det_l = seg
-            .detect_rgb(left.as_raw(), W, H, &SelectPolicy::Largest)
+            .detect_rgb(left.as_raw(), w_px, h_px, &SelectPolicy::Largest)
             .ok()
             .and_then(|d| d.selected);
         let det_r = seg
-            .detect_rgb(right.as_raw(), W, H, &SelectPolicy::Largest)
+            .detect_rgb(right.as_raw(), w_px, h_px, &SelectPolicy::Largest)
             .ok()
             .and_then(|d| d.selected);
-        let (cx0, cy0) = (W as f64 / 2.0 - 0.5, H as f64 / 2.0 - 0.5);
+        let (cx0, cy0) = (w_px as f64 / 2.0 - 0.5, h_px as f64 / 2.0 - 0.5);
         // Measured target angles from the right (reference) camera.
         let measured = det_r.map(|b| {
             [
@@ -240,12 +259,8 @@ fn run(
         }
         let a = direction(theta);
         let a_d = direction(measured.unwrap_or(theta));
-        let work = woke.elapsed().as_secs_f64();
-        deadlines.work_s = work;
-        deadlines.max_work_s = deadlines.max_work_s.max(work);
-        if work > t_s {
-            deadlines.missed += 1;
-        }
+        // Image to command: what the loop would measure as its latency.
+        let latency = woke.elapsed().as_secs_f64();
         publisher.publish(&Sample {
             k,
             t,
@@ -267,7 +282,7 @@ fn run(
             halted: stopped,
             deadlines,
             frame_drops: 0,
-            latency_s: Some(work),
+            latency_s: Some(latency),
         });
         if publisher.wants_frames() {
             let view = |img: RgbImage, det: Option<sightline_vision::Blob>| {
@@ -279,7 +294,7 @@ fn run(
                         search_window: blob.map(|b| {
                             let [x, y, w, h] = b.bbox;
                             let (x0, y0) = (x.saturating_sub(20), y.saturating_sub(20));
-                            [x0, y0, (w + 40).min(W - x0), (h + 40).min(H - y0)]
+                            [x0, y0, (w + 40).min(w_px - x0), (h + 40).min(h_px - y0)]
                         }),
                         optical_axis: Some([cx0, cy0]),
                     },
@@ -296,6 +311,19 @@ fn run(
         shared.halted.store(stopped, Ordering::SeqCst);
         shared.controller.store(controller, Ordering::SeqCst);
         shared.gain.store(gain.to_bits(), Ordering::SeqCst);
+        // The whole step, console calls included (reported with the next sample).
+        let work = woke.elapsed().as_secs_f64();
+        deadlines.work_s = work;
+        deadlines.max_work_s = deadlines.max_work_s.max(work);
+        if work > t_s {
+            deadlines.missed += 1;
+        }
+        {
+            let mut d = shared.deadlines.lock().unwrap();
+            d.0 = deadlines;
+            d.1 += work;
+            d.2 += 1;
+        }
         shared.steps.fetch_add(1, Ordering::SeqCst);
     }
 }
