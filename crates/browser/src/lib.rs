@@ -237,6 +237,11 @@ impl Chromium {
         }
     }
 
+    /// The process id of the browser this harness started.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
     /// The DevTools port (on 127.0.0.1).
     pub fn port(&self) -> u16 {
         self.port

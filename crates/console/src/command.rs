@@ -257,28 +257,28 @@ pub(crate) fn gain_command(
         "the nominal loop without latency"
     };
     let Some(Some(set)) = sets.get(index) else {
-        return Err(bad(
-            EP,
-            "gain",
-            &Value::from(gain),
-            format!(
+        return Err(ApiError::BadField {
+            endpoint: EP,
+            field: "gain",
+            value: gain.to_string(),
+            reason: format!(
                 "no stable gain is known for `{}` at T = {t} s; nothing changed",
                 info.name
             ),
-        ));
+        });
     };
     if !set.contains(gain) {
-        return Err(bad(
-            EP,
-            "gain",
-            &Value::from(gain),
-            format!(
+        return Err(ApiError::BadField {
+            endpoint: EP,
+            field: "gain",
+            value: gain.to_string(),
+            reason: format!(
                 "outside the stable set {} of `{}`'s {} at T = {t} s ({which})",
                 describe_set(set),
                 info.name,
                 info.law.gain_name()
             ),
-        ));
+        });
     }
     Ok(Command::SetGain {
         index,
@@ -375,17 +375,15 @@ pub(crate) fn learn_at(
 ) -> Result<HsvRange, ApiError> {
     const EP: &str = "/api/range";
     let (w, h) = image.dimensions();
-    let outside = |field: &'static str, v: f64, n: u32| {
-        bad(
-            EP,
-            field,
-            &Value::from(v),
-            format!(
-                "the click is outside the {} image ({w}x{h} px: -0.5 <= {field} < {})",
-                side.as_str(),
-                n as f64 - 0.5
-            ),
-        )
+    let outside = |field: &'static str, v: f64, n: u32| ApiError::BadField {
+        endpoint: EP,
+        field,
+        value: v.to_string(),
+        reason: format!(
+            "the click is outside the {} image ({w}x{h} px: -0.5 <= {field} < {})",
+            side.as_str(),
+            n as f64 - 0.5
+        ),
     };
     if !(x >= -0.5 && x < w as f64 - 0.5) {
         return Err(outside("x", x, w));

@@ -95,6 +95,15 @@ pub enum ApiError {
         /// The `Host` header.
         host: String,
     },
+    /// A request to a loopback console whose `Host` is not a loopback name: refused so that a
+    /// web page cannot reach the console through DNS rebinding.
+    #[error("Host `{host}` refused: this console listens on loopback only; use http://{listen}/")]
+    ForeignHost {
+        /// The `Host` header (empty if none).
+        host: String,
+        /// The address listened on.
+        listen: String,
+    },
     /// A POST that carries settings was not sent as JSON.
     #[error(
         "{endpoint}: the body must be sent with `Content-Type: application/json` (got `{got}`)"
@@ -176,7 +185,7 @@ impl ApiError {
             | ApiError::BadBody { .. }
             | ApiError::BadField { .. }
             | ApiError::MissingField { .. } => (400, "Bad Request"),
-            ApiError::CrossOrigin { .. } => (403, "Forbidden"),
+            ApiError::CrossOrigin { .. } | ApiError::ForeignHost { .. } => (403, "Forbidden"),
             ApiError::NotFound { .. } => (404, "Not Found"),
             ApiError::MethodNotAllowed { .. } => (405, "Method Not Allowed"),
             ApiError::TooLarge { .. } => (413, "Content Too Large"),

@@ -278,6 +278,11 @@ fn serve(mut stream: TcpStream, hub: &Hub) {
             return;
         }
     };
+    if let Err(e) = check_host(&req, hub.listen) {
+        reply_error(&mut stream, &e);
+        linger_close(stream);
+        return;
+    }
     match (req.method.as_str(), req.path.as_str()) {
         ("GET", "/") | ("GET", "/index.html") => {
             let _ = write_response(
@@ -434,6 +439,33 @@ pub(crate) fn state_json(hub: &Hub) -> Value {
             "commands_pending": hub.queued.load(Ordering::SeqCst),
         }
     })
+}
+
+/// On a loopback console, the `Host` must name a loopback address (`localhost`, `127.x.y.z`,
+/// `[::1]`, with or without a port): a DNS-rebinding page sends its own name. A console the
+/// user exposed on another address accepts any host.
+fn check_host(req: &Request, listen: SocketAddr) -> Result<(), ApiError> {
+    if !listen.ip().is_loopback() {
+        return Ok(());
+    }
+    let host = req.header("host").unwrap_or("");
+    let name = if let Some(rest) = host.strip_prefix('[') {
+        rest.split(']').next().unwrap_or("")
+    } else {
+        host.rsplit_once(':').map_or(host, |(n, _)| n)
+    };
+    let loopback = name.eq_ignore_ascii_case("localhost")
+        || name
+            .parse::<std::net::IpAddr>()
+            .is_ok_and(|ip| ip.is_loopback());
+    if loopback {
+        Ok(())
+    } else {
+        Err(ApiError::ForeignHost {
+            host: host.chars().take(100).collect(),
+            listen: listen.to_string(),
+        })
+    }
 }
 
 /// Check that a POST comes from our own page (or from a non-browser client, which sends no

@@ -261,7 +261,7 @@ fn gain_is_refused_outside_the_running_laws_stable_set() {
         let e = r.error();
         assert!(
             e.starts_with(&format!("/api/gain: `gain` = {}: outside the stable set (-1.052632, 0) of `dismc`'s g at T = 0.1 s (Theorem 1",
-                serde_json::to_string(&g).unwrap())),
+                g)),
             "{e}"
         );
     }
@@ -461,6 +461,25 @@ fn posts_from_other_origins_or_not_json_are_refused() {
         "/api/gain: the body must be sent with `Content-Type: application/json` (got `text/plain`)"
     );
     assert_eq!(drain(&mut p).len(), 1);
+    // DNS rebinding: a foreign name for a loopback console is refused, for GETs too.
+    let r = request(
+        addr,
+        "GET",
+        "/api/state",
+        &[("Host", "evil.example:8080")],
+        b"",
+    );
+    assert_eq!(r.status, 403);
+    assert_eq!(
+        r.error(),
+        format!(
+            "Host `evil.example:8080` refused: this console listens on loopback only; use http://{addr}/"
+        )
+    );
+    for host in ["localhost:1", "127.0.0.2", "[::1]:8080"] {
+        let r = request(addr, "GET", "/api/state", &[("Host", host)], b"");
+        assert_eq!(r.status, 200, "{host}");
+    }
 }
 
 #[test]

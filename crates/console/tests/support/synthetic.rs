@@ -89,7 +89,10 @@ impl SyntheticRig {
         let stop = Arc::new(AtomicBool::new(false));
         let thread = {
             let (shared, stop, flag) = (shared.clone(), stop.clone(), halt_flag.clone());
-            std::thread::spawn(move || run(cfg, publisher, &shared, &stop, &flag, max_steps, size))
+            std::thread::Builder::new()
+                .name("synthetic-loop".into())
+                .spawn(move || run(cfg, publisher, &shared, &stop, &flag, max_steps, size))
+                .unwrap()
         };
         SyntheticRig {
             console,
