@@ -245,3 +245,123 @@ impl WebSocket {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::net::TcpListener;
+
+    /// A server frame (unmasked, as RFC 6455 §5.1 requires from servers).
+    fn frame(fin: bool, opcode: u8, payload: &[u8]) -> Vec<u8> {
+        let mut f = vec![(if fin { 0x80 } else { 0 }) | opcode];
+        match payload.len() {
+            n if n < 126 => f.push(n as u8),
+            n if n <= 65535 => {
+                f.push(126);
+                f.extend_from_slice(&(n as u16).to_be_bytes());
+            }
+            n => {
+                f.push(127);
+                f.extend_from_slice(&(n as u64).to_be_bytes());
+            }
+        }
+        f.extend_from_slice(payload);
+        f
+    }
+
+    /// Read one client frame and unmask it: (opcode, payload).
+    fn read_client_frame(s: &mut TcpStream) -> (u8, Vec<u8>) {
+        let mut h = [0u8; 2];
+        s.read_exact(&mut h).unwrap();
+        assert!(h[1] & 0x80 != 0, "client frames are masked (RFC 6455 §5.3)");
+        let len = match h[1] & 0x7f {
+            126 => {
+                let mut b = [0u8; 2];
+                s.read_exact(&mut b).unwrap();
+                u16::from_be_bytes(b) as usize
+            }
+            127 => {
+                let mut b = [0u8; 8];
+                s.read_exact(&mut b).unwrap();
+                u64::from_be_bytes(b) as usize
+            }
+            n => n as usize,
+        };
+        let mut mask = [0u8; 4];
+        s.read_exact(&mut mask).unwrap();
+        let mut p = vec![0u8; len];
+        s.read_exact(&mut p).unwrap();
+        for (i, b) in p.iter_mut().enumerate() {
+            *b ^= mask[i % 4];
+        }
+        (h[0] & 0x0f, p)
+    }
+
+    #[test]
+    fn frames_of_every_length_encoding_fragments_and_pings() {
+        // Expected: RFC 6455 §5.2 (7-bit, 16-bit and 64-bit lengths, FIN and continuation
+        // frames), §5.5.2/5.5.3 (a ping is answered with a pong carrying its payload).
+        let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+        let addr = listener.local_addr().unwrap();
+        let big: String = "x".repeat(70_000);
+        let mid: String = "y".repeat(300);
+        let (big2, mid2) = (big.clone(), mid.clone());
+        let server = std::thread::spawn(move || {
+            let (mut s, _) = listener.accept().unwrap();
+            let mut head = Vec::new();
+            let mut b = [0u8; 1];
+            while !head.ends_with(b"\r\n\r\n") {
+                s.read_exact(&mut b).unwrap();
+                head.push(b[0]);
+            }
+            let head = String::from_utf8(head).unwrap();
+            assert!(
+                head.starts_with("GET /devtools/page/X HTTP/1.1\r\n"),
+                "{head}"
+            );
+            assert!(
+                head.contains("Upgrade: websocket") && head.contains("Sec-WebSocket-Version: 13")
+            );
+            s.write_all(b"HTTP/1.1 101 Switching Protocols\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n\r\n")
+                .unwrap();
+            let mut out = frame(false, 0x1, b"hel");
+            out.extend(frame(false, 0x0, b"l"));
+            out.extend(frame(true, 0x9, b"are you there")); // a ping between fragments
+            out.extend(frame(true, 0x0, b"o"));
+            out.extend(frame(true, 0x1, mid2.as_bytes()));
+            out.extend(frame(true, 0x1, big2.as_bytes()));
+            // Split the bytes across writes at awkward places.
+            for chunk in out.chunks(777) {
+                s.write_all(chunk).unwrap();
+                s.flush().unwrap();
+            }
+            let pong = read_client_frame(&mut s);
+            let text = read_client_frame(&mut s);
+            s.write_all(&frame(true, 0x8, b"")).unwrap();
+            (pong, text)
+        });
+        let mut ws = WebSocket::connect(
+            &addr.to_string(),
+            "/devtools/page/X",
+            Duration::from_secs(10),
+        )
+        .unwrap();
+        let deadline = Instant::now() + Duration::from_secs(10);
+        assert_eq!(ws.recv_text(deadline).unwrap().as_deref(), Some("hello"));
+        assert_eq!(
+            ws.recv_text(deadline).unwrap().as_deref(),
+            Some(mid.as_str())
+        );
+        assert_eq!(
+            ws.recv_text(deadline).unwrap().as_deref(),
+            Some(big.as_str())
+        );
+        let long = "z".repeat(200);
+        ws.send_text(&long).unwrap();
+        let err = ws.recv_text(deadline).unwrap_err().to_string();
+        assert!(err.contains("closed the connection"), "{err}");
+        let (pong, text) = server.join().unwrap();
+        assert_eq!(pong, (0xA, b"are you there".to_vec()));
+        assert_eq!(text, (0x1, long.into_bytes()));
+    }
+}
