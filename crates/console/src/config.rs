@@ -11,7 +11,7 @@ use sightline_vision::{ColorSpec, LearnParams};
 use crate::ConsoleError;
 use crate::sample::MAX_JOINTS;
 
-/// The port of [`ConsoleConfig::default`]'s address (`127.0.0.1:8080`).
+/// The port of [`ConsoleConfig::new`]'s address (`127.0.0.1:8080`).
 pub const DEFAULT_PORT: u16 = 8080;
 
 /// One controller the loop can switch to, in the loop's own order (the index is what
