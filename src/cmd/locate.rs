@@ -62,6 +62,7 @@ pub struct Args {
 
 fn parse_policy(s: &str) -> Result<SelectPolicy, String> {
     s.parse()
+        .map_err(|e: sightline_vision::VisionError| e.to_string())
 }
 
 fn parse_method(s: &str) -> Result<TriangulationMethod, String> {

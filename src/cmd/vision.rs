@@ -113,6 +113,7 @@ fn parse_rect(s: &str) -> Result<[u32; 4], String> {
 
 fn parse_policy(s: &str) -> Result<SelectPolicy, String> {
     s.parse()
+        .map_err(|e: sightline_vision::VisionError| e.to_string())
 }
 
 #[derive(clap::Subcommand, Debug)]

@@ -62,12 +62,14 @@ impl VisionSpec {
         let policy: SelectPolicy =
             self.select
                 .parse()
-                .map_err(|reason: String| TrackError::InvalidValue {
-                    path: what.to_path_buf(),
-                    key: "vision.select".into(),
-                    value: self.select.clone(),
-                    reason,
-                })?;
+                .map_err(
+                    |e: sightline_vision::VisionError| TrackError::InvalidValue {
+                        path: what.to_path_buf(),
+                        key: "vision.select".into(),
+                        value: self.select.clone(),
+                        reason: e.to_string(),
+                    },
+                )?;
         Ok((spec, policy))
     }
 }

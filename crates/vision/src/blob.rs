@@ -147,14 +147,26 @@ impl SelectPolicy {
 }
 
 impl std::str::FromStr for SelectPolicy {
-    type Err = String;
-    /// `largest`, `ball`, or `nearest:X,Y`.
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = crate::VisionError;
+
+    /// `largest`, `ball`, or `nearest:X,Y` (finite pixel coordinates). The error
+    /// ([`crate::VisionError::BadPolicy`]) names the text.
+    ///
+    /// ```
+    /// use sightline_vision::SelectPolicy;
+    /// assert_eq!("nearest:3,4.5".parse::<SelectPolicy>().unwrap(), SelectPolicy::Nearest { x: 3.0, y: 4.5 });
+    /// let e = "biggest".parse::<SelectPolicy>().unwrap_err();
+    /// assert_eq!(e.to_string(), r#""biggest": expected largest, ball or nearest:X,Y"#);
+    /// ```
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let bad = || crate::VisionError::BadPolicy {
+            text: s.to_string(),
+            reason: "expected largest, ball or nearest:X,Y".into(),
+        };
         match s {
             "largest" => Ok(SelectPolicy::Largest),
             "ball" => Ok(SelectPolicy::Ball),
             _ => {
-                let bad = || format!("{s:?}: expected largest, ball or nearest:X,Y");
                 let rest = s.strip_prefix("nearest:").ok_or_else(bad)?;
                 let (x, y) = rest.split_once(',').ok_or_else(bad)?;
                 let x: f64 = x.trim().parse().map_err(|_| bad())?;

@@ -14,6 +14,11 @@
 //!    [`Blob`]s (area, centroid, bbox as `connectedComponentsWithStats`; second moments,
 //!    perimeter, circularity), and a [`SelectPolicy`] picks one. No allocation per frame once
 //!    the buffers have grown to the frame size.
+//! 4. [`Segmenter::detect_window`] — once the target is locked, the same detection inside a
+//!    [`Window`] around the predicted blob (exactly the full-frame blobs lying inside it), with a
+//!    fall-back to the whole frame.
+//! 5. [`image_io`] — the project's one image loader (PNG/JPEG by content, pixel budget from the
+//!    header, truncated files refused): [`image_io::load_rgb`], [`image_io::decode_rgb`].
 //!
 //! # Example: the yellow ball of a real RoboCup photo
 //!
@@ -27,7 +32,7 @@
 //!     env!("CARGO_MANIFEST_DIR"),
 //!     "/../../data/robocup-msl-yellow-ball/20260503_r3_cam0_20260503_191935.jpg"
 //! );
-//! let img = image::open(path).unwrap().to_rgb8();
+//! let img = sightline_vision::image_io::load_rgb(std::path::Path::new(path)).unwrap();
 //! let (w, h) = img.dimensions();
 //! let d = seg.detect_rgb(img.as_raw(), w, h, &SelectPolicy::Ball).unwrap();
 //! let ball = d.selected.unwrap();
@@ -43,20 +48,29 @@
 //! top-left pixel is (0, 0) (as OpenCV's moments). Masks are one byte per pixel, 0 or 255.
 
 mod blob;
+mod components;
+mod detector;
 mod error;
 mod hsv;
+pub mod image_io;
 mod learn;
 mod lut;
+mod morphology;
 mod range;
 mod segment;
+mod threshold;
+pub mod window;
 
 pub use blob::{Blob, MaskMoments, SelectPolicy};
-pub use error::VisionError;
+pub use detector::{BlobDetector, Detector, WindowedBlob};
+pub use error::{ImageLoadError, ImageLoadErrorKind, VisionError};
 pub use hsv::{ChannelOrder, HueScale, bgr_to_hsv, convert_to_hsv, rgb_to_hsv, rgb_to_hsv_f32};
 pub use learn::{LearnParams, SampleRegion, learn_range};
 pub use lut::ColorLut;
+pub use morphology::Morphology;
 pub use range::{ColorSpec, HsvRange, MAX_RANGES};
-pub use segment::{BlobDetector, Detection, Detector, Morphology, Segmenter, SegmenterOptions};
+pub use segment::{Detection, Segmenter, SegmenterOptions, WindowedDetection};
+pub use window::Window;
 
 /// The deterministic benchmark frame: `src` upscaled to `width`×`height` by nearest neighbour
 /// (source pixel `(x·sw/width, y·sh/height)`, integer division), packed RGB. The comparison

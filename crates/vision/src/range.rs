@@ -108,6 +108,35 @@ impl FromStr for HsvRange {
     }
 }
 
+/// Refuses, on the half hue scale (H ∈ [0, 180)), a hue bound above 180 and a box that matches
+/// no hue (`180..=180`); `text` is what the error names.
+fn check_hue(r: &HsvRange, text: &str, hue_full: bool) -> Result<(), VisionError> {
+    if hue_full {
+        return Ok(());
+    }
+    for (v, field) in [(r.lo[0], "low H"), (r.hi[0], "high H")] {
+        if v > 180 {
+            return Err(VisionError::BadRange {
+                text: text.to_string(),
+                field: field.to_string(),
+                reason: format!(
+                    "{v} is above 180: on the half hue scale (OpenCV's 8-bit HSV) hues are 0..=179; values up to 255 need the full hue scale"
+                ),
+            });
+        }
+    }
+    if !r.wraps() && r.lo[0] >= 180 {
+        return Err(VisionError::BadRange {
+            text: text.to_string(),
+            field: "low H".to_string(),
+            reason:
+                "the hue interval 180..=180 matches no hue on the half scale (hues are 0..=179)"
+                    .to_string(),
+        });
+    }
+    Ok(())
+}
+
 /// A colour: the union of one or more [`HsvRange`] boxes, in one hue encoding.
 ///
 /// With `hue_full == false` hue codes are OpenCV's `COLOR_BGR2HSV` (H ∈ [0, 180)); with
@@ -137,24 +166,43 @@ impl ColorSpec {
         }
     }
 
-    /// Parses each text as an [`HsvRange`].
+    /// Parses each text as an [`HsvRange`] and checks the hues against the scale (see
+    /// [`ColorSpec::validate`]); errors name the text and the field.
+    ///
+    /// ```
+    /// use sightline_vision::ColorSpec;
+    /// // On the half scale (OpenCV's 8-bit HSV) hues end at 179: 190 would match nothing.
+    /// let e = ColorSpec::parse(&["170,100,100:190,255,255"], false).unwrap_err();
+    /// assert!(e.to_string().contains("high H: 190 is above 180"), "{e}");
+    /// assert!(ColorSpec::parse(&["170,100,100:190,255,255"], true).is_ok()); // full scale
+    /// assert!(ColorSpec::parse(&["170,100,100:180,255,255"], false).is_ok()); // up to 179
+    /// ```
     pub fn parse<S: AsRef<str>>(texts: &[S], hue_full: bool) -> Result<Self, VisionError> {
         let ranges = texts
             .iter()
-            .map(|t| t.as_ref().parse())
-            .collect::<Result<Vec<HsvRange>, _>>()?;
+            .map(|t| {
+                let r: HsvRange = t.as_ref().parse()?;
+                check_hue(&r, t.as_ref(), hue_full)?;
+                Ok(r)
+            })
+            .collect::<Result<Vec<HsvRange>, VisionError>>()?;
         let spec = ColorSpec { ranges, hue_full };
         spec.validate()?;
         Ok(spec)
     }
 
-    /// Checks the number of boxes (1..=[`MAX_RANGES`]).
+    /// Checks the number of boxes (1..=[`MAX_RANGES`]) and, on the half hue scale, that no hue
+    /// bound is above 180 (hues there are 0..=179; a bound of 180 is accepted as "to the end")
+    /// and that every box matches some hue.
     pub fn validate(&self) -> Result<(), VisionError> {
         if self.ranges.is_empty() || self.ranges.len() > MAX_RANGES {
             return Err(VisionError::RangeCount {
                 count: self.ranges.len(),
                 max: MAX_RANGES,
             });
+        }
+        for r in &self.ranges {
+            check_hue(r, &r.to_string(), self.hue_full)?;
         }
         Ok(())
     }
