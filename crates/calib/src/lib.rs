@@ -25,22 +25,24 @@
 //! println!("baseline {:.4} m, stereo RMS {:.3} px", result.stereo.rig.baseline(), result.stereo.rms);
 //! result.write_files(std::path::Path::new("stereo.yml")).unwrap();
 //! ```
-#![deny(missing_docs)]
 
 pub mod detect;
+pub mod diversity;
+mod error;
 mod lm;
+pub mod order;
 pub mod pipeline;
 pub mod stereo;
 pub mod subpix;
 pub mod zhang;
 
-use std::path::PathBuf;
-
 pub use detect::{BoardSize, DetectOptions, Pass, find_chessboard};
+pub use error::CalibError;
 pub use lm::Pose;
 pub use pipeline::{
-    Detection, StereoCalibOptions, StereoResult, Summary, ViewReport, board_points,
-    calibrate_stereo_detections, calibrate_stereo_files, detect_file, load_gray,
+    DEFAULT_MAX_STEREO_RMS, Detection, StereoCalibOptions, StereoResult, Summary, ViewReport,
+    board_points, calibrate_stereo_detections, calibrate_stereo_files, default_memory_budget,
+    detect_file, detection_memory, load_gray, load_gray_with,
 };
 pub use stereo::{
     Rectification, StereoCalibration, StereoIntrinsics, essential_fundamental, stereo_calibrate,
@@ -48,91 +50,6 @@ pub use stereo::{
 };
 pub use subpix::{SubpixOptions, corner_subpix};
 pub use zhang::{CalibrateOptions, CameraCalibration, View, calibrate_camera, homography};
-
-/// Everything that can go wrong in calibration. Variants name the offending file, view or value.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum CalibError {
-    /// Fewer usable views than the method needs.
-    #[error("need at least {needed} usable views, got {got}{detail}")]
-    TooFewViews {
-        /// Minimum number of views.
-        needed: usize,
-        /// Number available.
-        got: usize,
-        /// Extra explanation (e.g. which views were skipped), may be empty.
-        detail: String,
-    },
-    /// A view has different numbers of board and image points.
-    #[error("view {view}: {object} board points but {image} image points")]
-    PointCountMismatch {
-        /// View index.
-        view: usize,
-        /// Board points.
-        object: usize,
-        /// Image points.
-        image: usize,
-    },
-    /// Left and right lists differ in length.
-    #[error("{left} left images/views but {right} right ones (they must pair up)")]
-    ViewCountMismatch {
-        /// Left count.
-        left: usize,
-        /// Right count.
-        right: usize,
-    },
-    /// A view cannot be used as given.
-    #[error("view {view}: {what}")]
-    Degenerate {
-        /// View index.
-        view: usize,
-        /// What is wrong.
-        what: String,
-    },
-    /// The numerical solution failed.
-    #[error("calibration failed: {what}")]
-    Numerical {
-        /// What failed.
-        what: String,
-    },
-    /// An image could not be read or decoded.
-    #[error("{path}: cannot read image: {message}")]
-    Image {
-        /// The file.
-        path: PathBuf,
-        /// The decoder's message.
-        message: String,
-    },
-    /// Images of one calibration do not all have the same size.
-    #[error("{path}: image is {got_w}x{got_h} but {first} is {want_w}x{want_h}")]
-    ImageSize {
-        /// The offending file.
-        path: PathBuf,
-        /// Its size.
-        got_w: u32,
-        /// Its size.
-        got_h: u32,
-        /// The first image of the set.
-        first: PathBuf,
-        /// The expected size.
-        want_w: u32,
-        /// The expected size.
-        want_h: u32,
-    },
-    /// Bad option value.
-    #[error("invalid option {name} = {value}: {why}")]
-    Option {
-        /// Option name.
-        name: &'static str,
-        /// The value given.
-        value: String,
-        /// Why it is rejected.
-        why: String,
-    },
-    /// Writing an output failed.
-    #[error(transparent)]
-    Camera(#[from] sightline_camera::CameraError),
-}
 
 /// A greyscale image as `f32` grey levels (0–255 for 8-bit input), row-major, pixel `(x, y)` at
 /// `data[y·width + x]`; pixel centres are at integer coordinates (OpenCV's convention).
@@ -158,24 +75,27 @@ impl GrayF32 {
 
     /// From any decoded image: greyscale is taken as is; colour is converted with OpenCV's
     /// `COLOR_RGB2GRAY` weights in its fixed-point form (`(4899·R + 9617·G + 1868·B + 8192) >> 14`).
+    /// 8-bit RGB is converted in place of a copy (other layouts go through an 8-bit RGB copy).
     pub fn from_dynamic(img: &image::DynamicImage) -> Self {
+        let from_rgb = |rgb: &image::RgbImage| {
+            let data = rgb
+                .as_raw()
+                .chunks_exact(3)
+                .map(|p| {
+                    ((4899 * p[0] as u32 + 9617 * p[1] as u32 + 1868 * p[2] as u32 + 8192) >> 14)
+                        as f32
+                })
+                .collect();
+            GrayF32 {
+                width: rgb.width() as usize,
+                height: rgb.height() as usize,
+                data,
+            }
+        };
         match img {
             image::DynamicImage::ImageLuma8(g) => Self::from_luma8(g),
-            other => {
-                let rgb = other.to_rgb8();
-                let data = rgb
-                    .pixels()
-                    .map(|p| {
-                        ((4899 * p[0] as u32 + 9617 * p[1] as u32 + 1868 * p[2] as u32 + 8192)
-                            >> 14) as f32
-                    })
-                    .collect();
-                GrayF32 {
-                    width: rgb.width() as usize,
-                    height: rgb.height() as usize,
-                    data,
-                }
-            }
+            image::DynamicImage::ImageRgb8(rgb) => from_rgb(rgb),
+            other => from_rgb(&other.to_rgb8()),
         }
     }
 }

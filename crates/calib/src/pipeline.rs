@@ -8,10 +8,14 @@ use rayon::prelude::*;
 use serde::Serialize;
 use sightline_camera::{FileStorage, RosCameraInfo};
 
+use sightline_vision::image_io::{self, ImageInfo, LoadOptions};
+
+use crate::order::{PairOrder, resolve_pair_orders, turn_corners, turned_pose};
+use crate::zhang::calibrate_camera_named;
 use crate::{
     BoardSize, CalibError, CalibrateOptions, CameraCalibration, DetectOptions, GrayF32,
-    Rectification, StereoCalibration, StereoIntrinsics, SubpixOptions, View, calibrate_camera,
-    corner_subpix, essential_fundamental, find_chessboard, stereo_calibrate, stereo_rectify,
+    Rectification, StereoCalibration, StereoIntrinsics, SubpixOptions, View, corner_subpix,
+    essential_fundamental, find_chessboard, stereo_calibrate, stereo_rectify,
 };
 
 /// The board's corner coordinates in OpenCV's order: corner `r·W + c` at `(c·square, r·square, 0)`.
@@ -37,13 +41,66 @@ pub const MIN_SQUARE: f64 = 1e-100;
 /// Largest accepted square size (any unit): keeps `|T|²` and the like finite.
 pub const MAX_SQUARE: f64 = 1e100;
 
-/// Reads an image file (PNG or JPEG; colour is converted to grey like OpenCV's `cvtColor`).
+/// Default of [`StereoCalibOptions::max_stereo_rms`]: a stereo RMS above 1 px means a wrong
+/// corner order, mispaired images or a moving board, not an imprecise but usable rig (OpenCV's
+/// sample rig calibrates to 0.22 px).
+pub const DEFAULT_MAX_STEREO_RMS: f64 = 1.0;
+
+/// Reads an image file through the project's loader ([`sightline_vision::image_io`], default
+/// [`LoadOptions`]: PNG or JPEG, truncated files and images over the pixel budget refused) and
+/// converts colour to grey like OpenCV's `cvtColor`.
 pub fn load_gray(path: &Path) -> Result<GrayF32, CalibError> {
-    let img = image::open(path).map_err(|e| CalibError::Image {
+    load_gray_with(path, &LoadOptions::default())
+}
+
+/// [`load_gray`] with explicit loader options (pixel budget).
+pub fn load_gray_with(path: &Path, load: &LoadOptions) -> Result<GrayF32, CalibError> {
+    let img = image_io::load_image_with(path, load).map_err(|source| CalibError::Image {
         path: path.to_path_buf(),
-        message: e.to_string(),
+        source,
     })?;
     Ok(GrayF32::from_dynamic(&img))
+}
+
+/// Estimated peak memory (bytes) of [`detect_file`] on an image with this header: the decoded
+/// image plus its grey `f32` copy while converting, then the detector's full-resolution pass
+/// (the grey image, a blur buffer and its output, or the smoothed image and the saddle response:
+/// 3 × 4 bytes per pixel beside the 4 of the image), plus 16 MiB for everything else.
+///
+/// ```
+/// use sightline_calib::detection_memory;
+/// use sightline_vision::image_io::{ImageFormat, ImageInfo};
+/// let info = ImageInfo { format: ImageFormat::Png, width: 22000, height: 22000, channels: 1, bytes_per_sample: 1 };
+/// // 16 bytes per pixel dominate: about 7.2 GiB for 484 Mpx.
+/// assert!(detection_memory(&info) > 7 << 30);
+/// ```
+pub fn detection_memory(info: &ImageInfo) -> u64 {
+    let px = info.pixels();
+    let decoded = info.decoded_bytes();
+    // A layout other than 8-bit grey or RGB is converted through an 8-bit RGB copy first.
+    let copy = if info.bytes_per_sample == 1 && matches!(info.channels, 1 | 3) {
+        0
+    } else {
+        3 * px
+    };
+    let convert = decoded.saturating_add(copy).saturating_add(4 * px);
+    convert
+        .max(16u64.saturating_mul(px))
+        .saturating_add(16 << 20)
+}
+
+/// Default of [`StereoCalibOptions::memory_budget`]: half of the memory the system reports as
+/// available (`MemAvailable` of `/proc/meminfo` on Linux), or 4 GiB where it cannot be read.
+pub fn default_memory_budget() -> u64 {
+    let avail = std::fs::read_to_string("/proc/meminfo").ok().and_then(|t| {
+        t.lines()
+            .find_map(|l| l.strip_prefix("MemAvailable:"))
+            .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+    });
+    match avail {
+        Some(kib) if kib > 0 => kib.saturating_mul(1024) / 2,
+        _ => 4 << 30,
+    }
 }
 
 /// The detection outcome for one image.
@@ -79,8 +136,20 @@ pub struct StereoCalibOptions {
     /// Rectify: `None` = no rectification (default); `Some(None)` = OpenCV's alpha −1;
     /// `Some(Some(a))` = alpha `a` in [0, 1].
     pub rectify: Option<Option<f64>>,
-    /// Detect images in parallel with rayon (default true).
+    /// Detect images in parallel with rayon (default true), as many at a time as
+    /// [`memory_budget`](Self::memory_budget) allows ([`detection_memory`] per image).
     pub parallel: bool,
+    /// The image loader's options: the pixel budget checked from each header before decoding
+    /// (default [`sightline_vision::image_io::DEFAULT_MAX_PIXELS`]).
+    pub load: LoadOptions,
+    /// Memory for detecting images (bytes): an image whose [`detection_memory`] exceeds it is
+    /// refused from its header, before decoding, and images are detected one at a time when two
+    /// would not fit. `None` (default): [`default_memory_budget`] at the start of the run.
+    pub memory_budget: Option<u64>,
+    /// A final stereo RMS above this (px) is an error ([`CalibError::StereoRmsTooHigh`], which
+    /// carries the result); `None` accepts any RMS. Default
+    /// `Some(`[`DEFAULT_MAX_STEREO_RMS`]`)`.
+    pub max_stereo_rms: Option<f64>,
 }
 
 impl StereoCalibOptions {
@@ -96,6 +165,9 @@ impl StereoCalibOptions {
             stereo_iterations: 100,
             rectify: None,
             parallel: true,
+            load: LoadOptions::default(),
+            memory_budget: None,
+            max_stereo_rms: Some(DEFAULT_MAX_STEREO_RMS),
         }
     }
 
@@ -137,6 +209,29 @@ impl StereoCalibOptions {
                 why: "must be at least 3 (half size 1)".into(),
             });
         }
+        if let Some(m) = self.max_stereo_rms
+            && !(m > 0.0 && m.is_finite())
+        {
+            return Err(CalibError::Option {
+                name: "max_stereo_rms",
+                value: m.to_string(),
+                why: "must be a positive number of pixels".into(),
+            });
+        }
+        if self.memory_budget == Some(0) {
+            return Err(CalibError::Option {
+                name: "memory_budget",
+                value: "0".into(),
+                why: "must be a positive number of bytes".into(),
+            });
+        }
+        if self.load.max_pixels == 0 {
+            return Err(CalibError::Option {
+                name: "max_pixels",
+                value: "0".into(),
+                why: "the pixel budget must be positive".into(),
+            });
+        }
         if let Some(Some(a)) = self.rectify
             && !(0.0..=1.0).contains(&a)
         {
@@ -150,12 +245,42 @@ impl StereoCalibOptions {
     }
 }
 
-/// Detects the board in one image file and refines the corners with `opts.subpix`.
+/// Reads an image header (format, size) through the loader, refusing images over the pixel
+/// budget or over the memory budget (`budget` bytes, see [`detection_memory`]).
+fn probe(path: &Path, opts: &StereoCalibOptions, budget: u64) -> Result<ImageInfo, CalibError> {
+    let info = image_io::probe_with(path, &opts.load).map_err(|source| CalibError::Image {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let needed = detection_memory(&info);
+    if needed > budget {
+        return Err(CalibError::ImageMemory {
+            path: path.to_path_buf(),
+            width: info.width,
+            height: info.height,
+            needed,
+            budget,
+        });
+    }
+    Ok(info)
+}
+
+/// Detects the board in one image file and refines the corners with `opts.subpix`. The pixels
+/// are dropped before returning: a [`Detection`] keeps only the corners.
 ///
-/// Errors: the image cannot be read, or the subpix window does not fit in it (OpenCV's
-/// `cornerSubPix` rule: width and height ≥ `2·half + 5` px, half = `opts.subpix.half_window`).
+/// Errors: the image cannot be read (missing, not PNG/JPEG, truncated: the loader's message),
+/// its header exceeds the pixel budget or the memory budget (refused before decoding), or the
+/// subpix window does not fit in it (OpenCV's `cornerSubPix` rule: width and height ≥
+/// `2·half + 5` px, half = `opts.subpix.half_window`).
 pub fn detect_file(path: &Path, opts: &StereoCalibOptions) -> Result<Detection, CalibError> {
-    let img = load_gray(path)?;
+    opts.validate()?;
+    let budget = opts.memory_budget.unwrap_or_else(default_memory_budget);
+    probe(path, opts, budget)?;
+    detect_loaded(path, opts)
+}
+
+fn detect_loaded(path: &Path, opts: &StereoCalibOptions) -> Result<Detection, CalibError> {
+    let img = load_gray_with(path, &opts.load)?;
     // cv::cornerSubPix asserts src.cols >= win.width*2 + 5 with win.width the half size (checked
     // with OpenCV 5.1.0: half 237 passes and 238 fails on 640×480); mirror it as an error instead
     // of spending minutes on a window larger than the image.
@@ -209,6 +334,15 @@ pub struct ViewReport {
     pub stereo_rms: Option<f64>,
     /// Flagged as standing out: `stereo_rms` above twice the median over the used views.
     pub outlier: bool,
+    /// How the right image's corner order was turned (degrees: 0, 90, 180, 270) to agree with
+    /// the left image's on a symmetric board ([`crate::order`]); 0 = as detected. The right
+    /// detection in [`StereoResult::right_detections`] holds the turned order.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub right_turn_deg: u32,
+}
+
+fn is_zero(v: &u32) -> bool {
+    *v == 0
 }
 
 /// Everything [`calibrate_stereo_files`] computes.
@@ -238,8 +372,13 @@ pub struct StereoResult {
     pub right_detections: Vec<Detection>,
 }
 
-/// Detects every image (in parallel if `opts.parallel`), then [`calibrate_stereo_detections`].
-/// `progress` is called once per finished image (from worker threads).
+/// Detects every image, then [`calibrate_stereo_detections`]. `progress` is called once per
+/// finished image (from worker threads).
+///
+/// Every header is read first (before any decoding): unreadable files, images over the pixel
+/// or memory budget and images of different sizes fail at once. Images are then decoded and
+/// searched one per worker, at most as many at a time as the memory budget holds
+/// ([`detection_memory`] of the largest image), each keeping only its corners.
 pub fn calibrate_stereo_files(
     left: &[PathBuf],
     right: &[PathBuf],
@@ -253,26 +392,113 @@ pub fn calibrate_stereo_files(
             right: right.len(),
         });
     }
+    let budget = opts.memory_budget.unwrap_or_else(default_memory_budget);
     let all: Vec<&PathBuf> = left.iter().chain(right).collect();
+    let infos: Vec<ImageInfo> = all
+        .iter()
+        .map(|p| probe(p, opts, budget))
+        .collect::<Result<_, _>>()?;
+    if let (Some(first), Some(f)) = (all.first(), infos.first()) {
+        for (p, i) in all.iter().zip(&infos) {
+            if (i.width, i.height) != (f.width, f.height) {
+                return Err(CalibError::ImageSize {
+                    path: p.to_path_buf(),
+                    got_w: i.width,
+                    got_h: i.height,
+                    first: first.to_path_buf(),
+                    want_w: f.width,
+                    want_h: f.height,
+                });
+            }
+        }
+    }
+    let largest = infos.iter().map(detection_memory).max().unwrap_or(1).max(1);
+    let workers = if opts.parallel {
+        concurrent_images(budget, largest, rayon::current_num_threads())
+    } else {
+        1
+    };
     let run = |p: &&PathBuf| {
-        let d = detect_file(p, opts);
+        let d = detect_loaded(p, opts);
         progress(p);
         d
     };
-    let dets: Vec<Detection> = if opts.parallel {
+    let dets: Vec<Detection> = if workers <= 1 {
+        all.iter().map(run).collect::<Result<_, _>>()?
+    } else if workers >= rayon::current_num_threads() {
         all.par_iter().map(run).collect::<Result<_, _>>()?
     } else {
-        all.iter().map(run).collect::<Result<_, _>>()?
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(workers)
+            .build()
+            .map_err(|e| CalibError::Numerical {
+                what: format!("cannot start {workers} detection threads: {e}"),
+            })?
+            .install(|| all.par_iter().map(run).collect::<Result<_, _>>())?
     };
     let (l, r) = dets.split_at(left.len());
     calibrate_stereo_detections(l.to_vec(), r.to_vec(), opts)
 }
 
+/// How many images may be searched at once: as many as `budget` holds at `per_image` bytes
+/// each, at least 1, at most `threads`.
+///
+/// ```
+/// use sightline_calib::pipeline::concurrent_images;
+/// assert_eq!(concurrent_images(10 << 30, 4 << 30, 8), 2);
+/// assert_eq!(concurrent_images(1 << 30, 4 << 30, 8), 1);
+/// assert_eq!(concurrent_images(u64::MAX, 1, 2), 2);
+/// ```
+pub fn concurrent_images(budget: u64, per_image: u64, threads: usize) -> usize {
+    let fit = budget / per_image.max(1);
+    (fit.min(threads as u64) as usize).max(1)
+}
+
+/// The file name of a path (or the whole path when it has none), for messages.
+fn file_label(p: &Path) -> String {
+    p.file_name()
+        .map(|f| f.to_string_lossy().into_owned())
+        .unwrap_or_else(|| p.display().to_string())
+}
+
+/// [`CalibError::TooFewViews`] listing the first skipped pairs.
+fn too_few(views: &[ViewReport], got: usize) -> CalibError {
+    let skipped: Vec<String> = views
+        .iter()
+        .filter(|v| !v.used)
+        .take(5)
+        .map(|v| {
+            format!(
+                "{}: {}",
+                file_label(&v.left),
+                v.skipped.as_deref().unwrap_or("")
+            )
+        })
+        .collect();
+    CalibError::TooFewViews {
+        needed: 3,
+        got,
+        detail: if skipped.is_empty() {
+            String::new()
+        } else {
+            format!(" (skipped: {})", skipped.join("; "))
+        },
+    }
+}
+
 /// Calibrates from detections (`left[i]` pairs with `right[i]`). Pairs where either image has no
 /// board are skipped and reported. Needs ≥ 3 usable pairs and one image size for all images.
+///
+/// Steps: both single-camera calibrations (refusing degenerate sets, [`crate::diversity`]); the
+/// corner order of every pair made to agree between left and right from the stereo geometry of
+/// all pairs ([`crate::order`]: on a symmetric board the right order may be turned, reported in
+/// [`ViewReport::right_turn_deg`]; a pair that agrees with no turn is skipped with the reason,
+/// and the cameras are calibrated again without it); the stereo calibration; per-pair stereo
+/// residuals with outliers flagged; and the final check of
+/// [`StereoCalibOptions::max_stereo_rms`].
 pub fn calibrate_stereo_detections(
     left: Vec<Detection>,
-    right: Vec<Detection>,
+    mut right: Vec<Detection>,
     opts: &StereoCalibOptions,
 ) -> Result<StereoResult, CalibError> {
     opts.validate()?;
@@ -305,18 +531,10 @@ pub fn calibrate_stereo_detections(
     // coordinates of extreme magnitude.
     let object = board_points(opts.board, 1.0);
     let mut views: Vec<ViewReport> = Vec::with_capacity(left.len());
-    let (mut lv, mut rv, mut used_idx) = (Vec::new(), Vec::new(), Vec::new());
+    let mut used_idx = Vec::new();
     for (i, (l, r)) in left.iter().zip(&right).enumerate() {
         let skipped = match (&l.corners, &r.corners) {
-            (Some(a), Some(b)) => {
-                lv.push(View {
-                    object: object.clone(),
-                    image: a.clone(),
-                });
-                rv.push(View {
-                    object: object.clone(),
-                    image: b.clone(),
-                });
+            (Some(_), Some(_)) => {
                 used_idx.push(i);
                 None
             }
@@ -333,33 +551,76 @@ pub fn calibrate_stereo_detections(
             right_rms: None,
             stereo_rms: None,
             outlier: false,
+            right_turn_deg: 0,
         });
     }
-    if lv.len() < 3 {
-        let skipped: Vec<String> = views
-            .iter()
-            .filter(|v| !v.used)
-            .take(5)
-            .map(|v| {
-                format!(
-                    "{}: {}",
-                    v.left.file_name().unwrap_or_default().to_string_lossy(),
-                    v.skipped.as_deref().unwrap_or("")
-                )
+    let views_of = |dets: &[Detection], idx: &[usize]| -> Vec<View> {
+        idx.iter()
+            .map(|&i| View {
+                object: object.clone(),
+                image: dets[i].corners.clone().unwrap_or_default(),
             })
-            .collect();
-        return Err(CalibError::TooFewViews {
-            needed: 3,
-            got: lv.len(),
-            detail: if skipped.is_empty() {
-                String::new()
-            } else {
-                format!(" (skipped: {})", skipped.join("; "))
-            },
-        });
+            .collect()
+    };
+    // Single-camera calibrations, then the pair orders; pairs that agree with no order are
+    // dropped and the cameras calibrated again without them (the set shrinks every round).
+    let (mut lc, mut rc, lv, mut rv, orders) = loop {
+        if used_idx.len() < 3 {
+            return Err(too_few(&views, used_idx.len()));
+        }
+        let lv = views_of(&left, &used_idx);
+        let rv = views_of(&right, &used_idx);
+        let idx = &used_idx;
+        let lc = calibrate_camera_named(&lv, w, h, &opts.intrinsics, &|k| {
+            file_label(&left[idx[k]].path)
+        })?;
+        let rc = calibrate_camera_named(&rv, w, h, &opts.intrinsics, &|k| {
+            file_label(&right[idx[k]].path)
+        })?;
+        let orders = resolve_pair_orders(opts.board, &lc.poses, &rc.poses).map_err(|what| {
+            CalibError::AmbiguousOrder {
+                board: format!("{}x{}", opts.board.width, opts.board.height),
+                what,
+            }
+        })?;
+        let mut refused = false;
+        for (k, o) in orders.iter().enumerate() {
+            if let PairOrder::Disagrees { disagreement_deg } = o {
+                let v = &mut views[used_idx[k]];
+                v.used = false;
+                v.skipped = Some(format!(
+                    "the rotation between the cameras implied by this pair differs by {disagreement_deg:.1}° from the other pairs' (mispaired images or a wrong board detection)"
+                ));
+                refused = true;
+            }
+        }
+        if !refused {
+            break (lc, rc, lv, rv, orders);
+        }
+        used_idx.retain(|&i| views[i].used);
+    };
+    // Turn the right orders that disagree with the left ones.
+    for (k, o) in orders.iter().enumerate() {
+        let PairOrder::Turn { turn_deg, .. } = *o else {
+            continue;
+        };
+        if turn_deg == 0 {
+            continue;
+        }
+        let i = used_idx[k];
+        let turned = turn_corners(&rv[k].image, opts.board, turn_deg).ok_or_else(|| {
+            CalibError::Numerical {
+                what: format!(
+                    "cannot turn the corners of {} by {turn_deg}°",
+                    right[i].path.display()
+                ),
+            }
+        })?;
+        rv[k].image = turned.clone();
+        right[i].corners = Some(turned);
+        rc.poses[k] = turned_pose(&rc.poses[k], opts.board, turn_deg);
+        views[i].right_turn_deg = turn_deg;
     }
-    let mut lc = calibrate_camera(&lv, w, h, &opts.intrinsics)?;
-    let mut rc = calibrate_camera(&rv, w, h, &opts.intrinsics)?;
     let mut st = stereo_calibrate(
         &lv,
         &rv,
@@ -411,7 +672,7 @@ pub fn calibrate_stereo_detections(
         Some(alpha) => Some(stereo_rectify(&st.rig, alpha)?),
         None => None,
     };
-    Ok(StereoResult {
+    let result = StereoResult {
         board: opts.board,
         square: opts.square,
         image_size: (w, h),
@@ -423,7 +684,43 @@ pub fn calibrate_stereo_detections(
         views,
         left_detections: left,
         right_detections: right,
-    })
+    };
+    match opts.max_stereo_rms {
+        Some(limit) if !(result.stereo.rms <= limit) => {
+            let mut worst: Vec<(usize, &ViewReport)> = result
+                .views
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| v.stereo_rms.is_some())
+                .collect();
+            worst.sort_by(|a, b| {
+                b.1.stereo_rms
+                    .unwrap_or(0.0)
+                    .total_cmp(&a.1.stereo_rms.unwrap_or(0.0))
+            });
+            let detail = worst
+                .iter()
+                .take(3)
+                .map(|(i, v)| {
+                    format!(
+                        "pair {} {} / {}: {:.3} px",
+                        i + 1,
+                        file_label(&v.left),
+                        file_label(&v.right),
+                        v.stereo_rms.unwrap_or(f64::NAN)
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join(", ");
+            Err(CalibError::StereoRmsTooHigh {
+                rms: result.stereo.rms,
+                limit,
+                detail: format!("worst pairs: {detail}"),
+                result: Box::new(result),
+            })
+        }
+        _ => Ok(result),
+    }
 }
 
 /// One camera in the JSON summary.

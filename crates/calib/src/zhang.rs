@@ -28,6 +28,10 @@ pub struct CalibrateOptions {
     pub fix_k3: bool,
     /// Maximum Levenberg–Marquardt iterations (default 100; it usually converges in 10–20).
     pub max_iterations: usize,
+    /// The board normals of at least two views must differ by this angle (degrees), else the set
+    /// is refused as degenerate ([`crate::diversity`]; default
+    /// [`crate::diversity::DEFAULT_MIN_TILT_SPREAD_DEG`], 0 disables the check).
+    pub min_tilt_spread_deg: f64,
 }
 
 impl Default for CalibrateOptions {
@@ -37,6 +41,7 @@ impl Default for CalibrateOptions {
             zero_tangential: false,
             fix_k3: false,
             max_iterations: 100,
+            min_tilt_spread_deg: crate::diversity::DEFAULT_MIN_TILT_SPREAD_DEG,
         }
     }
 }
@@ -351,6 +356,10 @@ pub(crate) fn view_obs(views: &[View]) -> Vec<ViewObs<'_>> {
 /// Calibrates one camera from ≥ 3 views of a planar board (OpenCV's `calibrateCamera` with the
 /// same model: fx, fy, cx, cy, k1, k2, p1, p2, k3; no skew).
 ///
+/// Refused as [`CalibError::DegenerateViews`]: fewer than 3 distinct board poses (views within
+/// [`crate::diversity::DUPLICATE_RMS_PX`] of each other count once), or board normals that never
+/// differ by [`CalibrateOptions::min_tilt_spread_deg`] (see [`crate::diversity`]).
+///
 /// Initialisation: per-view normalised DLT homographies, Zhang's closed-form K with zero skew
 /// (falling back to OpenCV's centred-principal-point estimate if the closed form is not
 /// positive definite), poses from the homographies, zero distortion. Then Levenberg–Marquardt
@@ -380,7 +389,26 @@ pub fn calibrate_camera(
     height: u32,
     opts: &CalibrateOptions,
 ) -> Result<CameraCalibration, CalibError> {
+    calibrate_camera_named(views, width, height, opts, &|i| format!("view {i}"))
+}
+
+/// [`calibrate_camera`] with `name(i)` naming view `i` in errors (e.g. its file).
+pub(crate) fn calibrate_camera_named(
+    views: &[View],
+    width: u32,
+    height: u32,
+    opts: &CalibrateOptions,
+    name: &dyn Fn(usize) -> String,
+) -> Result<CameraCalibration, CalibError> {
     check_views(views)?;
+    if !(opts.min_tilt_spread_deg >= 0.0 && opts.min_tilt_spread_deg <= 90.0) {
+        return Err(CalibError::Option {
+            name: "min_tilt_spread_deg",
+            value: opts.min_tilt_spread_deg.to_string(),
+            why: "must be an angle in [0, 90] degrees".into(),
+        });
+    }
+    crate::diversity::check_distinct(views, name)?;
     if let Some(a) = opts.fix_aspect_ratio
         && !(a > 0.0 && a.is_finite())
     {
@@ -464,6 +492,7 @@ pub fn calibrate_camera(
             ),
         });
     }
+    crate::diversity::check_tilt_spread(&sol.state.poses, opts.min_tilt_spread_deg, name)?;
     Ok(CameraCalibration {
         camera,
         rms: (err.cost / npts as f64).sqrt(),
