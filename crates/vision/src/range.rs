@@ -273,6 +273,44 @@ mod tests {
     }
 
     #[test]
+    fn issue12_item9_hue_above_180_is_refused() {
+        // OpenCV's 8-bit HSV (COLOR_BGR2HSV) gives H in 0..=179 (H = hue°/2), so a bound above
+        // 180 can never be reached: refused, naming the text and the field. On the full scale
+        // (COLOR_BGR2HSV_FULL, H in 0..=255) the same text is valid.
+        for (text, field) in [
+            ("190,100,100:200,255,255", "low H"),
+            ("10,100,100:181,255,255", "high H"),
+            ("170,100,100:255,255,255", "high H"),
+        ] {
+            let e = ColorSpec::parse(&[text], false).unwrap_err();
+            let VisionError::BadRange {
+                text: t, field: f, ..
+            } = &e
+            else {
+                panic!("{e:?}");
+            };
+            assert_eq!((t.as_str(), f.as_str()), (text, field));
+            assert!(e.to_string().contains("above 180"), "{e}");
+            assert!(ColorSpec::parse(&[text], true).is_ok());
+        }
+        // A box that is only hue 180 matches nothing on the half scale.
+        let e = ColorSpec::parse(&["180,0,0:180,255,255"], false).unwrap_err();
+        assert!(e.to_string().contains("matches no hue"), "{e}");
+        // 180 as an upper bound ("to the end") and wrapped reds stay valid.
+        for ok in [
+            "170,100,100:180,255,255",
+            "180,100,100:10,255,255",
+            "0,0,0:179,255,255",
+        ] {
+            ColorSpec::parse(&[ok], false).unwrap();
+        }
+        // A spec built without parsing (e.g. deserialised) is checked by validate.
+        let spec = ColorSpec::single(HsvRange::new([200, 0, 0], [210, 255, 255]));
+        assert!(spec.validate().is_err());
+        assert!(crate::Segmenter::with_options(spec, Default::default()).is_err());
+    }
+
+    #[test]
     fn display_round_trips() {
         let r = HsvRange::new([170, 1, 2], [10, 250, 255]);
         assert_eq!(r.to_string().parse::<HsvRange>().unwrap(), r);

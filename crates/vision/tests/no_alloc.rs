@@ -3,7 +3,9 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use sightline_vision::{ColorSpec, Morphology, Segmenter, SegmenterOptions, SelectPolicy};
+use sightline_vision::{
+    ChannelOrder, ColorSpec, Morphology, Segmenter, SegmenterOptions, SelectPolicy, Window,
+};
 
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
@@ -44,6 +46,15 @@ fn steady_state_frames_do_not_allocate() {
     // Warm-up frame grows the buffers.
     seg.detect_rgb(img.as_raw(), w, h, &SelectPolicy::Ball)
         .unwrap();
+    seg.detect_window(
+        img.as_raw(),
+        w,
+        h,
+        ChannelOrder::Rgb,
+        &SelectPolicy::Ball,
+        Window::new(250, 170, 90, 80),
+    )
+    .unwrap();
     let before = ALLOCS.load(Ordering::SeqCst);
     for _ in 0..3 {
         let d = seg
@@ -52,6 +63,31 @@ fn steady_state_frames_do_not_allocate() {
         assert!(d.selected.is_some());
         seg.moments_rgb(img.as_raw(), w, h).unwrap();
         seg.moments_bgr(img.as_raw(), w, h).unwrap();
+        // Windowed detection (issue 11): inside a window, and a fall-back.
+        let win = Window::new(250, 170, 90, 80);
+        let d = seg
+            .detect_window(
+                img.as_raw(),
+                w,
+                h,
+                ChannelOrder::Rgb,
+                &SelectPolicy::Ball,
+                win,
+            )
+            .unwrap();
+        assert!(!d.fell_back);
+        let far = Window::new(0, 0, 8, 8);
+        let d = seg
+            .detect_window(
+                img.as_raw(),
+                w,
+                h,
+                ChannelOrder::Rgb,
+                &SelectPolicy::Ball,
+                far,
+            )
+            .unwrap();
+        assert!(d.fell_back);
     }
     assert_eq!(
         ALLOCS.load(Ordering::SeqCst) - before,

@@ -1,0 +1,269 @@
+//! The project's image loader (`sightline_vision::image_io`) on real and damaged files.
+//!
+//! Expectations: a JPEG is complete only with its end-of-image marker `FF D9` (ITU-T T.81,
+//! B.2.1: "compressed image data ... end with an EOI marker"), a PNG only with its `IEND` chunk
+//! (PNG specification §5.6: IEND "shall be last"); the pixel budget is compared with the size in
+//! the header (PNG IHDR, JPEG SOF); decoded pixels of complete files equal the `image` crate's
+//! (the decoder the loader wraps).
+
+use std::path::{Path, PathBuf};
+
+use proptest::prelude::*;
+use sightline_vision::image_io::{
+    self, DEFAULT_MAX_PIXELS, ImageFormat, ImageLoadErrorKind, LoadOptions,
+};
+
+const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data");
+
+fn read(rel: &str) -> Vec<u8> {
+    std::fs::read(format!("{DATA}/{rel}")).unwrap()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sightline-vision-io-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+/// CRC-32 (ISO-HDLC, the PNG chunk CRC), bitwise.
+fn crc32(data: &[u8]) -> u32 {
+    let mut c = 0xFFFF_FFFFu32;
+    for &b in data {
+        c ^= b as u32;
+        for _ in 0..8 {
+            c = if c & 1 != 0 {
+                (c >> 1) ^ 0xEDB8_8320
+            } else {
+                c >> 1
+            };
+        }
+    }
+    !c
+}
+
+fn chunk(out: &mut Vec<u8>, ty: &[u8; 4], data: &[u8]) {
+    out.extend_from_slice(&(data.len() as u32).to_be_bytes());
+    let start = out.len();
+    out.extend_from_slice(ty);
+    out.extend_from_slice(data);
+    let crc = crc32(&out[start..]);
+    out.extend_from_slice(&crc.to_be_bytes());
+}
+
+/// A PNG whose IHDR announces `w`×`h` 8-bit grey pixels, with a token IDAT and IEND: the file a
+/// hostile user makes to exhaust memory (its real image data would compress to about 1 MiB).
+pub fn header_only_png(w: u32, h: u32) -> Vec<u8> {
+    let mut png = vec![0x89, b'P', b'N', b'G', 0x0D, 0x0A, 0x1A, 0x0A];
+    let mut ihdr = Vec::new();
+    ihdr.extend_from_slice(&w.to_be_bytes());
+    ihdr.extend_from_slice(&h.to_be_bytes());
+    ihdr.extend_from_slice(&[8, 0, 0, 0, 0]); // 8-bit, greyscale, deflate, filter 0, no interlace
+    chunk(&mut png, b"IHDR", &ihdr);
+    chunk(
+        &mut png,
+        b"IDAT",
+        &[0x78, 0x9C, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01],
+    );
+    chunk(&mut png, b"IEND", &[]);
+    png
+}
+
+#[test]
+fn issue12_item7_truncated_jpeg_is_an_error() {
+    // Precondition (why the loader checks): the `image` crate alone decodes these prefixes
+    // with grey filler and reports success.
+    let bytes = read("robocup-msl-yellow-ball/20240717_r6_cam0_20240717_153809.jpg");
+    let cuts = [
+        bytes.len() / 3,
+        bytes.len() / 2,
+        bytes.len() - 2,
+        bytes.len() - 1,
+    ];
+    assert!(
+        cuts.iter()
+            .any(|&n| image::load_from_memory(&bytes[..n]).is_ok()),
+        "the image crate now refuses truncated JPEGs itself"
+    );
+    for n in cuts {
+        let e = image_io::decode_rgb(&bytes[..n], "ball.jpg").unwrap_err();
+        assert!(
+            matches!(
+                e.kind,
+                ImageLoadErrorKind::Truncated {
+                    format: ImageFormat::Jpeg,
+                    ..
+                }
+            ),
+            "cut at {n}: {e}"
+        );
+        let msg = e.to_string();
+        assert!(
+            msg.starts_with("ball.jpg: truncated JPEG: the file ends after"),
+            "{msg}"
+        );
+        assert!(!msg.contains('\n'));
+    }
+    // The whole file loads, and trailing bytes after EOI (appended data, as some cameras
+    // write) are ignored as every decoder does.
+    let mut padded = bytes.clone();
+    padded.extend_from_slice(b"trailing vendor data");
+    let a = image_io::decode_rgb(&bytes, "ball.jpg").unwrap();
+    let b = image_io::decode_rgb(&padded, "ball.jpg").unwrap();
+    assert_eq!(a, b);
+    // Same pixels as the wrapped decoder.
+    assert_eq!(a, image::load_from_memory(&bytes).unwrap().to_rgb8());
+    // From a file: the error names the path.
+    let p = tmp("cut.jpg");
+    std::fs::write(&p, &bytes[..bytes.len() / 2]).unwrap();
+    let e = image_io::load_rgb(&p).unwrap_err();
+    assert!(
+        e.to_string()
+            .starts_with(&format!("{}: truncated JPEG", p.display())),
+        "{e}"
+    );
+}
+
+#[test]
+fn issue12_item7_truncated_png_is_an_error() {
+    let bytes = read("opencv-color-samples/smarties.png");
+    // Inside the image data, and cut just before IEND (all pixels present, end missing).
+    for n in [bytes.len() / 2, bytes.len() - 12, bytes.len() - 1] {
+        let e = image_io::decode_rgb(&bytes[..n], "smarties.png").unwrap_err();
+        assert!(
+            matches!(
+                e.kind,
+                ImageLoadErrorKind::Truncated {
+                    format: ImageFormat::Png,
+                    ..
+                }
+            ),
+            "cut at {n}: {e}"
+        );
+        assert!(e.to_string().contains("before the IEND chunk"), "{e}");
+    }
+    let img = image_io::decode_rgb(&bytes, "smarties.png").unwrap();
+    assert_eq!(img, image::load_from_memory(&bytes).unwrap().to_rgb8());
+}
+
+#[test]
+fn issue12_item5_images_over_the_pixel_budget_are_refused_from_the_header() {
+    // Three 22000 × 22000 PNGs exhausted memory in `calibrate`: the header says 484 Mpx, over
+    // the default budget of 100 Mpx, so nothing is decoded.
+    let png = header_only_png(22_000, 22_000);
+    let p = tmp("huge.png");
+    std::fs::write(&p, &png).unwrap();
+    for e in [
+        image_io::load_rgb(&p).unwrap_err(),
+        image_io::probe(&p).unwrap_err(),
+        image_io::decode_rgb(&png, "huge.png").unwrap_err(),
+    ] {
+        assert_eq!(
+            e.kind,
+            ImageLoadErrorKind::TooLarge {
+                width: 22_000,
+                height: 22_000,
+                max_pixels: DEFAULT_MAX_PIXELS
+            }
+        );
+        assert!(
+            e.to_string().ends_with(
+                "huge.png: image is 22000x22000 (484.0 Mpx), over the pixel budget of 100.0 Mpx"
+            ),
+            "{e}"
+        );
+    }
+    // Within a raised budget the header reads (the bogus data would fail later, in decoding).
+    let big = LoadOptions {
+        max_pixels: 500_000_000,
+    };
+    let info = image_io::probe_with(&p, &big).unwrap();
+    assert_eq!(
+        (info.width, info.height, info.channels),
+        (22_000, 22_000, 1)
+    );
+    assert_eq!(info.decoded_bytes(), 484_000_000);
+    // A real JPEG whose SOF0 is patched to 60000 × 60000 (3.6 Gpx, 10.8 GB decoded).
+    let mut jpg = read("opencv-color-samples/baboon.jpg");
+    let sof = jpg.windows(2).position(|w| w == [0xFF, 0xC0]).unwrap();
+    jpg[sof + 5..sof + 9].copy_from_slice(&[0xEA, 0x60, 0xEA, 0x60]);
+    let e = image_io::decode_rgb(&jpg, "patched.jpg").unwrap_err();
+    assert!(
+        matches!(
+            e.kind,
+            ImageLoadErrorKind::TooLarge {
+                width: 60_000,
+                height: 60_000,
+                ..
+            }
+        ),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_file_larger_than_the_budget_allows_is_not_read() {
+    // A sparse file of 65 MiB + 1 starting with a PNG signature, with a budget of 1000 pixels
+    // (bound: 8 bytes per pixel + 64 MiB).
+    let p = tmp("sparse.png");
+    let f = std::fs::File::create(&p).unwrap();
+    std::io::Write::write_all(&mut &f, &header_only_png(10, 10)).unwrap();
+    f.set_len((65 << 20) + 1).unwrap();
+    let opts = LoadOptions { max_pixels: 1000 };
+    let e = image_io::load_rgb_with(&p, &opts).unwrap_err();
+    assert_eq!(
+        e.kind,
+        ImageLoadErrorKind::FileTooLarge {
+            bytes: (65 << 20) + 1,
+            max_bytes: 8000 + (64 << 20)
+        }
+    );
+    std::fs::remove_file(&p).ok();
+}
+
+#[test]
+fn unreadable_inputs_name_the_file() {
+    let p = tmp("notes.png");
+    std::fs::write(&p, b"not an image at all").unwrap();
+    let cases: [(Result<image::RgbImage, _>, &str); 4] = [
+        (
+            image_io::load_rgb(Path::new("/nonexistent/x.png")),
+            "/nonexistent/x.png: cannot read file:",
+        ),
+        (
+            image_io::load_rgb(&p),
+            "notes.png: not a PNG or JPEG image (unknown format)",
+        ),
+        (
+            image_io::decode_rgb(&[], "empty.jpg"),
+            "empty.jpg: empty file (0 bytes)",
+        ),
+        (
+            // A PNG signature and nothing else.
+            image_io::decode_rgb(&header_only_png(4, 4)[..8], "sig.png"),
+            "sig.png: ",
+        ),
+    ];
+    for (r, want) in cases {
+        let e = r.unwrap_err().to_string();
+        assert!(e.contains(want), "{e:?} lacks {want:?}");
+        assert!(!e.contains('\n'));
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, .. ProptestConfig::default() })]
+    /// Damaged files (a byte changed, a run zeroed, cut anywhere) give `Ok` or a typed error,
+    /// never a panic: the property the fuzz targets will check on arbitrary bytes.
+    #[test]
+    fn damaged_files_never_panic(which in 0usize..2, pos in 0.0f64..1.0, val in any::<u8>(), cut in 0.0f64..1.0, zero in 0usize..64) {
+        let mut b = if which == 0 { read("opencv-color-samples/baboon.jpg") } else { read("opencv-color-samples/smarties.png") };
+        let i = ((b.len() - 1) as f64 * pos) as usize;
+        b[i] = val;
+        for k in b.iter_mut().skip(i).take(zero) {
+            *k = 0;
+        }
+        let n = ((b.len() as f64) * cut) as usize;
+        let _ = image_io::decode_rgb(&b[..n.max(1)], "damaged");
+        let _ = image_io::probe_bytes(&b, "damaged", &LoadOptions::default());
+    }
+}
