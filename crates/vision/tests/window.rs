@@ -165,7 +165,7 @@ fn windows_around_every_blob_of_real_images_equal_the_full_frame() {
                 let c = case(&mut seg, rgb.clone(), w, h, policy);
                 // The 6 largest blobs, and the selected one.
                 let mut blobs = c.full.clone();
-                blobs.sort_by(|a, b| b.area.cmp(&a.area));
+                blobs.sort_by_key(|b| std::cmp::Reverse(b.area));
                 blobs.truncate(6);
                 blobs.extend(c.full_selected);
                 for b in &blobs {
