@@ -97,7 +97,7 @@ pub(crate) fn check_tilt_spread(
     min_deg: f64,
     name: &dyn Fn(usize) -> String,
 ) -> Result<(), CalibError> {
-    if !(min_deg > 0.0) || poses.len() < 2 {
+    if min_deg.is_nan() || min_deg <= 0.0 || poses.len() < 2 {
         return Ok(());
     }
     let (spread, i, j) = tilt_spread(poses);

@@ -192,7 +192,7 @@ pub fn resolve_pair_orders(
         .iter()
         .flat_map(|p| p.iter().map(|(_, r)| (support(r), *r)))
         .collect();
-    hyps.sort_by(|a, b| b.0.cmp(&a.0));
+    hyps.sort_by_key(|h| std::cmp::Reverse(h.0));
     let Some(&(bs, consensus)) = hyps.first() else {
         return Ok(Vec::new());
     };

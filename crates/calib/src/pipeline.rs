@@ -686,7 +686,7 @@ pub fn calibrate_stereo_detections(
         right_detections: right,
     };
     match opts.max_stereo_rms {
-        Some(limit) if !(result.stereo.rms <= limit) => {
+        Some(limit) if result.stereo.rms.is_nan() || result.stereo.rms > limit => {
             let mut worst: Vec<(usize, &ViewReport)> = result
                 .views
                 .iter()
