@@ -259,7 +259,7 @@ fn sequence_setup(a: &TrackArgs, subtitle: String) -> anyhow::Result<Setup> {
     if let Some(s) = &a.select {
         seq.select = s
             .parse()
-            .map_err(|e: String| anyhow::anyhow!("--select {s:?}: {e}"))?;
+            .map_err(|e: sightline_vision::VisionError| anyhow::anyhow!("--select {s:?}: {e}"))?;
     }
     let mut jobs = Vec::new();
     for i in 0..seq.controllers.len() {

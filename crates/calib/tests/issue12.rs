@@ -1,7 +1,7 @@
 //! Issue 12 (robustness) in the calibration: unreadable images, images too large for memory,
 //! degenerate view sets and mispaired images.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use nalgebra::{Rotation3, Vector3};
 use sightline_calib::{
@@ -37,42 +37,13 @@ fn opts() -> StereoCalibOptions {
     StereoCalibOptions::new(BOARD, 0.025)
 }
 
-/// CRC-32 of PNG chunks (ISO-HDLC), bitwise.
-fn crc32(data: &[u8]) -> u32 {
-    let mut c = 0xFFFF_FFFFu32;
-    for &b in data {
-        c ^= b as u32;
-        for _ in 0..8 {
-            c = if c & 1 != 0 {
-                (c >> 1) ^ 0xEDB8_8320
-            } else {
-                c >> 1
-            };
-        }
-    }
-    !c
-}
-
-/// A PNG whose header announces `w`×`h` 8-bit grey pixels (token image data): refused from the
-/// header, so its pixels never need to exist.
-fn header_only_png(path: &Path, w: u32, h: u32) {
-    let mut png = vec![0x89, b'P', b'N', b'G', 0x0D, 0x0A, 0x1A, 0x0A];
-    let mut chunk = |ty: &[u8; 4], data: &[u8]| {
-        png.extend_from_slice(&(data.len() as u32).to_be_bytes());
-        let start = png.len();
-        png.extend_from_slice(ty);
-        png.extend_from_slice(data);
-        let crc = crc32(&png[start..]);
-        png.extend_from_slice(&crc.to_be_bytes());
-    };
-    let mut ihdr = w.to_be_bytes().to_vec();
-    ihdr.extend_from_slice(&h.to_be_bytes());
-    ihdr.extend_from_slice(&[8, 0, 0, 0, 0]);
-    chunk(b"IHDR", &ihdr);
-    chunk(b"IDAT", &[0x78, 0x9C, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01]);
-    chunk(b"IEND", &[]);
-    std::fs::write(path, png).unwrap();
-}
+/// A PNG whose header announces 22000 × 22000 8-bit grey pixels (token image data, see
+/// `crates/vision/tests/data/README.md`): refused from the header, so its pixels never need to
+/// exist.
+const HUGE_PNG: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../vision/tests/data/header_22000x22000.png"
+);
 
 #[test]
 fn issue12_item7_truncated_jpeg_is_an_unreadable_image_not_a_missing_board() {
@@ -125,7 +96,7 @@ fn issue12_item5_huge_pngs_are_refused_from_their_headers() {
     for i in 0..3 {
         for (side, v) in [("left", &mut left), ("right", &mut right)] {
             let p = dir.join(format!("{side}{i}.png"));
-            header_only_png(&p, 22_000, 22_000);
+            std::fs::copy(HUGE_PNG, &p).unwrap();
             v.push(p);
         }
     }

@@ -25,47 +25,14 @@ fn tmp(name: &str) -> PathBuf {
     d.join(name)
 }
 
-/// CRC-32 (ISO-HDLC, the PNG chunk CRC), bitwise.
-fn crc32(data: &[u8]) -> u32 {
-    let mut c = 0xFFFF_FFFFu32;
-    for &b in data {
-        c ^= b as u32;
-        for _ in 0..8 {
-            c = if c & 1 != 0 {
-                (c >> 1) ^ 0xEDB8_8320
-            } else {
-                c >> 1
-            };
-        }
-    }
-    !c
-}
-
-fn chunk(out: &mut Vec<u8>, ty: &[u8; 4], data: &[u8]) {
-    out.extend_from_slice(&(data.len() as u32).to_be_bytes());
-    let start = out.len();
-    out.extend_from_slice(ty);
-    out.extend_from_slice(data);
-    let crc = crc32(&out[start..]);
-    out.extend_from_slice(&crc.to_be_bytes());
-}
-
-/// A PNG whose IHDR announces `w`×`h` 8-bit grey pixels, with a token IDAT and IEND: the file a
-/// hostile user makes to exhaust memory (its real image data would compress to about 1 MiB).
-pub fn header_only_png(w: u32, h: u32) -> Vec<u8> {
-    let mut png = vec![0x89, b'P', b'N', b'G', 0x0D, 0x0A, 0x1A, 0x0A];
-    let mut ihdr = Vec::new();
-    ihdr.extend_from_slice(&w.to_be_bytes());
-    ihdr.extend_from_slice(&h.to_be_bytes());
-    ihdr.extend_from_slice(&[8, 0, 0, 0, 0]); // 8-bit, greyscale, deflate, filter 0, no interlace
-    chunk(&mut png, b"IHDR", &ihdr);
-    chunk(
-        &mut png,
-        b"IDAT",
-        &[0x78, 0x9C, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01],
-    );
-    chunk(&mut png, b"IEND", &[]);
-    png
+/// A PNG whose IHDR announces 22000 × 22000 8-bit grey pixels, with a token IDAT and IEND: the
+/// file a hostile user makes to exhaust memory (`tests/data/README.md`).
+fn header_only_png() -> Vec<u8> {
+    std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/header_22000x22000.png"
+    ))
+    .unwrap()
 }
 
 #[test]
@@ -149,7 +116,7 @@ fn issue12_item7_truncated_png_is_an_error() {
 fn issue12_item5_images_over_the_pixel_budget_are_refused_from_the_header() {
     // Three 22000 × 22000 PNGs exhausted memory in `calibrate`: the header says 484 Mpx, over
     // the default budget of 100 Mpx, so nothing is decoded.
-    let png = header_only_png(22_000, 22_000);
+    let png = header_only_png();
     let p = tmp("huge.png");
     std::fs::write(&p, &png).unwrap();
     for e in [
@@ -206,7 +173,7 @@ fn a_file_larger_than_the_budget_allows_is_not_read() {
     // (bound: 8 bytes per pixel + 64 MiB).
     let p = tmp("sparse.png");
     let f = std::fs::File::create(&p).unwrap();
-    std::io::Write::write_all(&mut &f, &header_only_png(10, 10)).unwrap();
+    std::io::Write::write_all(&mut &f, &header_only_png()).unwrap();
     f.set_len((65 << 20) + 1).unwrap();
     let opts = LoadOptions { max_pixels: 1000 };
     let e = image_io::load_rgb_with(&p, &opts).unwrap_err();
@@ -239,7 +206,7 @@ fn unreadable_inputs_name_the_file() {
         ),
         (
             // A PNG signature and nothing else.
-            image_io::decode_rgb(&header_only_png(4, 4)[..8], "sig.png"),
+            image_io::decode_rgb(&header_only_png()[..8], "sig.png"),
             "sig.png: ",
         ),
     ];
