@@ -55,9 +55,12 @@ pub enum CalibError {
         /// What is wrong, naming the views or files.
         what: String,
     },
-    /// The corner order of a 180°-symmetric board could not be made to agree between the left
-    /// and right images from the stereo geometry of the pairs.
-    #[error("ambiguous corner order of the symmetric {board} board: {what}")]
+    /// The pairs do not determine the rotation between the cameras ([`crate::order`]): no two
+    /// pairs agree on it, or (a symmetric board seen with too little change of orientation) two
+    /// rotations are equally supported, so the corner order of the pairs cannot be decided.
+    #[error(
+        "the image pairs do not determine the rotation between the cameras ({board} board): {what}"
+    )]
     AmbiguousOrder {
         /// The board, `WxH` inner corners.
         board: String,

@@ -6,6 +6,14 @@
 //! pair (`stereoCalibrate`), optionally rectify (`stereoRectify`), and write OpenCV-compatible
 //! and ROS files.
 //!
+//! Beyond OpenCV, the pipeline ([`calibrate_stereo_files`]) refuses what would calibrate silently
+//! wrong: unreadable or truncated images and images too large for memory (read through
+//! `sightline_vision::image_io`, refused from their headers), degenerate sets of views
+//! ([`diversity`]: repeated poses, a board never tilted), pairs whose stereo geometry disagrees
+//! with the others' ([`order`], which also makes the corner order of 180°-symmetric boards agree
+//! between the left and right images), and a final stereo RMS over a limit
+//! ([`StereoCalibOptions::max_stereo_rms`]).
+//!
 //! ## Conventions
 //! * Pixels: `(0, 0)` is the centre of the top-left pixel (OpenCV's convention).
 //! * Board frame: corner `r·W + c` is at `(c·square, r·square, 0)`; see [`detect`] for the corner

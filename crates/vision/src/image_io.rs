@@ -263,9 +263,17 @@ pub fn probe_with(path: &Path, opts: &LoadOptions) -> Result<ImageInfo, ImageLoa
     if n == 0 {
         return Err(fail(&name, ImageLoadErrorKind::Empty));
     }
-    let format = sniff(&head[..n]).ok_or_else(|| fail(&name, ImageLoadErrorKind::UnknownFormat))?;
-    std::io::Seek::rewind(&mut reader).map_err(io)?;
-    header(reader, format, &name, opts)
+    match sniff(&head[..n]).ok_or_else(|| fail(&name, ImageLoadErrorKind::UnknownFormat))? {
+        ImageFormat::Png => {
+            std::io::Seek::rewind(&mut reader).map_err(io)?;
+            header(reader, ImageFormat::Png, &name, opts)
+        }
+        // The JPEG decoder reads the whole stream to parse its headers: read it, bounded.
+        ImageFormat::Jpeg => {
+            let (bytes, name) = read_file(path, opts)?;
+            probe_bytes(&bytes, &name, opts)
+        }
+    }
 }
 
 fn read_up_to(r: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
@@ -363,12 +371,20 @@ pub fn decode_rgb_with(
 }
 
 /// Reads a file, refusing it before reading when it is larger than
-/// [`LoadOptions::max_file_bytes`] or when its header is over the pixel budget.
+/// [`LoadOptions::max_file_bytes`] (the header is checked by the decoding that follows).
 fn read_file(path: &Path, opts: &LoadOptions) -> Result<(Vec<u8>, String), ImageLoadError> {
     let name = path.display().to_string();
-    probe_with(path, opts)?;
-    let bytes =
-        std::fs::read(path).map_err(|e| fail(&name, ImageLoadErrorKind::Io(e.to_string())))?;
+    let io = |e: std::io::Error| fail(&name, ImageLoadErrorKind::Io(e.to_string()));
+    let file = std::fs::File::open(path).map_err(io)?;
+    let len = file.metadata().map_err(io)?.len();
+    check_file_len(len, &name, opts)?;
+    // The read itself is bounded too: a FIFO or device reports no length (`/dev/zero`).
+    let cap = opts.max_file_bytes();
+    let mut bytes = Vec::with_capacity(len.min(cap) as usize);
+    file.take(cap.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    check_file_len(bytes.len() as u64, &name, opts)?;
     Ok((bytes, name))
 }
 

@@ -1,4 +1,6 @@
-//! Binary morphology of a byte mask with square structuring elements: opening and closing.
+//! Binary morphology of a bit-packed mask with square structuring elements: opening and closing.
+
+use crate::threshold::{last_word_mask, shifted_down, shifted_up};
 
 /// Optional binary morphology applied to the mask before components/moments.
 ///
@@ -37,78 +39,161 @@ impl Morphology {
     }
 }
 
-/// Reusable buffers of [`apply`].
+/// Reusable buffer of [`apply`].
 #[derive(Debug, Clone, Default)]
 pub(crate) struct MorphBuffers {
-    tmp: Vec<u8>,
-    counts: Vec<u32>,
+    tmp: Vec<u64>,
 }
 
-/// Applies `m` to a `w`-wide byte mask (0 / non-zero) in place; the result is 0 / 255.
-pub(crate) fn apply(mask: &mut [u8], w: usize, m: Morphology, b: &mut MorphBuffers) {
+/// Applies `m` in place to a bit-packed `w`×`h` mask (`w.div_ceil(64)` words per row, bit
+/// `x % 64` of word `x / 64`, bits at and beyond `w` zero, which they stay).
+///
+/// Each erosion or dilation is separable (a row pass, then a column pass) and works on 64
+/// pixels per word operation: a dilation ORs the row shifted by −r..=r bits, then the rows
+/// −r..=r around; an erosion is the complement of the dilation of the complement, which makes
+/// outside the image count as foreground for erosion and as background for dilation (OpenCV's
+/// default borders, as [`Morphology`] documents).
+pub(crate) fn apply(bits: &mut [u64], w: usize, h: usize, m: Morphology, b: &mut MorphBuffers) {
+    if w == 0 || h == 0 {
+        return;
+    }
     if m.open > 0 {
-        morph(mask, b, w, m.open as usize, true);
-        morph(mask, b, w, m.open as usize, false);
+        erode(bits, w, h, m.open as usize, b);
+        dilate(bits, w, h, m.open as usize, b);
     }
     if m.close > 0 {
-        morph(mask, b, w, m.close as usize, false);
-        morph(mask, b, w, m.close as usize, true);
+        dilate(bits, w, h, m.close as usize, b);
+        erode(bits, w, h, m.close as usize, b);
     }
 }
 
-/// Erosion (`erode == true`: a pixel stays set when its whole (2r+1)² window is set; outside
-/// counts as foreground) or dilation (set when any pixel of the window is set; outside counts as
-/// background), horizontally then vertically, with running counts of the deciding value.
-fn morph(mask: &mut [u8], b: &mut MorphBuffers, w: usize, r: usize, erode: bool) {
-    let h = mask.len() / w;
-    let (tmp, counts) = (&mut b.tmp, &mut b.counts);
+/// Flips every pixel (padding bits stay zero).
+fn complement(bits: &mut [u64], w: usize) {
+    let stride = w.div_ceil(64);
+    let last = last_word_mask(w);
+    for row in bits.chunks_exact_mut(stride) {
+        for v in row.iter_mut() {
+            *v = !*v;
+        }
+        row[stride - 1] &= last;
+    }
+}
+
+fn erode(bits: &mut [u64], w: usize, h: usize, r: usize, b: &mut MorphBuffers) {
+    complement(bits, w);
+    dilate(bits, w, h, r, b);
+    complement(bits, w);
+}
+
+/// Dilation with a (2r+1)² square, outside = background.
+fn dilate(bits: &mut [u64], w: usize, h: usize, r: usize, b: &mut MorphBuffers) {
+    let stride = w.div_ceil(64);
+    let last = last_word_mask(w);
+    let tmp = &mut b.tmp;
     tmp.clear();
-    tmp.resize(mask.len(), 0);
-    // `hit(v)`: the value that decides (background for erosion, foreground for dilation).
-    let hit = |v: u8| if erode { v == 0 } else { v != 0 };
-    let out = |any_hit: bool| if any_hit ^ erode { 255u8 } else { 0u8 };
-    // Horizontal: mask -> tmp.
-    for y in 0..h {
-        let src = &mask[y * w..][..w];
-        let dst = &mut tmp[y * w..][..w];
-        let mut cnt = 0usize;
-        for &v in src.iter().take(r.min(w)) {
-            cnt += hit(v) as usize;
+    tmp.resize(bits.len(), 0);
+    // Rows: bits -> tmp.
+    for (src, dst) in bits.chunks_exact(stride).zip(tmp.chunks_exact_mut(stride)) {
+        for (k, d) in dst.iter_mut().enumerate() {
+            let mut acc = src[k];
+            for s in 1..=r {
+                acc |= shifted_up(src, k, s) | shifted_down(src, k, s);
+            }
+            *d = acc;
         }
-        for x in 0..w {
-            if x + r < w {
-                cnt += hit(src[x + r]) as usize;
+        dst[stride - 1] &= last;
+    }
+    // Columns: tmp -> bits.
+    for y in 0..h {
+        let (y0, y1) = (y.saturating_sub(r), (y + r).min(h - 1));
+        let out = &mut bits[y * stride..][..stride];
+        out.copy_from_slice(&tmp[y0 * stride..][..stride]);
+        for yy in y0 + 1..=y1 {
+            for (o, &v) in out.iter_mut().zip(&tmp[yy * stride..][..stride]) {
+                *o |= v;
             }
-            if x > r {
-                cnt -= hit(src[x - r - 1]) as usize;
-            }
-            dst[x] = out(cnt > 0);
         }
     }
-    // Vertical: tmp -> mask, column counts kept per x.
-    counts.clear();
-    counts.resize(w, 0);
-    for y in 0..r.min(h) {
-        for x in 0..w {
-            counts[x] += hit(tmp[y * w + x]) as u32;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::threshold::{expand_bits, pack_bits};
+
+    /// Brute force from the definition: dilation sets a pixel when any image pixel of its
+    /// (2r+1)² window is set (outside = background); erosion keeps it when every image pixel of
+    /// the window is set (outside = foreground).
+    fn brute(mask: &[u8], w: usize, h: usize, r: usize, erode: bool) -> Vec<u8> {
+        let mut out = vec![0u8; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                let (x0, x1) = (x.saturating_sub(r), (x + r).min(w - 1));
+                let (y0, y1) = (y.saturating_sub(r), (y + r).min(h - 1));
+                let mut any = false;
+                let mut all = true;
+                for yy in y0..=y1 {
+                    for xx in x0..=x1 {
+                        let v = mask[yy * w + xx] != 0;
+                        any |= v;
+                        all &= v;
+                    }
+                }
+                out[y * w + x] = if (erode && all) || (!erode && any) {
+                    255
+                } else {
+                    0
+                };
+            }
         }
+        out
     }
-    for y in 0..h {
-        if y + r < h {
-            let row = &tmp[(y + r) * w..][..w];
-            for x in 0..w {
-                counts[x] += hit(row[x]) as u32;
+
+    #[test]
+    fn bit_morphology_matches_the_definition_at_every_width_and_radius() {
+        // Widths around word boundaries and radii beyond one word (multi-word shifts).
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        for (w, h) in [
+            (1usize, 5usize),
+            (7, 3),
+            (63, 9),
+            (64, 8),
+            (65, 7),
+            (130, 6),
+            (200, 4),
+        ] {
+            for r in [1usize, 2, 5, 63, 64, 70, 150] {
+                let mask: Vec<u8> = (0..w * h)
+                    .map(|_| {
+                        seed ^= seed << 13;
+                        seed ^= seed >> 7;
+                        seed ^= seed << 17;
+                        if seed % 5 < 3 { 255 } else { 0 }
+                    })
+                    .collect();
+                let stride = w.div_ceil(64);
+                let mut bits = vec![0u64; stride * h];
+                let mut b = MorphBuffers::default();
+                for erode_first in [true, false] {
+                    pack_bits(&mask, w, &mut bits);
+                    let want = if erode_first {
+                        erode(&mut bits, w, h, r, &mut b);
+                        brute(&mask, w, h, r, true)
+                    } else {
+                        dilate(&mut bits, w, h, r, &mut b);
+                        brute(&mask, w, h, r, false)
+                    };
+                    let mut got = vec![0u8; w * h];
+                    expand_bits(&bits, w, &mut got);
+                    assert_eq!(got, want, "w {w} h {h} r {r} erode {erode_first}");
+                    // Padding bits stay zero.
+                    let last = crate::threshold::last_word_mask(w);
+                    assert!(
+                        bits.chunks_exact(stride)
+                            .all(|row| row[stride - 1] & !last == 0)
+                    );
+                }
             }
-        }
-        if y > r {
-            let row = &tmp[(y - r - 1) * w..][..w];
-            for x in 0..w {
-                counts[x] -= hit(row[x]) as u32;
-            }
-        }
-        let dst = &mut mask[y * w..][..w];
-        for x in 0..w {
-            dst[x] = out(counts[x] > 0);
         }
     }
 }

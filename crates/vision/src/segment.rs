@@ -2,7 +2,7 @@
 
 use crate::components::Labeller;
 use crate::morphology::{self, MorphBuffers};
-use crate::threshold::{expand_bits, fused, mask_moments, pack_bits};
+use crate::threshold::{bit_moments, crop_bits, expand_bits, fused, pack_bits};
 use crate::{
     Blob, ChannelOrder, ColorLut, ColorSpec, MaskMoments, Morphology, SelectPolicy, VisionError,
     Window,
@@ -78,6 +78,8 @@ pub struct Segmenter {
     bits: Vec<u64>,
     /// The frame region `bits` covers.
     mask_window: Window,
+    /// Scratch bits (the crop of a windowed detection).
+    crop: Vec<u64>,
     morph: MorphBuffers,
     labeller: Labeller,
     blobs: Vec<Blob>,
@@ -111,6 +113,7 @@ impl Segmenter {
             spare: std::cell::RefCell::new(Vec::new()),
             bits: Vec::new(),
             mask_window: Window::full(0, 0),
+            crop: Vec::new(),
             morph: MorphBuffers::default(),
             labeller: Labeller::default(),
             blobs: Vec::new(),
@@ -217,8 +220,8 @@ impl Segmenter {
     ) -> Result<MaskMoments, VisionError> {
         self.check(data, width, height)?;
         if !self.options.morphology.is_identity() {
-            self.threshold(data, width, height, order)?;
-            return Ok(mask_moments(self.mask(), width as usize));
+            self.threshold_region(data, width, order, Window::full(width, height));
+            return Ok(bit_moments(&self.bits, width as usize));
         }
         let (w, full) = (width as usize, Window::full(width, height));
         let (c, sx, sy) = match order {
@@ -242,7 +245,7 @@ impl Segmenter {
     }
 
     /// Threshold of `region` (inside the checked frame, `frame_w` wide) into the bit-packed
-    /// mask, then morphology (through a byte mask, left materialised).
+    /// mask, then morphology (on the bits).
     fn threshold_region(&mut self, data: &[u8], frame_w: u32, order: ChannelOrder, region: Window) {
         self.invalidate_mask();
         self.mask_window = region;
@@ -255,17 +258,15 @@ impl Segmenter {
             ChannelOrder::Bgr => fused::<true, true>(lut, data, fw, region, &mut self.bits),
         };
         let m: Morphology = self.options.morphology;
-        if m.is_identity() {
-            return;
+        if !m.is_identity() {
+            morphology::apply(
+                &mut self.bits,
+                w,
+                region.height as usize,
+                m,
+                &mut self.morph,
+            );
         }
-        let mut mask = std::mem::take(self.spare.get_mut());
-        mask.clear();
-        mask.resize(region.area() as usize, 0);
-        expand_bits(&self.bits, w, &mut mask);
-        morphology::apply(&mut mask, w, m, &mut self.morph);
-        let own = Window::full(region.width, region.height);
-        pack_bits(&mask, w, own, &mut self.bits);
-        let _ = self.mask.set(mask);
     }
 
     /// Threshold (packed RGB), morphology, 8-connected components, blob statistics and
@@ -367,14 +368,14 @@ impl Segmenter {
             let region = ring.grow(reach, width, height);
             self.threshold_region(data, width, order, region);
             if region != ring {
-                // Keep only the ring's part of the (materialised) byte mask.
-                let mask = self.mask.take().unwrap_or_default();
-                self.bits.clear();
-                self.bits
+                // Keep only the ring's part of the mask.
+                self.crop.clear();
+                self.crop
                     .resize((ring.width as usize).div_ceil(64) * ring.height as usize, 0);
                 let sub = ring.relative_to(region);
-                pack_bits(&mask, region.width as usize, sub, &mut self.bits);
-                *self.spare.get_mut() = mask;
+                crop_bits(&self.bits, region.width as usize, sub, &mut self.crop);
+                self.bits.clear();
+                self.bits.extend_from_slice(&self.crop);
                 self.mask_window = ring;
             }
             let moments = self.components(Some(win));
@@ -433,12 +434,11 @@ impl Segmenter {
             });
         }
         self.invalidate_mask();
-        let full = Window::full(width, height);
-        self.mask_window = full;
+        self.mask_window = Window::full(width, height);
         self.bits.clear();
         self.bits
             .resize((width as usize).div_ceil(64) * height as usize, 0);
-        pack_bits(mask, width as usize, full, &mut self.bits);
+        pack_bits(mask, width as usize, &mut self.bits);
         let moments = self.components(None);
         let selected = policy.select(&self.blobs);
         Ok(Detection {

@@ -40,17 +40,11 @@ pub(crate) fn expand_bits(bits: &[u64], w: usize, mask: &mut [u8]) {
     }
 }
 
-/// The `sub` rectangle (in the byte mask's own coordinates) of a `w`-wide byte mask (non-zero =
-/// set) → bit rows of `sub.width` pixels (`sub.width.div_ceil(64)` words per row).
-pub(crate) fn pack_bits(mask: &[u8], w: usize, sub: Window, bits: &mut [u64]) {
-    let (sx, sy, sw) = (sub.x as usize, sub.y as usize, sub.width as usize);
+/// A `w`-wide byte mask (non-zero = set) → bit rows (`w.div_ceil(64)` words per row).
+pub(crate) fn pack_bits(mask: &[u8], w: usize, bits: &mut [u64]) {
+    let sw = w;
     let stride = sw.div_ceil(64);
-    for (r, row_bits) in bits
-        .chunks_exact_mut(stride)
-        .take(sub.height as usize)
-        .enumerate()
-    {
-        let row = &mask[(sy + r) * w + sx..][..sw];
+    for (row, row_bits) in mask.chunks_exact(w).zip(bits.chunks_exact_mut(stride)) {
         for (k, word) in row_bits.iter_mut().enumerate() {
             let mut v = 0u64;
             for (i, &m) in row[k * 64..((k + 1) * 64).min(sw)].iter().enumerate() {
@@ -61,21 +55,76 @@ pub(crate) fn pack_bits(mask: &[u8], w: usize, sub: Window, bits: &mut [u64]) {
     }
 }
 
-/// Moments of a 0/non-zero mask (row-major, `w` wide).
-pub(crate) fn mask_moments(mask: &[u8], w: usize) -> MaskMoments {
+/// Binary moments of a bit-packed mask (`w.div_ceil(64)` words per row).
+pub(crate) fn bit_moments(bits: &[u64], w: usize) -> MaskMoments {
     let (mut c, mut sx, mut sy) = (0u64, 0u64, 0u64);
-    for (y, row) in mask.chunks_exact(w).enumerate() {
+    for (y, row) in bits.chunks_exact(w.div_ceil(64).max(1)).enumerate() {
         let (mut rc, mut rsx) = (0u64, 0u64);
-        for (x, &m) in row.iter().enumerate() {
-            let b = (m != 0) as u64;
-            rc += b;
-            rsx += b * x as u64;
+        for (k, &word) in row.iter().enumerate() {
+            let mut v = word;
+            rc += v.count_ones() as u64;
+            while v != 0 {
+                rsx += (k * 64) as u64 + v.trailing_zeros() as u64;
+                v &= v - 1;
+            }
         }
         c += rc;
         sx += rsx;
         sy += rc * y as u64;
     }
     MaskMoments::from_sums(c, sx, sy)
+}
+
+/// The valid bits of the last word of a `w`-pixel row.
+pub(crate) fn last_word_mask(w: usize) -> u64 {
+    match w % 64 {
+        0 => !0,
+        r => (1u64 << r) - 1,
+    }
+}
+
+/// Word `k` of a bit row shifted towards higher x by `d` bits (bit x → x + d), zero-filled.
+#[inline(always)]
+pub(crate) fn shifted_up(row: &[u64], k: usize, d: usize) -> u64 {
+    let (q, s) = (d / 64, (d % 64) as u32);
+    let get = |i: Option<usize>| i.and_then(|i| row.get(i)).copied().unwrap_or(0);
+    let hi = get(k.checked_sub(q));
+    if s == 0 {
+        hi
+    } else {
+        (hi << s) | (get(k.checked_sub(q + 1)) >> (64 - s))
+    }
+}
+
+/// Word `k` of a bit row shifted towards lower x by `d` bits (bit x → x − d), zero-filled.
+#[inline(always)]
+pub(crate) fn shifted_down(row: &[u64], k: usize, d: usize) -> u64 {
+    let (q, s) = (d / 64, (d % 64) as u32);
+    let get = |i: usize| row.get(i).copied().unwrap_or(0);
+    let lo = get(k + q);
+    if s == 0 {
+        lo
+    } else {
+        (lo >> s) | (get(k + q + 1) << (64 - s))
+    }
+}
+
+/// The `sub` rectangle (in `src`'s own coordinates) of a `src_w`-wide bit mask → bit rows of
+/// `sub.width` pixels.
+pub(crate) fn crop_bits(src: &[u64], src_w: usize, sub: Window, dst: &mut [u64]) {
+    let (ss, ds) = (src_w.div_ceil(64), (sub.width as usize).div_ceil(64));
+    let last = last_word_mask(sub.width as usize);
+    for (r, out) in dst
+        .chunks_exact_mut(ds)
+        .take(sub.height as usize)
+        .enumerate()
+    {
+        let row = &src[(sub.y as usize + r) * ss..][..ss];
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = shifted_down(row, k, sub.x as usize);
+        }
+        out[ds - 1] &= last;
+    }
 }
 
 /// The hot loop over the `region` of a packed 3-byte-per-pixel frame `frame_w` pixels wide: LUT

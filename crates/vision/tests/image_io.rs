@@ -185,6 +185,14 @@ fn a_file_larger_than_the_budget_allows_is_not_read() {
         }
     );
     std::fs::remove_file(&p).ok();
+    // A device without a length is read only up to the bound.
+    if Path::new("/dev/zero").exists() {
+        let e = image_io::load_rgb_with(Path::new("/dev/zero"), &opts).unwrap_err();
+        assert!(
+            matches!(e.kind, ImageLoadErrorKind::FileTooLarge { .. }),
+            "{e}"
+        );
+    }
 }
 
 #[test]
