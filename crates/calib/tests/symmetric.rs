@@ -16,6 +16,8 @@ use sightline_calib::{
 };
 use sightline_camera::CameraModel;
 
+mod common;
+
 const SYM: BoardSize = BoardSize {
     width: 4,
     height: 6,
@@ -43,36 +45,19 @@ fn rig() -> (Matrix3<f64>, Vector3<f64>) {
     )
 }
 
-/// Renders the 5 × 7-square board (inner corner (c, r) at board (c·s, r·s, 0); squares from
-/// −s to W·s and −s to H·s, dark when their indices sum to an even number; 1.5 squares of
-/// white paper around) seen by `cam` with board pose (R, t), 4 × 4 supersampled.
+/// Renders the 5 × 7-square board (inner corner (c, r) at board (c·s, r·s, 0), square (−1, −1)
+/// dark, see [`common::render_board`]) seen by `cam` with board pose (R, t), 4 × 4 supersampled,
+/// as 8-bit grey.
 fn render(cam: &CameraModel, r: &Matrix3<f64>, t: &Vector3<f64>) -> image::GrayImage {
+    // Board square coordinates (u, v) → metres ((u − 1)·s, (v − 1)·s, 0) → pixels.
     let k = cam.camera_matrix();
-    let h = k * Matrix3::from_columns(&[r.column(0) * SQUARE, r.column(1) * SQUARE, *t]);
-    let hi = h.try_inverse().unwrap();
-    let (w, ht) = (cam.width, cam.height);
-    image::GrayImage::from_fn(w, ht, |x, y| {
-        let mut acc = 0.0f64;
-        for sy in 0..4 {
-            for sx in 0..4 {
-                let px = x as f64 - 0.5 + (sx as f64 + 0.5) / 4.0;
-                let py = y as f64 - 0.5 + (sy as f64 + 0.5) / 4.0;
-                let q = hi * Vector3::new(px, py, 1.0);
-                let (u, v) = (q.x / q.z, q.y / q.z);
-                let (bw, bh) = (SYM.width as f64, SYM.height as f64);
-                let inside = (-1.0..bw).contains(&u) && (-1.0..bh).contains(&v);
-                let dark = inside && (u.floor() as i64 + v.floor() as i64).rem_euclid(2) == 0;
-                let paper = (-2.5..bw + 1.5).contains(&u) && (-2.5..bh + 1.5).contains(&v);
-                acc += if dark {
-                    35.0
-                } else if paper {
-                    215.0
-                } else {
-                    95.0
-                };
-            }
-        }
-        image::Luma([(acc / 16.0).round() as u8])
+    let (c0, c1) = (r.column(0) * SQUARE, r.column(1) * SQUARE);
+    let h = k * Matrix3::from_columns(&[c0, c1, t - c0 - c1]);
+    let (w, ht) = (cam.width as usize, cam.height as usize);
+    let squares = [SYM.width + 1, SYM.height + 1];
+    let data = common::render_board(&h, w, ht, squares, 4);
+    image::GrayImage::from_fn(cam.width, cam.height, |x, y| {
+        image::Luma([data[y as usize * w + x as usize].round() as u8])
     })
 }
 

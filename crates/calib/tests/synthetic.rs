@@ -10,6 +10,8 @@ use sightline_calib::{
 };
 use sightline_camera::{CameraModel, Distortion};
 
+mod common;
+
 const BOARD: BoardSize = BoardSize {
     width: 9,
     height: 6,
@@ -218,36 +220,13 @@ fn bad_views_are_typed_errors() {
     ));
 }
 
-/// Anti-aliased rendering (8×8 supersampling) of a board seen through a homography
-/// `H: board squares → pixels`, dark first square, 1.5 squares of white margin.
+/// Anti-aliased rendering (8×8 supersampling) of the 9×6 board (10 × 7 squares) seen through a
+/// homography `H: board squares → pixels`, dark first square, 1.5 squares of white margin.
 fn render_board(h: &Matrix3<f64>, w: usize, ht: usize) -> GrayF32 {
-    let hi = h.try_inverse().expect("invertible");
-    let mut data = vec![0f32; w * ht];
-    for y in 0..ht {
-        for x in 0..w {
-            let mut acc = 0.0;
-            for sy in 0..8 {
-                for sx in 0..8 {
-                    let px = x as f64 - 0.5 + (sx as f64 + 0.5) / 8.0;
-                    let py = y as f64 - 0.5 + (sy as f64 + 0.5) / 8.0;
-                    let q = hi * Vector3::new(px, py, 1.0);
-                    let (u, v) = (q.x / q.z, q.y / q.z);
-                    // Inner corner (c, r) at board coordinates (c + 1, r + 1); squares 0..=9 × 0..=6.
-                    let inside = (0.0..10.0).contains(&u) && (0.0..7.0).contains(&v);
-                    let dark = inside && ((u.floor() as i64 + v.floor() as i64) % 2 == 0);
-                    let paper = (-1.5..11.5).contains(&u) && (-1.5..8.5).contains(&v);
-                    acc += if dark {
-                        30.0
-                    } else if paper {
-                        220.0
-                    } else {
-                        90.0
-                    };
-                }
-            }
-            data[y * w + x] = (acc / 64.0) as f32;
-        }
-    }
+    let data: Vec<f32> = common::render_board(h, w, ht, [10, 7], 8)
+        .into_iter()
+        .map(|v| v as f32)
+        .collect();
     // Lens blur: separable [1 2 1]/4 (real optics are never perfectly sharp).
     let mut tmp = data.clone();
     for y in 0..ht {

@@ -324,8 +324,9 @@ impl Segmenter {
     /// at least `min_area` pixels, or does not meet the frame, the whole frame is searched and
     /// `fell_back` is true.
     ///
-    /// Cost: proportional to the window's area (plus [`Morphology::reach`] around it), e.g.
-    /// ≈ 10 µs for a 100×100 window instead of ≈ 0.3 ms for a 640×480 frame.
+    /// Cost: proportional to the window's area (plus [`Morphology::reach`] around it): ≈ 25 µs
+    /// per frame for a ball's window of about 200×160 px instead of ≈ 0.45 ms for the whole
+    /// 640×480 frame (`benches/segment.rs`, `pair_640x480_*`).
     ///
     /// ```
     /// use sightline_vision::{ChannelOrder, ColorSpec, Segmenter, SelectPolicy, Window};
