@@ -222,7 +222,7 @@ fn issue12_item12_symmetric_board_orders_are_resolved_per_pair() {
         assert_eq!(v.right_turn_deg, want, "pair {i}");
     }
     // The rig (truth: `rig()`). A 24-corner board in 9 views, rendered 4×4-supersampled to
-    // 8 bits, calibrates to 0.082 px stereo RMS, a baseline 0.33 % long and a rotation 0.21°
+    // 8 bits, calibrates to 0.082 px stereo RMS, a baseline 0.30 % long and a rotation 0.21°
     // off (measured); the bounds leave a margin over that and stay far from the unresolved
     // orders below (stereo RMS > 5 px).
     assert!(res.stereo.rms < 0.15, "stereo rms {}", res.stereo.rms);
@@ -234,6 +234,11 @@ fn issue12_item12_symmetric_board_orders_are_resolved_per_pair() {
     );
     let dr = res.stereo.rig.rotation * rr.transpose();
     let ang = Rotation3::from_matrix_unchecked(dr).angle().to_degrees();
+    eprintln!(
+        "stereo rms {:.4} px, baseline {:+.3} %, rotation {ang:.3}°",
+        res.stereo.rms,
+        100.0 * (b - rt.norm()) / rt.norm()
+    );
     assert!(ang < 0.5, "rotation off by {ang} deg");
     // The summary reports the turn.
     let json = serde_json::to_value(res.summary()).unwrap();

@@ -517,16 +517,7 @@ fn finds_a_strongly_distorted_board_at_the_true_corners() {
                     let s = n.dot(&t) / n.dot(&ray);
                     let b = rot.transpose() * (ray * s - t);
                     let (u, v) = (b.x / 0.025 + 1.0, b.y / 0.025 + 1.0);
-                    let inside = (0.0..10.0).contains(&u) && (0.0..7.0).contains(&v);
-                    let dark = inside && (u.floor() as i64 + v.floor() as i64) % 2 == 0;
-                    let paper = (-1.5..11.5).contains(&u) && (-1.5..8.5).contains(&v);
-                    acc += if dark {
-                        30.0
-                    } else if paper {
-                        220.0
-                    } else {
-                        90.0
-                    };
+                    acc += common::board_level(u, v, [10, 7]);
                 }
             }
             data[y * w + x] = (acc / 9.0) as f32;
