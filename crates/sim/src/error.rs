@@ -41,8 +41,8 @@ pub enum SimError {
     /// `theta0` is not valid for the chain.
     #[error("scenario key `theta0`: {source}")]
     Theta0 {
-        /// The kinematics error (names the joint and value).
-        source: sightline_kinematics::KinematicsError,
+        /// The kinematics error (names the joint and value); boxed to keep `SimError` small.
+        source: Box<sightline_kinematics::KinematicsError>,
     },
     /// A CSV file lacks a column.
     #[error("{file}: missing column `{column}` (header has: {found})")]
@@ -123,8 +123,10 @@ pub enum SimError {
         source: sightline_control::ControlError,
     },
     /// Kinematics failed (URDF, θ).
+    /// Boxed: the URDF variants carry several strings, and every `Result<_, SimError>` would
+    /// otherwise pay for them.
     #[error(transparent)]
-    Kinematics(#[from] sightline_kinematics::KinematicsError),
+    Kinematics(Box<sightline_kinematics::KinematicsError>),
     /// [`ClosedLoop::set_row_extra`](crate::ClosedLoop::set_row_extra) got the wrong number of values.
     #[error("{got} extra values for {expected} extra columns")]
     ExtraColumns {
@@ -174,4 +176,10 @@ pub enum SimError {
         /// Sample.
         k: usize,
     },
+}
+
+impl From<sightline_kinematics::KinematicsError> for SimError {
+    fn from(e: sightline_kinematics::KinematicsError) -> Self {
+        SimError::Kinematics(Box::new(e))
+    }
 }

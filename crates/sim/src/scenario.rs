@@ -196,7 +196,9 @@ impl Scenario {
         } else {
             chain.check_theta(&spec.theta0)
         }
-        .map_err(|source| SimError::Theta0 { source })?;
+        .map_err(|source| SimError::Theta0 {
+            source: Box::new(source),
+        })?;
         let disturbance = Disturbance::load(&spec.disturbance, base_dir)?;
         if let Disturbance::Samples(v) = &disturbance
             && v.len() < spec.steps

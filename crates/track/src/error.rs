@@ -75,8 +75,15 @@ pub enum TrackError {
         source: sightline_vision::VisionError,
     },
     /// Kinematics failed (joint vector of the wrong size, non-finite angle).
+    /// Boxed, as in `SimError`: the URDF variants carry several strings.
     #[error(transparent)]
-    Kinematics(#[from] sightline_kinematics::KinematicsError),
+    Kinematics(Box<sightline_kinematics::KinematicsError>),
+}
+
+impl From<sightline_kinematics::KinematicsError> for TrackError {
+    fn from(e: sightline_kinematics::KinematicsError) -> Self {
+        TrackError::Kinematics(Box::new(e))
+    }
 }
 
 /// Result alias of this crate.

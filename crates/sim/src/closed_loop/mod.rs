@@ -339,7 +339,9 @@ impl ClosedLoop<SimHead> {
         } else {
             chain.check_theta(&opts.theta0)
         }
-        .map_err(|source| SimError::Theta0 { source })?;
+        .map_err(|source| SimError::Theta0 {
+            source: Box::new(source),
+        })?;
         let limits = opts.effective_limits(&chain);
         let kin = Kinematics::new(chain, &opts.theta0)?;
         let head = SimHead::from_model(&kin, plant, opts.disturbance.clone(), limits)?;
