@@ -170,7 +170,9 @@ impl LoopSpec {
         } else {
             chain.check_theta(&theta0)
         }
-        .map_err(|source| SimError::Theta0 { source })?;
+        .map_err(|source| SimError::Theta0 {
+            source: Box::new(source),
+        })?;
         let disturbance = crate::Disturbance::load(&self.disturbance, base_dir)?;
         if let crate::Disturbance::Samples(v) = &disturbance
             && v.len() < self.steps
