@@ -17,9 +17,9 @@ use sightline_report::paper::{
 };
 use sightline_report::{Color, Figure, Panel, RefLine, Report, Section, Series, Staged, Table};
 use sightline_track::{
-    Clock, EXTRA_COLUMNS, FrameSource, Localizer, LostPolicy, RefMode, SequenceScenario,
-    SimulatedClock, Tile, TrackOptions, TrackRun, TrackScene, TrackSummary, WallClock,
-    montage, run_tracking, SequenceInputs,
+    Clock, EXTRA_COLUMNS, FrameSource, Localizer, LostPolicy, RefMode, SequenceInputs,
+    SequenceScenario, SimulatedClock, Tile, TrackOptions, TrackRun, TrackScene, TrackSummary,
+    WallClock, montage, run_tracking,
 };
 
 /// `sightline track`: a synthetic scene (`--scene`) or the paper's offline mode
@@ -133,15 +133,15 @@ fn err1(e: sightline_track::TrackError) -> anyhow::Error {
 }
 
 fn parse_select(s: &str) -> anyhow::Result<sightline_vision::SelectPolicy> {
-    s.parse()
-        .map_err(|e: <sightline_vision::SelectPolicy as std::str::FromStr>::Err| {
+    s.parse().map_err(
+        |e: <sightline_vision::SelectPolicy as std::str::FromStr>::Err| {
             anyhow::anyhow!("--select {s:?}: {e}")
-        })
+        },
+    )
 }
 
 fn parse_ranges(ranges: &[String]) -> anyhow::Result<sightline_vision::ColorSpec> {
-    sightline_vision::ColorSpec::parse(ranges, false)
-        .map_err(|e| anyhow::anyhow!("--range: {e}"))
+    sightline_vision::ColorSpec::parse(ranges, false).map_err(|e| anyhow::anyhow!("--range: {e}"))
 }
 
 fn parse_controllers(names: &[String]) -> anyhow::Result<Vec<sightline_sim::ControllerSpec>> {

@@ -839,9 +839,7 @@ pub fn build_outputs(runs: &[Run], opts: &OutputOptions) -> Result<Staged> {
             .to_string(),
     ));
 
-    let plant = runs
-        .first()
-        .map_or(PlantKind::Physical, |r| r.trace.plant);
+    let plant = runs.first().map_or(PlantKind::Physical, |r| r.trace.plant);
     let mut report = Report::new(if opts.title.is_empty() {
         "sightline run"
     } else {

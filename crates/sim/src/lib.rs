@@ -111,9 +111,9 @@ pub use path::{PRESET_NAMES, PresetPath, TargetPath};
 pub use plant::{PlantKind, SimHead};
 pub use scenario::{PAPER_TOML, Scenario, ScenarioReference, ScenarioSpec};
 pub use spec::{
-    CONTROLLER_KINDS, ChainSpec, ControllerSpec, DismcSpec, Disturbance, DisturbanceSpec,
-    LoopSpec, MAX_STEPS, NoiseSpec, PidSpec, Reference, ReferenceSpec, ResolvedLoop, SmcSpec,
-    UrdfChainSpec, build_controller,
+    CONTROLLER_KINDS, ChainSpec, ControllerSpec, DismcSpec, Disturbance, DisturbanceSpec, LoopSpec,
+    MAX_STEPS, NoiseSpec, PidSpec, Reference, ReferenceSpec, ResolvedLoop, SmcSpec, UrdfChainSpec,
+    build_controller,
 };
 pub use sweep::{SweepGrid, SweepPoint, sweep, write_sweep_csv};
 pub use trace::{Trace, TraceRow, angle_error_deg};

@@ -57,8 +57,7 @@ impl ScenarioSpec {
             .copied()
             .collect();
         check_top_level_keys(text, &known).map_err(toml_error)?;
-        let run: LoopSpec =
-            toml::from_str(text).map_err(|e| toml_error(toml_message(text, &e)))?;
+        let run: LoopSpec = toml::from_str(text).map_err(|e| toml_error(toml_message(text, &e)))?;
         let own: ScenarioOwn =
             toml::from_str(text).map_err(|e| toml_error(toml_message(text, &e)))?;
         Ok(ScenarioSpec {
@@ -241,10 +240,7 @@ impl Scenario {
                     }
                     _ => "reference".into(),
                 },
-                needed: format!(
-                    "a direction at k = {k} (t = {} s)",
-                    k as f64 * sample_time
-                ),
+                needed: format!("a direction at k = {k} (t = {} s)", k as f64 * sample_time),
                 got: "none (past the end, or the target is at the camera centre)".into(),
             })
     }

@@ -436,7 +436,10 @@ fn points_reference_and_presets() {
         let p = TargetPath::from_name(name).unwrap();
         assert!(p.point(1.3).iter().all(|v| v.is_finite()));
     }
-    assert_eq!(TargetPath::from_name("default").unwrap(), TargetPath::DEFAULT);
+    assert_eq!(
+        TargetPath::from_name("default").unwrap(),
+        TargetPath::DEFAULT
+    );
     let err = TargetPath::from_name("nope").unwrap_err().to_string();
     assert!(err.contains("nope") && err.contains("circle-2m"), "{err}");
     let sc = Scenario::paper();

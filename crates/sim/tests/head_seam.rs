@@ -54,7 +54,7 @@ fn a_boxed_sim_head_driven_through_the_trait_gives_the_same_trace() {
         let mut generic = out.trace;
         // `with_head` records the plant as physical (it cannot know the boxed head's model);
         // every number must agree.
-        generic.plant = fast.plant.clone();
+        generic.plant = fast.plant;
         assert_eq!(generic, fast, "plant {plant:?}");
         assert!(!out.interrupted && out.realtime.is_none());
     }

@@ -260,7 +260,13 @@ fn position_limits_key() {
     let m = err(&format!("{outside}{CTRL}"), Path::new("."));
     assert!(m.contains("tilt") && m.contains('2'), "{m}");
     let free = format!("position_limits = false\n{outside}{CTRL}");
-    assert!(!parse(&free, Path::new(".")).unwrap().spec.run.position_limits);
+    assert!(
+        !parse(&free, Path::new("."))
+            .unwrap()
+            .spec
+            .run
+            .position_limits
+    );
 }
 
 /// A controller `name` names `trace_<name>.csv` and the metrics.json key: empty, blank or
@@ -283,7 +289,8 @@ fn controller_name_must_be_a_file_name() {
     assert!(parse(&s, Path::new(".")).is_ok());
 }
 
-/// A non-positive `max_velocity` names the key, the controller and the value.
+/// A non-positive `max_velocity` names the key, the controller and the value (the message says
+/// "key", not "scenario key": the loop keys are shared by scenario and scene files).
 #[test]
 fn max_velocity_must_be_positive() {
     let s = format!(
@@ -292,7 +299,7 @@ fn max_velocity_must_be_positive() {
     let m = err(&s, Path::new("."));
     assert_eq!(
         m,
-        "scenario key `controller.max_velocity` of controller `dismc`: -1 must be finite and > 0"
+        "key `controller.max_velocity` of controller `dismc`: -1 must be finite and > 0"
     );
 }
 
@@ -300,8 +307,8 @@ fn max_velocity_must_be_positive() {
 /// `Scenario::paper()` is built from are the same experiment, key for key.
 #[test]
 fn the_paper_file_is_the_typed_preset() {
-    let file = sightline_sim::ScenarioSpec::from_toml(sightline_sim::PAPER_TOML, "paper.toml")
-        .unwrap();
+    let file =
+        sightline_sim::ScenarioSpec::from_toml(sightline_sim::PAPER_TOML, "paper.toml").unwrap();
     assert_eq!(file, sightline_sim::ScenarioSpec::paper());
     let sc = Scenario::from_toml_str(sightline_sim::PAPER_TOML, Path::new(".")).unwrap();
     assert_eq!(sc.run().unwrap(), Scenario::paper().run().unwrap());

@@ -19,7 +19,10 @@ fn points_csv_errors_name_the_file_line_column_and_value() {
     let e = TargetPath::parse_csv("t,x,y,z\n1,0,0,1\n1,0,0,1\n", "p.csv")
         .unwrap_err()
         .to_string();
-    assert_eq!(e, "p.csv: line 3, column `t`: t must increase strictly: `1`");
+    assert_eq!(
+        e,
+        "p.csv: line 3, column `t`: t must increase strictly: `1`"
+    );
     let e = TargetPath::parse_csv("t,x,y,z\n", "p.csv")
         .unwrap_err()
         .to_string();

@@ -298,8 +298,9 @@ impl TrackScene {
         let path = match &spec.scene.target.path {
             PathSpec::Preset(name) => TargetPath::from_name(name).map_err(in_file)?,
             PathSpec::Fixed(p) => TargetPath::Fixed(nalgebra::Vector3::from(*p)),
-            PathSpec::Points(f) => TargetPath::from_csv(&SceneSpec::resolve_path(base_dir, f))
-                .map_err(in_file)?,
+            PathSpec::Points(f) => {
+                TargetPath::from_csv(&SceneSpec::resolve_path(base_dir, f)).map_err(in_file)?
+            }
         };
         let mut renderer = StereoRenderer::from_rig(&rig)?;
         renderer.background = spec.scene.background(base_dir)?;

@@ -77,7 +77,7 @@ impl<H: Head + 'static> ClosedLoop<H> {
     /// ```
     /// use sightline_sim::{Scenario, SimulatedClock};
     /// let sc = Scenario::paper();
-    /// let lp = sc.closed_loop(&sc.spec.controller[0]).unwrap();
+    /// let lp = sc.closed_loop(&sc.spec.run.controller[0]).unwrap();
     /// let mut reference = sc.reference_source();
     /// let out = lp.run(&mut reference, 45, &mut SimulatedClock, None).unwrap();
     /// assert_eq!(out.trace.rows.len(), 46);

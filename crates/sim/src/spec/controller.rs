@@ -222,7 +222,8 @@ impl ControllerSpec {
             ControllerSpec::Pid(s) => &s.name,
             ControllerSpec::Smc(s) => &s.name,
         };
-        name.clone().unwrap_or_else(|| self.kind().as_str().to_owned())
+        name.clone()
+            .unwrap_or_else(|| self.kind().as_str().to_owned())
     }
 
     /// The extra symmetric velocity cap, if any.
