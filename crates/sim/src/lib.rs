@@ -33,8 +33,9 @@
 //! - **Building blocks** for other TOML files: [`ChainSpec`], [`PlantKind`], [`DisturbanceSpec`],
 //!   [`ControllerSpec`] (internally tagged by `kind`), [`ReferenceSpec`], [`NoiseSpec`];
 //!   [`build_controller`]`(spec, T)`; resolved [`Disturbance`] and [`Reference`].
-//! - **Target paths**: [`TargetPath`] / [`preset_path`]`(name)`; `"default"` is
-//!   [`TargetPath::Lissajous2m`], shared with the vision demo.
+//! - **Target paths**: one [`TargetPath`] (a [`PresetPath`], a fixed point or a CSV of
+//!   points), [`TargetPath::from_name`]; `"default"` is [`PresetPath::Lissajous2m`], shared
+//!   with the vision demo and the track scenes.
 //! - **Sweeps**: [`sweep`]`(&`[`SweepGrid`]`, &progress)` → [`SweepPoint`]s (rayon), and
 //!   [`write_sweep_csv`]. Use [`SweepGrid::paper_default`] (the undisturbed regulation problem
 //!   behind Theorem 1) as the default grid: on the disturbed [`Scenario::paper`] no gain gets
