@@ -126,3 +126,35 @@ impl HeadError {
         }
     }
 }
+
+/// A [`crate::Mount`] that cannot be built or used: a bad sign or offset in a mount file, or a
+/// vector of the wrong length. Messages are one line naming the field and the value.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum MountError {
+    /// A sign other than 1 or -1.
+    #[error("mount sign = {value}: must be 1 or -1")]
+    Sign {
+        /// The value given.
+        value: i64,
+    },
+    /// An offset that is NaN or infinite.
+    #[error("mount offset = {value} rad: must be a finite number")]
+    Offset {
+        /// The value given (rad).
+        value: f64,
+    },
+    /// Both `offset` and `offset_deg` were given.
+    #[error("mount: give `offset` (rad) or `offset_deg` (degrees), not both")]
+    BothOffsets,
+    /// A vector whose length is not the mount's number of axes.
+    #[error("mount: {what} has {got} joints, the mount has {expected}")]
+    Dimension {
+        /// What was mapped (`"unit angle vector"`, `"chain rate vector"`, …).
+        what: &'static str,
+        /// Its length.
+        got: usize,
+        /// The mount's number of axes.
+        expected: usize,
+    },
+}

@@ -63,10 +63,12 @@
 //! ```
 
 mod error;
+pub mod mount;
 
 use std::time::Instant;
 
-pub use error::HeadError;
+pub use error::{HeadError, MountError};
+pub use mount::{AxisMount, Mount, Mounted, Sign};
 pub use sightline_kinematics::JointLimits;
 
 /// One sample of the head's joint state.
