@@ -30,6 +30,13 @@ pub trait Emulator: Send {
     fn disconnected(&self) -> bool {
         false
     }
+
+    /// The host's connection ended at `now` (it closed, or the server dropped it) while the
+    /// unit stays powered: a unit served persistently ([`crate::server::TcpServer::run_persistent`])
+    /// keeps its pose and modes for the next host, but output meant for the old host is
+    /// discarded and a link the unit cut (fault `disconnect`) can be opened again. The default
+    /// does nothing.
+    fn hang_up(&mut self, _now: Duration) {}
 }
 
 impl<E: Emulator + ?Sized> Emulator for Box<E> {
@@ -47,6 +54,9 @@ impl<E: Emulator + ?Sized> Emulator for Box<E> {
     }
     fn disconnected(&self) -> bool {
         (**self).disconnected()
+    }
+    fn hang_up(&mut self, now: Duration) {
+        (**self).hang_up(now)
     }
 }
 
@@ -210,6 +220,15 @@ impl<E: Emulator> Emulator for Line<E> {
 
     fn disconnected(&self) -> bool {
         self.inner.disconnected() && self.outbound.is_empty()
+    }
+
+    fn hang_up(&mut self, now: Duration) {
+        // Bytes still on the wire in either direction are lost with the connection.
+        self.inbound.clear();
+        self.outbound.clear();
+        self.rx_free = now;
+        self.tx_free = now;
+        self.inner.hang_up(now);
     }
 }
 

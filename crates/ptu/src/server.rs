@@ -2,6 +2,11 @@
 //! with a symlink path (like socat's `link=`), so that any driver (ours, ROS flir_ptu, ViSP,
 //! DynamixelSDK) can be pointed at it. Output is paced at the configured baud rate.
 //!
+//! Two TCP modes: [`TcpServer::run`] gives every connection a fresh emulator (a unit that just
+//! powered up); [`TcpServer::run_persistent`] serves one [`SharedUnit`] whose state survives
+//! reconnects and can be observed (and its connection dropped, its listener taken down) from
+//! another thread through a [`ServerControl`] — what a digital twin and its fault tests need.
+//!
 //! ```
 //! use std::sync::atomic::{AtomicBool, Ordering};
 //! use std::sync::Arc;
@@ -32,7 +37,8 @@
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream, ToSocketAddrs};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 use serial2::SerialPort;
@@ -130,21 +136,20 @@ impl Wire for SerialPort {
     }
 }
 
-/// Run `emu` behind a paced line on `wire` until `stop`, the host leaves, or the emulator cuts
-/// the link.
+/// Run the unit behind `line` on `wire`, its clock counting from `epoch`, while `go_on` says
+/// so and until the host leaves or the emulator cuts the link.
 fn serve<E: Emulator>(
     wire: &mut dyn Wire,
-    emu: E,
-    stop: &AtomicBool,
+    line: &mut Line<E>,
+    epoch: Instant,
+    go_on: &dyn Fn() -> bool,
     opts: &ServeOptions,
     stats: &mut ServeStats,
 ) {
-    let epoch = Instant::now();
-    let mut line = Line::new(emu, opts.baud);
-    line.connected(Duration::ZERO);
+    line.connected(epoch.elapsed());
     let mut buf = [0u8; 512];
     let mut out = Vec::new();
-    while !stop.load(Ordering::Relaxed) {
+    while go_on() {
         let now = epoch.elapsed();
         out.clear();
         line.poll(now, &mut out);
@@ -248,7 +253,16 @@ impl TcpServer {
                     stats.connections += 1;
                     let _ = stream.set_nonblocking(false);
                     let _ = stream.set_nodelay(true);
-                    serve(&mut stream, make(), stop, opts, &mut stats);
+                    let mut line = Line::new(make(), opts.baud);
+                    let go_on = || !stop.load(Ordering::Relaxed);
+                    serve(
+                        &mut stream,
+                        &mut line,
+                        Instant::now(),
+                        &go_on,
+                        opts,
+                        &mut stats,
+                    );
                     let _ = stream.shutdown(std::net::Shutdown::Both);
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
@@ -263,6 +277,234 @@ impl TcpServer {
             }
         }
         Ok(stats)
+    }
+}
+
+impl TcpServer {
+    /// Serve **one** unit that persists across connections, as a real unit does: its pose,
+    /// modes and fault counters survive a client's reconnect (each host gets the unit's banner
+    /// on connect, as the Ethernet interface sends it). One connection at a time; the unit's
+    /// clock counts from `unit`'s epoch, also between connections. `control` stops the server,
+    /// drops the current connection, or takes the listener down (connections refused) and up
+    /// again; when a connection ends the unit is told ([`Emulator::hang_up`]).
+    ///
+    /// ```
+    /// use std::sync::Arc;
+    /// use sightline_head::{Head, JointState};
+    /// use sightline_ptu::flir::{FlirEmu, FlirModel, Framing};
+    /// use sightline_ptu::fault::FaultSpec;
+    /// use sightline_ptu::open::open;
+    /// use sightline_ptu::server::{ServeOptions, ServerControl, SharedUnit, TcpServer};
+    ///
+    /// let server = TcpServer::bind("127.0.0.1:0", false).unwrap();
+    /// let dev = format!("tcp://{}", server.local_addr());
+    /// let unit = SharedUnit::new(FlirEmu::with(FlirModel::d46(), Framing::Tcp, &FaultSpec::none()));
+    /// let control = Arc::new(ServerControl::default());
+    /// let (u, c) = (unit.clone(), control.clone());
+    /// let t = std::thread::spawn(move || server.run_persistent(&u, &c, &ServeOptions::default()));
+    ///
+    /// let mut head = open(&dev, &Default::default()).unwrap();
+    /// head.goto(&[0.1, -0.05], None, true).unwrap();
+    /// drop(head); // the client leaves; the unit stays where it is
+    /// let mut head = open(&dev, &Default::default()).unwrap();
+    /// let mut s = JointState::default();
+    /// head.read_state(&mut s).unwrap();
+    /// assert!((s.theta[0] - 0.1).abs() < 1e-3 && (s.theta[1] + 0.05).abs() < 1e-3);
+    /// // The test side sees the same mechanism (positions of 185.1428 arc-s).
+    /// assert!((unit.lock().positions()[0] - 111.0).abs() < 1e-9);
+    /// drop(head);
+    /// control.stop();
+    /// assert_eq!(t.join().unwrap().unwrap().connections, 2);
+    /// ```
+    pub fn run_persistent<E: Emulator + 'static>(
+        self,
+        unit: &SharedUnit<E>,
+        control: &ServerControl,
+        opts: &ServeOptions,
+    ) -> Result<ServeStats, PtuError> {
+        let mut stats = ServeStats::default();
+        let mut listener = Some(self.listener);
+        while !control.is_stopped() {
+            if control.is_down() {
+                // Unplugged: close the listener so that connecting is refused.
+                listener = None;
+                std::thread::sleep(opts.poll.min(Duration::from_millis(10)));
+                continue;
+            }
+            let Some(l) = listener.as_ref() else {
+                // Back up: listen on the same address again (std sets SO_REUSEADDR).
+                match TcpListener::bind(self.addr).and_then(|l| {
+                    l.set_nonblocking(true)?;
+                    Ok(l)
+                }) {
+                    Ok(l) => listener = Some(l),
+                    Err(_) => std::thread::sleep(opts.poll.min(Duration::from_millis(10))),
+                }
+                continue;
+            };
+            match l.accept() {
+                Ok((mut stream, _)) => {
+                    stats.connections += 1;
+                    control.connections.fetch_add(1, Ordering::SeqCst);
+                    let _ = stream.set_nonblocking(false);
+                    let _ = stream.set_nodelay(true);
+                    let generation = control.drops.load(Ordering::SeqCst);
+                    let go_on = || {
+                        !control.is_stopped()
+                            && !control.is_down()
+                            && control.drops.load(Ordering::SeqCst) == generation
+                    };
+                    let mut line = Line::new(Locked(unit.inner.clone()), opts.baud);
+                    control.connected.store(true, Ordering::SeqCst);
+                    serve(&mut stream, &mut line, unit.epoch, &go_on, opts, &mut stats);
+                    let _ = stream.shutdown(std::net::Shutdown::Both);
+                    drop(stream);
+                    line.hang_up(unit.elapsed());
+                    control.connected.store(false, Ordering::SeqCst);
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+                    std::thread::sleep(opts.poll.min(Duration::from_millis(10)));
+                }
+                Err(e) => {
+                    return Err(PtuError::Server {
+                        endpoint: self.addr.to_string(),
+                        message: format!("accept failed: {e}"),
+                    });
+                }
+            }
+        }
+        Ok(stats)
+    }
+}
+
+/// One emulated unit shared between the server that serves it and whoever observes it (a
+/// test, a digital twin rendering from its pose): cloning shares the unit. Its clock is the
+/// wall clock since [`SharedUnit::epoch`].
+#[derive(Debug)]
+pub struct SharedUnit<E> {
+    inner: Arc<Mutex<E>>,
+    epoch: Instant,
+}
+
+impl<E> Clone for SharedUnit<E> {
+    fn clone(&self) -> Self {
+        SharedUnit {
+            inner: self.inner.clone(),
+            epoch: self.epoch,
+        }
+    }
+}
+
+impl<E: Emulator> SharedUnit<E> {
+    /// Share `emu`, its clock starting now.
+    pub fn new(emu: E) -> SharedUnit<E> {
+        SharedUnit::with_epoch(emu, Instant::now())
+    }
+
+    /// Share `emu`, its clock counting from `epoch` (e.g. a twin's start, shared with its
+    /// cameras' timestamps).
+    pub fn with_epoch(emu: E, epoch: Instant) -> SharedUnit<E> {
+        SharedUnit {
+            inner: Arc::new(Mutex::new(emu)),
+            epoch,
+        }
+    }
+
+    /// Time zero of the unit's clock.
+    pub fn epoch(&self) -> Instant {
+        self.epoch
+    }
+
+    /// The unit's clock now (time since the epoch).
+    pub fn elapsed(&self) -> Duration {
+        self.epoch.elapsed()
+    }
+
+    /// Lock the unit (held briefly: the server locks it for every byte exchange). A unit whose
+    /// previous holder panicked is still handed out: its state is whatever the last complete
+    /// call left.
+    pub fn lock(&self) -> MutexGuard<'_, E> {
+        self.inner.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+/// The shared unit as an [`Emulator`]: each call locks it.
+struct Locked<E>(Arc<Mutex<E>>);
+
+impl<E: Emulator> Locked<E> {
+    fn get(&self) -> MutexGuard<'_, E> {
+        self.0.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+impl<E: Emulator> Emulator for Locked<E> {
+    fn receive(&mut self, now: Duration, bytes: &[u8]) {
+        self.get().receive(now, bytes)
+    }
+    fn poll(&mut self, now: Duration, out: &mut Vec<u8>) {
+        self.get().poll(now, out)
+    }
+    fn next_event(&self) -> Option<Duration> {
+        self.get().next_event()
+    }
+    fn connected(&mut self, now: Duration) {
+        self.get().connected(now)
+    }
+    fn disconnected(&self) -> bool {
+        self.get().disconnected()
+    }
+    fn hang_up(&mut self, now: Duration) {
+        self.get().hang_up(now)
+    }
+}
+
+/// Remote control of [`TcpServer::run_persistent`], shared with the serving thread (fault
+/// hooks for tests: a dropped connection, an unplugged unit).
+#[derive(Debug, Default)]
+pub struct ServerControl {
+    stop: AtomicBool,
+    down: AtomicBool,
+    drops: AtomicU64,
+    connected: AtomicBool,
+    connections: AtomicU64,
+}
+
+impl ServerControl {
+    /// Stop serving (the current connection is closed; the call returns at once).
+    pub fn stop(&self) {
+        self.stop.store(true, Ordering::SeqCst);
+    }
+
+    /// Whether [`ServerControl::stop`] was called.
+    pub fn is_stopped(&self) -> bool {
+        self.stop.load(Ordering::SeqCst)
+    }
+
+    /// Close the current connection (the host sees the link drop; it may connect again).
+    /// Takes effect within one poll interval.
+    pub fn drop_connection(&self) {
+        self.drops.fetch_add(1, Ordering::SeqCst);
+    }
+
+    /// `true`: close the current connection and refuse new ones (the listener is closed);
+    /// `false`: listen again on the same address.
+    pub fn set_down(&self, down: bool) {
+        self.down.store(down, Ordering::SeqCst);
+    }
+
+    /// Whether the server is held down.
+    pub fn is_down(&self) -> bool {
+        self.down.load(Ordering::SeqCst)
+    }
+
+    /// Whether a host is connected now.
+    pub fn is_connected(&self) -> bool {
+        self.connected.load(Ordering::SeqCst)
+    }
+
+    /// Connections accepted so far.
+    pub fn connections(&self) -> u64 {
+        self.connections.load(Ordering::SeqCst)
     }
 }
 
@@ -327,7 +569,16 @@ impl PtyServer {
             connections: 1,
             ..ServeStats::default()
         };
-        serve(&mut self.master, emu, stop, opts, &mut stats);
+        let mut line = Line::new(emu, opts.baud);
+        let go_on = || !stop.load(Ordering::Relaxed);
+        serve(
+            &mut self.master,
+            &mut line,
+            Instant::now(),
+            &go_on,
+            opts,
+            &mut stats,
+        );
         Ok(stats)
     }
 }

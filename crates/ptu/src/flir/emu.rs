@@ -126,6 +126,8 @@ pub struct FlirEmu {
     faults: Vec<Fault>,
     banner: Option<String>,
     disconnected: bool,
+    /// The host that sent the pending `A`/`R` hung up: its reply goes to no one.
+    orphan_block: bool,
 }
 
 impl FlirEmu {
@@ -154,6 +156,7 @@ impl FlirEmu {
             faults: faults.faults().to_vec(),
             banner: (framing == Framing::Tcp).then(|| default_banner(&model)),
             disconnected: false,
+            orphan_block: false,
             model,
         };
         for f in faults.faults() {
@@ -198,6 +201,30 @@ impl FlirEmu {
     /// Commands received since power-up.
     pub fn commands_received(&self) -> u64 {
         self.commands
+    }
+
+    /// Move the unit's clock to `now` (its motion, limit stops and pending replies run up to
+    /// then; output stays queued for the next [`Emulator::poll`]). For observers of a unit
+    /// served on the wall clock (a digital twin rendering from its pose): a `now` at or before
+    /// the unit's clock does nothing, so observers and the server may interleave freely.
+    ///
+    /// ```
+    /// use std::time::Duration;
+    /// use sightline_ptu::emu::Emulator;
+    /// use sightline_ptu::flir::{FlirEmu, FlirModel};
+    /// let mut emu = FlirEmu::new(FlirModel::d46());
+    /// emu.receive(Duration::ZERO, b"cv ps1000 ");
+    /// // 1000 positions/s reached after 0.5 s at 2000 positions/s²: 250 + 500 positions at 1 s.
+    /// emu.advance(Duration::from_secs(1));
+    /// assert!((emu.positions()[0] - 750.0).abs() < 1e-9);
+    /// let mut out = Vec::new();
+    /// emu.poll(Duration::from_secs(1), &mut out);
+    /// assert_eq!(out, b"*\r\n*\r\n"); // the replies were kept for the host
+    /// ```
+    pub fn advance(&mut self, now: Duration) {
+        if !self.disconnected {
+            self.advance_to(now);
+        }
     }
 
     /// Put the axes at `positions` (positions), at rest: a test fixture for "the unit is
@@ -325,11 +352,14 @@ impl FlirEmu {
         if !done {
             return;
         }
+        // When the host that asked hung up, the motion or reset still happens; the reply is lost.
+        let orphan = std::mem::take(&mut self.orphan_block);
         match self.block.take() {
-            Some(Block::Await { index, echo }) => {
+            Some(Block::Await { index, echo }) if !orphan => {
                 let r = self.frame(&echo, "*");
                 self.reply(index, r);
             }
+            Some(Block::Await { .. }) => {}
             Some(Block::Reset {
                 index,
                 echo,
@@ -351,8 +381,10 @@ impl FlirEmu {
                         a.motion = Axis::new(0.0, a.motion.accel);
                     }
                 }
-                let r = self.frame(&echo, &body);
-                self.reply(index, r);
+                if !orphan {
+                    let r = self.frame(&echo, &body);
+                    self.reply(index, r);
+                }
             }
             Some(Block::Boot { .. }) => {
                 let r = self.frame(b"", "!T!T!P!P*");
@@ -860,5 +892,21 @@ impl Emulator for FlirEmu {
 
     fn disconnected(&self) -> bool {
         self.disconnected
+    }
+
+    /// The mechanism keeps its pose, speeds and modes (echo, feedback, velocity mode, limits);
+    /// queued output and a half-received command are dropped, the reply to a pending `A`/`R`
+    /// will not be sent, and a link cut by `disconnect@N` can be opened again. Commands
+    /// already received still execute, and fault indices keep counting from power-up.
+    fn hang_up(&mut self, now: Duration) {
+        if !self.disconnected {
+            self.advance_to(now);
+        }
+        self.out.clear();
+        self.token.clear();
+        if matches!(self.block, Some(Block::Await { .. } | Block::Reset { .. })) {
+            self.orphan_block = true;
+        }
+        self.disconnected = false;
     }
 }
