@@ -325,9 +325,13 @@ impl TcpServer {
         let mut stats = ServeStats::default();
         let mut listener = Some(self.listener);
         while !control.is_stopped() {
+            // Every request made before this instant is acted on by the end of this pass.
+            let requests = control.requests.load(Ordering::SeqCst);
             if control.is_down() {
                 // Unplugged: close the listener so that connecting is refused.
                 listener = None;
+                control.listening.store(false, Ordering::SeqCst);
+                control.acted.store(requests, Ordering::SeqCst);
                 std::thread::sleep(opts.poll.min(Duration::from_millis(10)));
                 continue;
             }
@@ -342,13 +346,22 @@ impl TcpServer {
                 }
                 continue;
             };
+            control.listening.store(true, Ordering::SeqCst);
+            control.acted.store(requests, Ordering::SeqCst);
             match l.accept() {
                 Ok((mut stream, _)) => {
                     stats.connections += 1;
                     control.connections.fetch_add(1, Ordering::SeqCst);
                     let _ = stream.set_nonblocking(false);
                     let _ = stream.set_nodelay(true);
+                    // Requests counted here were made before this connection: acted on
+                    // (a drop applied to an earlier connection), unless the server is being
+                    // taken down, which the next pass does.
+                    let requests = control.requests.load(Ordering::SeqCst);
                     let generation = control.drops.load(Ordering::SeqCst);
+                    if !control.is_down() {
+                        control.acted.store(requests, Ordering::SeqCst);
+                    }
                     let go_on = || {
                         !control.is_stopped()
                             && !control.is_down()
@@ -373,6 +386,7 @@ impl TcpServer {
                 }
             }
         }
+        control.listening.store(false, Ordering::SeqCst);
         Ok(stats)
     }
 }
@@ -466,7 +480,12 @@ pub struct ServerControl {
     down: AtomicBool,
     drops: AtomicU64,
     connected: AtomicBool,
+    listening: AtomicBool,
     connections: AtomicU64,
+    /// Requests made ([`ServerControl::drop_connection`], [`ServerControl::set_down`]) and
+    /// the count the server had acted on at its last pass.
+    requests: AtomicU64,
+    acted: AtomicU64,
 }
 
 impl ServerControl {
@@ -484,17 +503,33 @@ impl ServerControl {
     /// Takes effect within one poll interval.
     pub fn drop_connection(&self) {
         self.drops.fetch_add(1, Ordering::SeqCst);
+        self.requests.fetch_add(1, Ordering::SeqCst);
     }
 
     /// `true`: close the current connection and refuse new ones (the listener is closed);
     /// `false`: listen again on the same address.
     pub fn set_down(&self, down: bool) {
         self.down.store(down, Ordering::SeqCst);
+        self.requests.fetch_add(1, Ordering::SeqCst);
+    }
+
+    /// Whether the server has acted on every [`ServerControl::drop_connection`] and
+    /// [`ServerControl::set_down`] made so far: the connection they dropped is closed, the
+    /// listener is closed (down) or open again (up). A caller that needs the effect in place
+    /// waits for this (the server passes every poll interval, 10 ms at most).
+    pub fn is_settled(&self) -> bool {
+        self.acted.load(Ordering::SeqCst) >= self.requests.load(Ordering::SeqCst)
     }
 
     /// Whether the server is held down.
     pub fn is_down(&self) -> bool {
         self.down.load(Ordering::SeqCst)
+    }
+
+    /// Whether the listener is open (connections are accepted or queued). False before the
+    /// server runs, while it is held down, and after it stopped.
+    pub fn is_listening(&self) -> bool {
+        self.listening.load(Ordering::SeqCst)
     }
 
     /// Whether a host is connected now.

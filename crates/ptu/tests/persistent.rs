@@ -145,31 +145,16 @@ fn a_unit_held_down_refuses_connections_until_it_is_up_again() {
     let served = serve("");
     let head = open(&served.dev, &quick()).unwrap();
     served.control.set_down(true);
-    eventually("the hang-up", || !served.control.is_connected());
+    eventually("the server to act", || served.control.is_settled());
+    assert!(!served.control.is_connected() && !served.control.is_listening());
     drop(head);
-    // The listener is closed: connecting is refused (bounded retries while it closes).
-    let mut refused = None;
-    for _ in 0..200 {
-        match open(&served.dev, &quick()) {
-            Err(e) => {
-                refused = Some(e);
-                break;
-            }
-            Ok(_) => std::thread::sleep(Duration::from_millis(10)),
-        }
-    }
-    let e = refused.expect("connections refused while down").to_string();
+    // The listener is closed: connecting is refused, at once.
+    let e = open(&served.dev, &quick()).unwrap_err().to_string();
     assert!(e.contains("Connection refused"), "{e}");
     served.control.set_down(false);
-    let mut up = None;
-    for _ in 0..200 {
-        if let Ok(h) = open(&served.dev, &quick()) {
-            up = Some(h);
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    let mut head = up.expect("connections accepted again");
+    eventually("the server to act", || served.control.is_settled());
+    assert!(served.control.is_listening());
+    let mut head = open(&served.dev, &quick()).unwrap();
     let mut s = JointState::default();
     head.read_state(&mut s).unwrap();
     assert_eq!(s.theta, [0.0, 0.0]);
