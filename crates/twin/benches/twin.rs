@@ -53,8 +53,7 @@ fn render_pair(b: Bencher) {
     let mut k = 0u64;
     b.bench_local(|| {
         k += 1;
-        let pair = cap.capture(THETA0_UNIT, k as f64 * 0.1, k).unwrap();
-        black_box(pair.render)
+        black_box(cap.render(THETA0_UNIT, k as f64 * 0.1, k).unwrap())
     });
 }
 

@@ -121,12 +121,27 @@ impl Capture {
         }
     }
 
-    fn capture_here(
+    /// Render the pair seen from `unit_theta` at `t` without encoding it (the images are then
+    /// [`Capture::images`]); returns the chain's θ, whether the target was drawn, and the time
+    /// it took.
+    pub fn render(
         &mut self,
         unit_theta: [f64; 2],
         t: f64,
         frame: u64,
-    ) -> Result<CapturedPair, TwinError> {
+    ) -> Result<([f64; 2], bool, Duration), TwinError> {
+        match self.pool.clone() {
+            Some(pool) => pool.install(|| self.render_here(unit_theta, t, frame)),
+            None => self.render_here(unit_theta, t, frame),
+        }
+    }
+
+    fn render_here(
+        &mut self,
+        unit_theta: [f64; 2],
+        t: f64,
+        frame: u64,
+    ) -> Result<([f64; 2], bool, Duration), TwinError> {
         let a = self.mount.axes();
         let chain_theta = [a[0].to_chain(unit_theta[0]), a[1].to_chain(unit_theta[1])];
         self.chain.forward_into(&chain_theta, &mut self.forward)?;
@@ -139,6 +154,16 @@ impl Capture {
             &mut self.left,
             &mut self.right,
         )?;
+        Ok((chain_theta, visible, start.elapsed()))
+    }
+
+    fn capture_here(
+        &mut self,
+        unit_theta: [f64; 2],
+        t: f64,
+        frame: u64,
+    ) -> Result<CapturedPair, TwinError> {
+        let (chain_theta, visible, render) = self.render_here(unit_theta, t, frame)?;
         let rendered = Instant::now();
         let q = self.quality;
         let (l, r) = rayon::join(
@@ -160,7 +185,7 @@ impl Capture {
             chain_theta,
             target: self.scene.target_at(t),
             visible,
-            render: rendered - start,
+            render,
             encode,
         })
     }
