@@ -304,6 +304,9 @@ fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
+/// Lock order: `frames` before `cameras` (the camera thread publishes a pair while holding
+/// the frame log, so that a client holding a frame finds its record); `counters`, `unit` and
+/// the stopper are leaves, never held while another lock is taken.
 struct Inner {
     scene: TwinScene,
     chain: Chain,
@@ -662,7 +665,6 @@ fn camera_loop(inner: &Inner, mut capture: Capture) {
                     (c.session, seq, stamp.as_secs_f64())
                 });
                 if let Some((session, seq, stamp_s)) = published {
-                    lock(&inner.counters).frames += 1;
                     if log.len() == FRAME_LOG {
                         log.pop_front();
                     }
@@ -681,6 +683,8 @@ fn camera_loop(inner: &Inner, mut capture: Capture) {
                         render_ms,
                         encode_ms,
                     });
+                    drop(log);
+                    lock(&inner.counters).frames += 1;
                 }
             }
             Err(e) => {
@@ -822,13 +826,12 @@ impl TwinHandle {
 
     /// Counters so far.
     pub fn stats(&self) -> TwinStats {
-        let k = lock(&self.inner.counters);
-        let cams = lock(&self.inner.cameras);
-        let (left, right, up) = match cams.as_ref() {
+        // One lock at a time (see `Inner`'s lock order): the camera thread takes the frame
+        // log and then the cameras while it publishes.
+        let (left, right, up) = match lock(&self.inner.cameras).as_ref() {
             Some(c) => (c.left.stats(), c.right.stats(), true),
             None => (StreamStats::default(), StreamStats::default(), false),
         };
-        drop(cams);
         let session = self.inner.sessions.load(Ordering::SeqCst).saturating_sub(1);
         let fps = {
             let log = lock(&self.inner.frames);
@@ -845,6 +848,7 @@ impl TwinHandle {
                 _ => 0.0,
             }
         };
+        let k = lock(&self.inner.counters);
         TwinStats {
             elapsed_s: self.inner.epoch.elapsed().as_secs_f64(),
             frames: k.frames,

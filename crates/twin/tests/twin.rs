@@ -570,3 +570,38 @@ fn bad_scene_files_are_one_line_errors_naming_the_file_and_key() {
     assert!(e.starts_with("/nonexistent/rig.yml"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn inspection_while_frames_are_published_never_blocks_the_camera_thread() {
+    // Regression: `stats()` once held the counters while taking the frame log, and the camera
+    // thread held the frame log while taking the counters (a lock-order inversion that hung
+    // the twin). With a client reading, inspect as fast as possible over 20 served frames; a
+    // deadlock shows as no new frame within the client's read timeout (5 s): `next` fails.
+    // The inspecting thread is detached, so a deadlock fails the test instead of hanging it.
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let twin = Arc::new(twin(|o| o.fps = 30.0));
+    let mut cam = camera(&twin.left_url(), "#reconnect=0");
+    let first = next(&mut cam).seq;
+    let stop = Arc::new(AtomicBool::new(false));
+    let inspector = {
+        let (twin, stop) = (twin.clone(), stop.clone());
+        std::thread::spawn(move || {
+            let mut calls = 0u64;
+            while !stop.load(Ordering::Relaxed) && calls < 1_000_000 {
+                let _ = (twin.stats(), twin.frames().len(), twin.unit());
+                calls += 1;
+            }
+            calls
+        })
+    };
+    for _ in 0..20 {
+        next(&mut cam);
+    }
+    stop.store(true, Ordering::Relaxed);
+    assert!(inspector.join().unwrap() > 0);
+    let s = twin.stats();
+    // Served frames are counted: at least the 21 seen from `first` on.
+    assert!(s.frames >= first + 21, "{s:?}");
+    assert_eq!(s.errors, 0);
+}
