@@ -185,6 +185,30 @@ pub trait Head {
     /// than once.
     fn halt(&mut self) -> Result<(), HeadError>;
 
+    /// Per-joint acceleration the head ramps its speed with (rad/s², one per joint, each > 0;
+    /// infinite where the speed changes at once), as the unit reports it. `None` (the default):
+    /// unknown or instant. A loop should not ask for more than `max_acceleration · T` of speed
+    /// change per sample: the unit cannot follow, and the controller's integral winds up against
+    /// the ramp (`sightline-sim`'s loop driver puts it into the per-step velocity bounds).
+    ///
+    /// ```
+    /// # use sightline_head::{Head, HeadError, HeadInfo, JointLimits, JointState, TimeBase};
+    /// # struct Still { info: HeadInfo }
+    /// # impl Head for Still {
+    /// #     fn info(&self) -> &HeadInfo { &self.info }
+    /// #     fn limits(&self) -> &[JointLimits] { &[] }
+    /// #     fn time_base(&self) -> TimeBase { TimeBase::Simulated }
+    /// #     fn read_state(&mut self, _: &mut JointState) -> Result<(), HeadError> { Ok(()) }
+    /// #     fn apply_rates(&mut self, _: &[f64], _: f64) -> Result<(), HeadError> { Ok(()) }
+    /// #     fn halt(&mut self) -> Result<(), HeadError> { Ok(()) }
+    /// # }
+    /// let head = Still { info: HeadInfo::new("sim:doc", "none") };
+    /// assert_eq!(head.max_acceleration(), None); // the provided default: no bound known
+    /// ```
+    fn max_acceleration(&self) -> Option<Vec<f64>> {
+        None
+    }
+
     /// The optical axis as the head itself measures it, in the base frame, for the state last
     /// read (e.g. from an IMU on the camera). `None` (the default, and what every joint-encoder
     /// head returns): the loop computes `A(θ)` from the kinematic chain.
@@ -225,6 +249,9 @@ impl<H: Head + ?Sized> Head for Box<H> {
     }
     fn halt(&mut self) -> Result<(), HeadError> {
         (**self).halt()
+    }
+    fn max_acceleration(&self) -> Option<Vec<f64>> {
+        (**self).max_acceleration()
     }
     fn measured_axis(&self) -> Option<[f64; 3]> {
         (**self).measured_axis()

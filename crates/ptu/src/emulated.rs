@@ -136,6 +136,9 @@ impl Head for EmulatedFlir {
     fn halt(&mut self) -> Result<(), HeadError> {
         self.ptu.halt()
     }
+    fn max_acceleration(&self) -> Option<Vec<f64>> {
+        self.ptu.max_acceleration()
+    }
 }
 
 /// The virtual-time Dynamixel bus shared by the head and its server thread.

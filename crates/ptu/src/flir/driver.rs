@@ -887,6 +887,24 @@ impl<T: Transport> Head for FlirPtu<T> {
         self.fill_state(&cmds, &r, t, out)
     }
 
+    /// `PA`/`TA` (positions/s², read at start-up) in rad/s²; a figure the unit did not report
+    /// (0) is an instant change (infinite).
+    fn max_acceleration(&self) -> Option<Vec<f64>> {
+        Some(
+            self.unit
+                .axes
+                .iter()
+                .map(|a| {
+                    if a.accel > 0 {
+                        a.accel as f64 * a.rad_per_position()
+                    } else {
+                        f64::INFINITY
+                    }
+                })
+                .collect(),
+        )
+    }
+
     fn halt(&mut self) -> Result<(), HeadError> {
         let r = self.exchange(&[("h".into(), Expect::Ack)])?;
         if let Err(m) = &r[0] {

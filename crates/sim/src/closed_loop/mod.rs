@@ -3,7 +3,8 @@
 //! Per step `k` ([`ClosedLoop::step`]) the pieces run in this order:
 //! 1. **measure** ([`Sensor`]): `y_k` (the head's [`Head::measured_axis`], else `A(θ_k)` from
 //!    the chain) with noise, then the delay line;
-//! 2. **bound** ([`RateBounds`]): per-joint velocity bounds from the head's limits and θ_k;
+//! 2. **bound** ([`RateBounds`]): per-joint velocity bounds from the head's limits and θ_k (and,
+//!    for a head that ramps its speed, from its acceleration and the previous command);
 //! 3. **control**: the controller's step on `e = ŷ − A_{d,k}`, `J_k`, `J_k⁺`
 //!    ([`Kinematics`], the PTU closed-form fast path where it applies);
 //! 4. **record** ([`Recorder`]): trace row `k` (true output and true error);
@@ -262,7 +263,9 @@ impl LoopState {
 ///
 /// Joint positions stay inside the head's limits (a simulated head clamps, and the controller is
 /// told, via per-step velocity bounds, how far each joint can still move, so its anti-windup
-/// sees position limits as well as velocity limits).
+/// sees position limits as well as velocity limits). For a head that ramps its speed
+/// ([`Head::max_acceleration`]) the bounds also hold each command within `±a·T` of the previous
+/// one and below the speed from which the joint can still brake before its limit.
 ///
 /// ```
 /// use sightline_sim::{build_controller, ClosedLoop, ControllerSpec, LoopOptions, PlantKind,
@@ -407,7 +410,7 @@ impl<H: Head + 'static> ClosedLoop<H> {
         // Filled by the first read through the trait (a simulated head is read in place).
         let next = JointState::default();
         Ok(ClosedLoop {
-            bounds: RateBounds::new(head.limits(), opts.max_velocity),
+            bounds: RateBounds::new(head.limits(), opts.max_velocity, head.max_acceleration()),
             sensor: Sensor::new(opts.noise, opts.delay),
             recorder: Recorder::new(opts.record, kin.theta(), kin.a()),
             u: vec![0.0; n],
@@ -562,7 +565,7 @@ impl<H: Head + 'static> ClosedLoop<H> {
             pinv: self.state.kin.pinv(),
             sample_time: t,
             hold: mode != StepMode::Track,
-            bounds: self.bounds.at(self.state.kin.theta(), 1.0 / t),
+            bounds: self.bounds.at(self.state.kin.theta(), &self.u, 1.0 / t),
         };
         if let Err(source) = self.controller.step(&input, &mut self.u) {
             return Err(self.control_error(source));
