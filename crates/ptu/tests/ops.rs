@@ -20,7 +20,10 @@ fn info_reports_radians_and_the_units_figures() {
     assert!((pan.max_acceleration - 2000.0 * D46_RAD).abs() < 1e-12);
     // The head seam reports the same ramp (PA = TA = 2000 positions/s² on a D46).
     let accel = head.max_acceleration().expect("a FLIR unit reports PA/TA");
-    assert_eq!(accel, [pan.max_acceleration, info.joints[1].max_acceleration]);
+    assert_eq!(
+        accel,
+        [pan.max_acceleration, info.joints[1].max_acceleration]
+    );
     let mut dxl = open("emu:dynamixel", &OpenOptions::default()).unwrap();
     let info = dxl.unit_info().unwrap();
     // Velocity Limit 167 × 0.229 rpm × 2π/60.

@@ -113,7 +113,10 @@ fn run(report_accel: bool, cap: Option<f64>) -> (f64, Vec<f64>) {
             prev.clone_from(u);
         }
     }
-    (max_du, trace.rows.iter().map(|r| r.angle_error_deg).collect())
+    (
+        max_du,
+        trace.rows.iter().map(|r| r.angle_error_deg).collect(),
+    )
 }
 
 /// DISMC's proportional gain on e, (1 − G)/T = 15 /s at G = −0.5, T = 0.1 s.
@@ -123,7 +126,10 @@ const K: f64 = 1.5 / T;
 fn commands_stay_within_what_a_ramping_unit_can_reach() {
     for cap in [None, Some(A / K)] {
         let (max_du, _) = run(true, cap);
-        assert!(max_du <= A * T + 1e-12, "max |Δu| = {max_du} with cap {cap:?}");
+        assert!(
+            max_du <= A * T + 1e-12,
+            "max |Δu| = {max_du} with cap {cap:?}"
+        );
     }
     // A head that reports no ramp gets the controller's own steps (0.44 rad · 15 /s · … ).
     let (max_du, _) = run(false, None);
