@@ -49,13 +49,12 @@ impl RateBounds {
     }
 
     /// The bounds for a step from `theta` with `inv_t = 1/T`, the previous command being
-    /// `u_prev`: the window
-    /// `[max(−v_max, (lower−θ)/T, −√(2a(θ−lower))), min(v_max, (upper−θ)/T, √(2a(upper−θ)))]`
-    /// (the root terms: the speed from which the joint can still brake before its limit at its
-    /// acceleration `a`), intersected with `[u_prev − aT, u_prev + aT]` (what the unit reaches
-    /// within one sample). When the two do not meet (the unit cannot brake in time) the bound
-    /// is the reachable command nearest to the window: full braking. Always lower ≤ upper.
-    /// With `a = ∞` this is exactly the position/speed window, whatever `u_prev`.
+    /// `u_prev`: the window `[max(−v_max, (lower−θ)/T, −b⁻), min(v_max, (upper−θ)/T, b⁺)]`
+    /// (`b±`: [`braking_speed`] towards each limit at the unit's acceleration `a`),
+    /// intersected with `[u_prev − aT, u_prev + aT]` (what the unit reaches within one
+    /// sample). When the two do not meet (the unit cannot brake in time) the bound is the
+    /// reachable command nearest to the window: full braking. Always lower ≤ upper. With
+    /// `a = ∞` this is exactly the position/speed window, whatever `u_prev`.
     #[inline]
     pub(crate) fn at(&mut self, theta: &[f64], u_prev: &[f64], inv_t: f64) -> &[VelocityBound] {
         for (j, ((b, l), th)) in self
@@ -69,13 +68,14 @@ impl RateBounds {
             let a = self.accel[j];
             let mut hi = vmax.min((l.upper - th) * inv_t);
             let mut lo = (-vmax).max((l.lower - th) * inv_t);
+            let up = u_prev.get(j).copied().unwrap_or(0.0);
             if a.is_finite() {
-                hi = hi.min((2.0 * a * (l.upper - th).max(0.0)).sqrt());
-                lo = lo.max(-(2.0 * a * (th - l.lower).max(0.0)).sqrt());
+                let t = 1.0 / inv_t;
+                hi = hi.min(braking_speed(a, t, l.upper - th, up));
+                lo = lo.max(-braking_speed(a, t, th - l.lower, -up));
             }
             lo = lo.min(hi);
             if a.is_finite() {
-                let up = u_prev.get(j).copied().unwrap_or(0.0);
                 let reach = a / inv_t;
                 let (r_lo, r_hi) = (up - reach, up + reach);
                 (lo, hi) = if r_lo > hi {
@@ -93,6 +93,21 @@ impl RateBounds {
         }
         &self.bounds
     }
+}
+
+/// The largest speed `u ≥ 0` towards a limit `d` rad away from which a joint ramping at `a`
+/// still stops before it when every command takes up to one sample `t` to act (a latency
+/// below one sample, the ramp from the previous command `u_prev`): this sample may still run
+/// at `u_prev`, the next one at `u`, then braking takes `u²/(2a)`, so
+/// `t·u_prev⁺ + t·u + u²/(2a) ≤ d`, i.e. `u ≤ √(a²t² + 2a·(d − t·u_prev⁺)) − at` (0 when
+/// there is no room left).
+#[inline]
+fn braking_speed(a: f64, t: f64, d: f64, u_prev: f64) -> f64 {
+    let room = d - t * u_prev.max(0.0);
+    if room <= 0.0 {
+        return 0.0;
+    }
+    ((a * t).powi(2) + 2.0 * a * room).sqrt() - a * t
 }
 
 #[cfg(test)]
@@ -115,9 +130,11 @@ mod tests {
         // Far from the limits: only the ramp bounds, 0.5 ± 0.18.
         let v = b.at(&[0.0], &[0.5], 10.0)[0];
         assert!((v.lower - 0.32).abs() < 1e-12 && (v.upper - 0.68).abs() < 1e-12);
-        // 0.05 rad before the upper limit: braking speed √(2·1.8·0.05) = 0.4243 caps the upper.
+        // 0.05 rad before the upper limit at 0.3 rad/s: room 0.05 − 0.1·0.3 = 0.02 rad, braking
+        // speed √(0.18² + 2·1.8·0.02) − 0.18 = 0.1262.
         let v = b.at(&[0.95], &[0.3], 10.0)[0];
-        assert!((v.upper - (0.18f64).sqrt()).abs() < 1e-12, "{v:?}");
+        let expect = (0.18f64.powi(2) + 2.0 * 1.8 * 0.02).sqrt() - 0.18;
+        assert!((v.upper - expect).abs() < 1e-12, "{v:?}");
         assert!((v.lower - 0.12).abs() < 1e-12, "{v:?}");
         // Too fast to brake in time: full braking, lower = upper = u_prev − a·T.
         let v = b.at(&[0.99], &[1.5], 10.0)[0];
