@@ -312,12 +312,20 @@ impl<'a, H: Head> LiveReference<'a, H> {
 
     fn stale(&mut self, age_s: f64) -> RigError {
         self.drain_events();
-        let context: String = self
+        let mut context: String = self
             .last_event
             .iter()
             .flatten()
             .map(|e| format!("; {e}"))
             .collect();
+        if context.is_empty() {
+            let (l, r) = self.stream.uris();
+            context = if l == r {
+                format!("; no newer frame from {l}")
+            } else {
+                format!("; no newer pair from {l} and {r}")
+            };
+        }
         RigError::StaleFrame {
             k: self.k,
             age_ms: age_s * 1e3,

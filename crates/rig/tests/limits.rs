@@ -25,6 +25,7 @@ fn col(names: &[String], name: &str) -> usize {
 
 #[test]
 fn a_chasing_head_stays_inside_its_limits_its_speed_and_its_ramp_and_replays() {
+    let _serial = serial();
     let flir = Flir::serve("");
     let head = flir.open();
     let dir = tempdir("limits");

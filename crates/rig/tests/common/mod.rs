@@ -34,6 +34,13 @@ pub fn color() -> ColorSpec {
     ColorSpec::parse(&[RANGE], false).unwrap()
 }
 
+/// Held by every wall-clock test of a binary: they run one at a time, so that the cameras,
+/// the emulator and the loop of one test do not compete for the two cores with another's.
+pub fn serial() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// A fresh folder under the system temp dir.
 pub fn tempdir(tag: &str) -> PathBuf {
     static N: AtomicUsize = AtomicUsize::new(0);
@@ -217,7 +224,11 @@ pub fn jpeg_folders(dir: &Path, pair: &(RgbImage, RgbImage), copies: usize) -> (
 }
 
 /// `dir:` URIs of two folders looped at `fps`.
-pub fn dir_uris(l: &Path, r: &Path, fps: f64) -> (sightline_live::SourceUri, sightline_live::SourceUri) {
+pub fn dir_uris(
+    l: &Path,
+    r: &Path,
+    fps: f64,
+) -> (sightline_live::SourceUri, sightline_live::SourceUri) {
     let p = |d: &Path| {
         sightline_live::SourceUri::parse(&format!("dir:{}?fps={fps}&loop=1", d.display())).unwrap()
     };
@@ -228,4 +239,98 @@ pub fn dir_uris(l: &Path, r: &Path, fps: f64) -> (sightline_live::SourceUri, sig
 #[derive(Default)]
 pub struct Log {
     pub lines: Vec<String>,
+}
+
+/// Two MJPEG streams `/left.mjpg` and `/right.mjpg` on 127.0.0.1 showing a fixed pair at
+/// `fps` (both parts of frame n stamped with the same capture instant), optionally only the
+/// first `limit` frames (then the server stays up but publishes nothing).
+pub struct Cameras {
+    server: Option<sightline_live::MjpegServer>,
+    addr: SocketAddr,
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl Cameras {
+    pub fn serve(pair: &(RgbImage, RgbImage), fps: f64, limit: Option<u64>) -> Cameras {
+        let server = sightline_live::MjpegServer::bind("127.0.0.1:0").unwrap();
+        let addr = server.local_addr();
+        let (lp, rp) = (server.stream("/left.mjpg"), server.stream("/right.mjpg"));
+        let (jl, jr): (Arc<[u8]>, Arc<[u8]>) = (jpeg(&pair.0).into(), jpeg(&pair.1).into());
+        let stop = Arc::new(AtomicBool::new(false));
+        let s = stop.clone();
+        let thread = std::thread::spawn(move || {
+            let start = Instant::now();
+            let period = Duration::from_secs_f64(1.0 / fps);
+            let mut n = 0u32;
+            while !s.load(Ordering::Relaxed) && limit.is_none_or(|l| u64::from(n) < l) {
+                let due = start + period * n;
+                let now = Instant::now();
+                if due > now {
+                    std::thread::sleep(due - now);
+                }
+                lp.publish_jpeg(jl.clone(), due);
+                rp.publish_jpeg(jr.clone(), due);
+                n += 1;
+            }
+        });
+        Cameras {
+            server: Some(server),
+            addr,
+            stop,
+            thread: Some(thread),
+        }
+    }
+
+    /// The two URIs, with a 1 s read timeout and `reconnect` attempts.
+    pub fn uris(&self, reconnect: u32) -> (sightline_live::SourceUri, sightline_live::SourceUri) {
+        let u = |p: &str| {
+            sightline_live::SourceUri::parse(&format!(
+                "http://{}/{p}.mjpg#timeout_ms=1000&reconnect={reconnect}",
+                self.addr
+            ))
+            .unwrap()
+        };
+        (u("left"), u("right"))
+    }
+
+    /// Stop publishing and take the server down (every connection closed, nothing listens).
+    pub fn kill(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+        self.server = None;
+    }
+}
+
+impl Drop for Cameras {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}
+
+/// Options for the safety tests: the horizontal chain, the demo's vision settings, a 3-sample
+/// latency check.
+pub fn options(t: f64, duration: f64) -> sightline_rig::LiveOptions {
+    let mut o = sightline_rig::LiveOptions::new(t, color());
+    o.chain = horizontal_chain();
+    o.duration = Some(duration);
+    o.select = sightline_vision::SelectPolicy::Ball;
+    o.min_area = 4;
+    o.latency_check = Some(sightline_rig::LatencyCheck {
+        samples: 3,
+        insist: false,
+    });
+    o
+}
+
+/// The trace CSV's data rows and `live.json` after writing the run's outputs into `dir`.
+pub fn written(run: &sightline_rig::LiveRun, dir: &Path) -> (usize, serde_json::Value) {
+    let files = run.write(dir).unwrap();
+    assert!(files.iter().any(|f| f.ends_with("live.json")));
+    let csv = std::fs::read_to_string(dir.join(format!("trace_{}.csv", run.trace.label))).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("live.json")).unwrap()).unwrap();
+    (csv.lines().count() - 1, json)
 }
