@@ -397,6 +397,7 @@ fn ref_mode(trace: &Trace, r: &sightline_sim::TraceRow) -> Option<f64> {
 fn warm_up(
     stream: &mut StereoStream,
     opts: &LiveOptions,
+    size: Option<(u32, u32)>,
     stop: Option<&AtomicBool>,
 ) -> Result<Option<(StereoPair, Option<f64>)>, RigError> {
     let deadline = Instant::now() + Duration::from_secs_f64(opts.first_frame_timeout);
@@ -414,6 +415,7 @@ fn warm_up(
             });
         }
         if let Some(p) = stream.next_pair((deadline - now).min(Duration::from_millis(100)))? {
+            p.check_size(size)?;
             break p;
         }
     };
@@ -465,11 +467,11 @@ fn drive<H: Head + Send + 'static>(
     };
     let size =
         (rig.left.width > 0 && rig.left.height > 0).then_some((rig.left.width, rig.left.height));
-    let Some((first, period)) = warm_up(stream, opts, stop)? else {
+    let Some((newest, period)) = warm_up(stream, opts, size, stop)? else {
         ctx.interrupted = true;
         return Ok(());
     };
-    first.check_size(size)?;
+    newest.check_size(size)?;
     ctx.frame_period = period;
     if let Some(p) = period {
         if p >= 2.0 * t {
