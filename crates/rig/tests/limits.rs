@@ -61,16 +61,15 @@ fn a_chasing_head_stays_inside_its_limits_its_speed_and_its_ramp_and_replays() {
     let mut prev = [0.0f64; 2];
     let mut closest = f64::INFINITY;
     for row in rows {
-        for j in 0..2 {
-            let th = row.theta[j];
+        for (j, (&th, lim)) in row.theta.iter().zip(&lim).enumerate() {
             // Inside the margined limits (the braking bound allows for a command that takes up
             // to one sample to act), up to 2 mrad of rounding to whole positions (0.9 mrad).
             assert!(
-                th >= lim[j].0 + margin - 2e-3 && th <= lim[j].1 - margin + 2e-3,
+                th >= lim.0 + margin - 2e-3 && th <= lim.1 - margin + 2e-3,
                 "k {} joint {j} at {th}",
                 row.k
             );
-            closest = closest.min(th - lim[j].0).min(lim[j].1 - th);
+            closest = closest.min(th - lim.0).min(lim.1 - th);
         }
         if let Some(u) = &row.u {
             for j in 0..2 {
