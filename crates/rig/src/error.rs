@@ -164,7 +164,7 @@ pub enum RigError {
 
 impl From<sightline_kinematics::KinematicsError> for RigError {
     fn from(e: sightline_kinematics::KinematicsError) -> RigError {
-        RigError::Track(TrackError::Kinematics(e))
+        RigError::Track(TrackError::Kinematics(Box::new(e)))
     }
 }
 
