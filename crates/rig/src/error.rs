@@ -149,6 +149,14 @@ pub enum RigError {
         /// The reader's error (names the key).
         source: sightline_camera::CameraError,
     },
+    /// The stereo calibration could not be fetched from its `http://` URL.
+    #[error("calibration {url}: {message}")]
+    CalibrationFetch {
+        /// The URL.
+        url: String,
+        /// What went wrong (connection, HTTP status, body).
+        message: String,
+    },
     /// A recording could not be written or read (I/O, malformed index).
     #[error("{path}: {message}")]
     Record {

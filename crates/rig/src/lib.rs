@@ -65,6 +65,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod calib_source;
 mod error;
 mod guard;
 pub mod latency;
@@ -75,6 +76,7 @@ pub mod record;
 mod reference;
 mod session;
 
+pub use calib_source::{MAX_CALIBRATION_BYTES, load_calibration};
 pub use error::RigError;
 pub use guard::WatchdogTrip;
 pub use latency::{LatencyCheckReport, LatencySummary, SampleTiming, Verdict};

@@ -114,6 +114,22 @@ impl<H: Head + Send + 'static> LiveSession<H> {
                 return Err(refuse(head, e));
             }
         };
+        LiveSession::open_rig(head, left, right, rig, pairing, opts)
+    }
+
+    /// [`LiveSession::open`] with the calibration already read (e.g. fetched from a URL by
+    /// [`crate::load_calibration`]).
+    pub fn open_rig(
+        head: H,
+        left: &SourceUri,
+        right: Option<&SourceUri>,
+        rig: StereoRig,
+        pairing: PairingOptions,
+        opts: LiveOptions,
+    ) -> Result<LiveSession<H>, RigError> {
+        if let Err(e) = opts.validate() {
+            return Err(refuse(head, e));
+        }
         let stream = match StereoStream::open(left, right, pairing) {
             Ok(s) => s,
             Err(e) => return Err(refuse(head, e.into())),
