@@ -2,6 +2,7 @@
 pub mod calibrate;
 pub mod control;
 pub mod kinematics;
+pub mod live;
 pub mod locate;
 pub mod track;
 pub mod vision;

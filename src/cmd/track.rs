@@ -35,8 +35,9 @@ pub struct TrackArgs {
     /// Folder of right images (the reference camera).
     #[arg(long, value_name = "DIR", requires = "left_dir")]
     pub right_dir: Option<PathBuf>,
-    /// Stereo calibration (OpenCV YAML/XML with M1, D1, M2, D2, R, T).
-    #[arg(long, value_name = "STEREO.yml", requires = "left_dir")]
+    /// Stereo calibration (OpenCV YAML/XML with M1, D1, M2, D2, R, T; with --live also an
+    /// http://…/calib.yml URL, as the twin serves it).
+    #[arg(long, value_name = "STEREO.yml")]
     pub calib: Option<PathBuf>,
     /// HSV range `H,S,V:H,S,V` (OpenCV scale, H in [0,180)); repeat for a union.
     #[arg(long = "range", value_name = "H,S,V:H,S,V")]
@@ -91,6 +92,8 @@ pub struct TrackArgs {
     /// Print the summary as JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub live: Box<super::live::LiveArgs>,
 }
 
 /// `sightline demo`: the embedded default scene, DISMC beside PID.
@@ -817,6 +820,9 @@ fn command_line() -> String {
 /// `sightline track --scene SCENE.toml --out DIR [--realtime]` or
 /// `sightline track --left-dir L --right-dir R --calib STEREO.yml --range … --sample-time T --out DIR`.
 pub fn track(a: TrackArgs) -> anyhow::Result<()> {
+    if a.live.live {
+        return super::live::execute(&a);
+    }
     let setup = match &a.scene {
         Some(path) => {
             if a.sample_time.is_some() {

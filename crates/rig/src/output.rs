@@ -138,7 +138,10 @@ impl LiveRun {
         Ok(self.outputs()?.commit(dir)?)
     }
 
-    fn summary_section(&self) -> Section {
+    /// The run's summary as a table (the report's "Run" section; `Table::to_text` for a
+    /// terminal): outcome, error, pointing error, latency against the delay margin, frames,
+    /// deadlines, halt.
+    pub fn summary_table(&self) -> Table {
         let s = &self.summary;
         let mut t = Table::new(["", "value"]);
         t.row(["outcome", s.outcome.as_str()]);
@@ -232,7 +235,12 @@ impl LiveRun {
                     .map_or(String::new(), |e| format!(": {e}"))
             ),
         ]);
-        let mut sec = Section::new("Run").table(t);
+        t
+    }
+
+    fn summary_section(&self) -> Section {
+        let s = &self.summary;
+        let mut sec = Section::new("Run").table(self.summary_table());
         if !s.warnings.is_empty() {
             sec = sec.list(s.warnings.iter().map(|w| format!("warning: {w}")));
         }

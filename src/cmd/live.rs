@@ -1,0 +1,199 @@
+//! `sightline track --live …`: the live loop on real (or twin) cameras and a head. Glue only:
+//! the session, its safety rules, outputs and recording are `sightline-rig`
+//! (docs/live-loop.md).
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::{Context, anyhow, bail};
+use sightline_head::{Head, HeadError};
+use sightline_live::{PairingOptions, SourceUri};
+use sightline_ptu::open::{OpenOptions, Protocol, open};
+use sightline_rig::{LatencyCheck, LiveEvent, LiveOptions, LiveSession, PoseMode};
+use sightline_track::controller_from_name;
+use sightline_vision::ColorSpec;
+
+use super::one_line;
+use super::track::TrackArgs;
+
+/// The options of `track --live` (flattened into `sightline track`'s arguments; `--calib`,
+/// `--range`, `--sample-time`, `--controller`, `--lost`, `--select`, `--out`, `--json` are
+/// shared with the offline modes).
+#[derive(clap::Args, Default)]
+pub struct LiveArgs {
+    /// Track live: cameras (--left/--right) and a head (--head) at period --sample-time, until
+    /// --duration or Ctrl-C (which halts the head and still writes the outputs).
+    #[arg(
+        long,
+        requires_all = ["head", "left", "calib", "sample_time"],
+        conflicts_with_all = ["scene", "left_dir", "steps", "delay", "theta0", "capture_theta",
+                              "realtime", "save_frames"]
+    )]
+    pub live: bool,
+    /// The head: tcp://HOST:PORT (FLIR over Ethernet) or a serial device (/dev/ttyUSB0).
+    #[arg(long, value_name = "DEV", requires = "live")]
+    pub head: Option<String>,
+    /// Protocol of a serial head: flir or dynamixel [default: flir].
+    #[arg(long, value_name = "PROTOCOL", requires = "live")]
+    pub protocol: Option<String>,
+    /// Baud rate of a serial head [default: 9600 FLIR, 57600 Dynamixel].
+    #[arg(long, value_name = "N", requires = "live")]
+    pub baud: Option<u32>,
+    /// Left camera: http://…/left.mjpg, v4l2:/dev/videoN, dir:PATH, or sbs:URI (both images
+    /// side by side; then no --right).
+    #[arg(long, value_name = "SRC", requires = "live")]
+    pub left: Option<String>,
+    /// Right camera (the reference camera of the calibration).
+    #[arg(long, value_name = "SRC", requires = "live")]
+    pub right: Option<String>,
+    /// How long to run (s), including the latency check's samples [default: until Ctrl-C].
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        requires = "live",
+        allow_negative_numbers = true
+    )]
+    pub duration: Option<f64>,
+    /// Head pose that turns the target direction into A_d: capture (at the image's exposure,
+    /// default) or processing (the paper's choice).
+    #[arg(long, value_name = "capture|processing", requires = "live")]
+    pub pose: Option<PoseMode>,
+    /// Track even when the law is not stable at the latency measured over the first samples
+    /// (a warning instead of a refusal).
+    #[arg(long, requires = "live")]
+    pub insist: bool,
+    /// Also record every used frame pair and the head states into OUT/recording (replay with
+    /// --left-dir OUT/recording).
+    #[arg(long, requires = "live")]
+    pub record: bool,
+}
+
+fn protocol(name: &str) -> anyhow::Result<Protocol> {
+    match name {
+        "flir" => Ok(Protocol::Flir),
+        "dynamixel" => Ok(Protocol::Dynamixel),
+        other => bail!("--protocol {other:?}: expected flir or dynamixel"),
+    }
+}
+
+fn source(flag: &str, text: &str) -> anyhow::Result<SourceUri> {
+    SourceUri::parse(text).map_err(|e| anyhow!("--{flag} {text:?}: {}", one_line(&e.to_string())))
+}
+
+/// The session's options from the command line (everything checked before the head opens).
+fn options(a: &TrackArgs) -> anyhow::Result<LiveOptions> {
+    let l = &a.live;
+    let t = a.sample_time.context("--live needs --sample-time")?;
+    if a.ranges.is_empty() {
+        bail!("--live needs at least one --range H,S,V:H,S,V");
+    }
+    let color = ColorSpec::parse(&a.ranges, false).map_err(|e| anyhow!("--range: {e}"))?;
+    let mut o = LiveOptions::new(t, color);
+    o.duration = l.duration;
+    match a.controllers.as_slice() {
+        [] => {}
+        [one] => o.controller = controller_from_name(one).map_err(|e| anyhow!("{e}"))?,
+        many => bail!(
+            "--live runs one controller, got {} ({})",
+            many.len(),
+            many.join(",")
+        ),
+    }
+    if let Some(p) = a.lost {
+        o.lost = p;
+    }
+    if let Some(p) = l.pose {
+        o.pose = p;
+    }
+    if let Some(s) = &a.select {
+        o.select = s
+            .parse()
+            .map_err(|e: sightline_vision::VisionError| anyhow!("--select {s:?}: {e}"))?;
+    }
+    o.latency_check = Some(LatencyCheck {
+        insist: l.insist,
+        ..LatencyCheck::default()
+    });
+    if l.record {
+        o.record = Some(a.out.join("recording"));
+    }
+    o.validate().map_err(|e| anyhow!("{e}"))?;
+    Ok(o)
+}
+
+/// Prints the session's notices at once and a progress line about once a second.
+fn observer(every: usize) -> impl FnMut(&LiveEvent<'_>) {
+    move |ev| match ev {
+        LiveEvent::Sample(s) if s.k % every != 0 => {}
+        ev => eprintln!("{ev}"),
+    }
+}
+
+/// `sightline track --live …`: open, run, write; a stopped run exits non-zero with its one-line
+/// error after the outputs are written.
+pub fn execute(a: &TrackArgs) -> anyhow::Result<()> {
+    let l = &a.live;
+    let opts = options(a)?;
+    let (Some(dev), Some(left)) = (&l.head, &l.left) else {
+        bail!("--live needs --head DEV and --left SRC");
+    };
+    let left = source("left", left)?;
+    let right = l.right.as_deref().map(|r| source("right", r)).transpose()?;
+    match (&right, left.is_side_by_side()) {
+        (Some(_), true) => bail!("--left {left} is side by side (sbs:): give no --right"),
+        (None, false) => bail!("--live needs --right SRC (or an sbs: --left)"),
+        _ => {}
+    }
+    let calib = a.calib.as_ref().context("--live needs --calib")?;
+    let (rig, _) = sightline_rig::load_calibration(&calib.to_string_lossy())
+        .map_err(|e| anyhow!(one_line(&e.to_string())))?;
+    let open_opts = OpenOptions {
+        protocol: l.protocol.as_deref().map(protocol).transpose()?,
+        baud: l.baud,
+        ..OpenOptions::default()
+    };
+    let head = open(dev, &open_opts).map_err(|e| anyhow!(one_line(&e.to_string())))?;
+    let session = LiveSession::open_rig(
+        head,
+        &left,
+        right.as_ref(),
+        rig,
+        PairingOptions::default(),
+        opts.clone(),
+    )
+    .map_err(|e| anyhow!(one_line(&e.to_string())))?;
+    let (dev2, reopen) = (dev.clone(), open_opts.clone());
+    let session = session.with_reconnect(Box::new(move || {
+        open(&dev2, &reopen)
+            .map(|h| Box::new(h) as Box<dyn Head + Send>)
+            .map_err(|e| HeadError::Device {
+                head: dev2.clone(),
+                message: e.to_string(),
+                source: None,
+            })
+    }));
+    let stop = Arc::new(AtomicBool::new(false));
+    let s2 = stop.clone();
+    ctrlc::set_handler(move || s2.store(true, Ordering::SeqCst))
+        .context("installing the Ctrl-C handler")?;
+    eprintln!(
+        "live: {dev} with {left}{} at T = {} s; Ctrl-C halts the head and writes the outputs so far",
+        right.as_ref().map_or(String::new(), |r| format!(" | {r}")),
+        opts.sample_time
+    );
+    let every = ((1.0 / opts.sample_time).round() as usize).max(1);
+    let (run, _head) = session.run(Some(&stop), &mut observer(every));
+    let written = run
+        .write(&a.out)
+        .map_err(|e| anyhow!("writing {}: {}", a.out.display(), one_line(&e.to_string())))?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&run.summary)?);
+    } else {
+        print!("{}", run.summary_table().to_text());
+        println!("wrote {} files to {}", written.len(), a.out.display());
+    }
+    match &run.error {
+        Some(e) => Err(anyhow!(one_line(&e.to_string()))),
+        None => Ok(()),
+    }
+}
