@@ -1,0 +1,205 @@
+//! `sightline track --live` end to end (issue 11): the binary against cameras and a head served
+//! on 127.0.0.1 by this test (an `MjpegServer` of `sightline-live`, the FLIR D46 emulator of
+//! `sightline-ptu` over TCP). Expected values: the issue's bad-input list ("a clear one-line
+//! error, a non-zero exit where it stops"), the messages of `sightline-live` and
+//! `sightline-rig` (docs/live.md, docs/live-loop.md), and the frame-period rule (a period of
+//! at least 2T makes every frame stale).
+
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::thread::JoinHandle;
+
+use image::{Rgb, RgbImage};
+use sightline_live::{MjpegServer, Producer};
+use sightline_ptu::fault::FaultSpec;
+use sightline_ptu::flir::{FlirEmu, FlirModel, Framing};
+use sightline_ptu::server::{ServeOptions, TcpServer};
+
+const BIN: &str = env!("CARGO_BIN_EXE_sightline");
+const RIG: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/data/rig/opencv_samples_stereo.yml"
+);
+const RANGE: &str = "0,120,60:20,255,255";
+
+fn tempdir(tag: &str) -> PathBuf {
+    static N: AtomicUsize = AtomicUsize::new(0);
+    let d = std::env::temp_dir().join(format!(
+        "sightline-cli-live-{tag}-{}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// A FLIR D46 emulator on 127.0.0.1 (a fresh unit per connection, wall clock).
+struct Flir {
+    addr: SocketAddr,
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl Flir {
+    fn serve() -> Flir {
+        let server = TcpServer::bind("127.0.0.1:0", false).unwrap();
+        let addr = server.local_addr();
+        let stop = Arc::new(AtomicBool::new(false));
+        let s = stop.clone();
+        let thread = std::thread::spawn(move || {
+            let spec = FaultSpec::default();
+            let _ = server.run(
+                || FlirEmu::with(FlirModel::d46(), Framing::Tcp, &spec),
+                &s,
+                &ServeOptions::default(),
+            );
+        });
+        Flir {
+            addr,
+            stop,
+            thread: Some(thread),
+        }
+    }
+
+    fn device(&self) -> String {
+        format!("tcp://{}", self.addr)
+    }
+}
+
+impl Drop for Flir {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// `/left.mjpg` and `/right.mjpg` showing a grey `w×h` image at `fps`.
+struct Streams {
+    server: MjpegServer,
+    _producers: Vec<Producer>,
+}
+
+impl Streams {
+    fn serve(w: u32, h: u32, fps: f64) -> Streams {
+        let server = MjpegServer::bind("127.0.0.1:0").unwrap();
+        let producers = ["/left.mjpg", "/right.mjpg"]
+            .iter()
+            .map(|p| {
+                server.stream(p).spawn_producer(fps, 80, move |_, _| {
+                    Some(RgbImage::from_pixel(w, h, Rgb([90, 90, 90])))
+                })
+            })
+            .collect();
+        Streams {
+            server,
+            _producers: producers,
+        }
+    }
+
+    fn url(&self, path: &str) -> String {
+        format!(
+            "http://{}{path}#timeout_ms=1000&reconnect=0",
+            self.server.local_addr()
+        )
+    }
+}
+
+fn live(head: &str, left: &str, right: Option<&str>, t: &str, out: &Path) -> Output {
+    let mut c = Command::new(BIN);
+    c.args(["track", "--live", "--head", head, "--left", left]);
+    if let Some(r) = right {
+        c.args(["--right", r]);
+    }
+    c.args(["--calib", RIG, "--range", RANGE, "--sample-time", t])
+        .args(["--duration", "3", "--out"])
+        .arg(out);
+    c.output().unwrap()
+}
+
+/// A failed run: exit code 1 and exactly one line on stderr after the start-up notice, the
+/// `error:` line, returned.
+fn one_line_error(o: &Output) -> String {
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_eq!(o.status.code(), Some(1), "stderr: {err}");
+    let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(lines.len(), 1, "stderr: {err}");
+    lines[0].to_owned()
+}
+
+#[test]
+fn bad_sources_are_one_line_errors_with_a_non_zero_exit() {
+    let flir = Flir::serve();
+    let out = tempdir("bad");
+    // An unknown scheme: refused before anything opens.
+    let o = live(&flir.device(), "rtsp://cam/1", Some("dir:x"), "0.1", &out);
+    let e = one_line_error(&o);
+    assert!(
+        e.contains("--left \"rtsp://cam/1\"") && e.contains("unknown source scheme"),
+        "{e}"
+    );
+    // Two sources where one side-by-side source carries both.
+    let o = live(&flir.device(), "sbs:dir:x", Some("dir:y"), "0.1", &out);
+    let e = one_line_error(&o);
+    assert!(
+        e.contains("side by side") && e.contains("no --right"),
+        "{e}"
+    );
+    // An unreachable URL (nothing listens on port 1).
+    let url = "http://127.0.0.1:1/left.mjpg#timeout_ms=500&reconnect=0";
+    let o = live(&flir.device(), url, Some(url), "0.1", &out);
+    let e = one_line_error(&o);
+    assert!(e.contains("http://127.0.0.1:1/left.mjpg"), "{e}");
+    // A server that answers, but not with MJPEG.
+    let server = MjpegServer::bind("127.0.0.1:0").unwrap();
+    server.add_file("/page.html", "text/html", b"<html></html>".to_vec());
+    let page = format!("http://{}/page.html", server.local_addr());
+    let o = live(&flir.device(), &page, Some(&page), "0.1", &out);
+    let e = one_line_error(&o);
+    assert!(
+        e.contains("not an MJPEG stream") && e.contains("text/html"),
+        "{e}"
+    );
+    // An unreachable head.
+    let o = live("tcp://127.0.0.1:1", &page, Some(&page), "0.1", &out);
+    let e = one_line_error(&o);
+    assert!(e.contains("127.0.0.1:1"), "{e}");
+    assert!(!out.exists(), "nothing written before the run started");
+}
+
+#[test]
+fn frames_of_the_wrong_size_stop_the_run_naming_the_sizes() {
+    let flir = Flir::serve();
+    let cams = Streams::serve(320, 240, 20.0);
+    let out = tempdir("size");
+    let (l, r) = (cams.url("/left.mjpg"), cams.url("/right.mjpg"));
+    let o = live(&flir.device(), &l, Some(&r), "0.1", &out);
+    let e = one_line_error(&o);
+    // The calibration's images are 640×480 (data/rig/opencv_samples_stereo.yml).
+    assert!(e.contains("320") && e.contains("640"), "{e}");
+    // The outputs of the (empty) run are still written.
+    assert!(out.join("live.json").exists());
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn a_frame_period_of_two_sample_times_or_more_is_refused() {
+    let flir = Flir::serve();
+    // 4 fps = 250 ms per frame ≥ 2T = 200 ms: every frame would be stale when used.
+    let cams = Streams::serve(640, 480, 4.0);
+    let out = tempdir("period");
+    let (l, r) = (cams.url("/left.mjpg"), cams.url("/right.mjpg"));
+    let o = live(&flir.device(), &l, Some(&r), "0.1", &out);
+    let e = one_line_error(&o);
+    assert!(
+        e.contains("frame period")
+            && e.contains("2T = 200.0 ms")
+            && e.contains("sample time above"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
