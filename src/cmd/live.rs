@@ -2,6 +2,7 @@
 //! the session, its safety rules, outputs and recording are `sightline-rig`
 //! (docs/live-loop.md).
 
+use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -9,8 +10,8 @@ use anyhow::{Context, anyhow, bail};
 use sightline_head::{Head, HeadError};
 use sightline_live::{PairingOptions, SourceUri};
 use sightline_ptu::open::{OpenOptions, Protocol, open};
-use sightline_rig::{LatencyCheck, LiveEvent, LiveOptions, LiveSession, PoseMode};
-use sightline_track::controller_from_name;
+use sightline_rig::{LatencyCheck, LiveEvent, LiveOptions, LiveSession, PoseMode, Recording};
+use sightline_track::{Capture, TrackOptions, controller_from_name};
 use sightline_vision::ColorSpec;
 
 use super::one_line;
@@ -119,6 +120,20 @@ fn options(a: &TrackArgs) -> anyhow::Result<LiveOptions> {
     }
     o.validate().map_err(|e| anyhow!("{e}"))?;
     Ok(o)
+}
+
+/// The recording `left_dir` is the `left` folder of (`track --left-dir REC/left`), if any.
+pub(super) fn recording_beside(left_dir: &Path) -> anyhow::Result<Option<Recording>> {
+    Recording::beside(left_dir).map_err(|e| anyhow!(one_line(&e.to_string())))
+}
+
+/// The offline mode's options for a recording: each pair seen from the pose it was recorded
+/// with (instead of one fixed pose).
+pub(super) fn replay_options(mut o: TrackOptions, recording: Option<&Recording>) -> TrackOptions {
+    if let Some(rec) = recording {
+        o.capture = Capture::PerFrame(rec.capture_poses());
+    }
+    o
 }
 
 /// Prints the session's notices at once and a progress line about once a second.

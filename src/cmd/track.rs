@@ -264,11 +264,17 @@ fn sequence_setup(a: &TrackArgs, subtitle: String) -> anyhow::Result<Setup> {
             .parse()
             .map_err(|e: sightline_vision::VisionError| anyhow::anyhow!("--select {s:?}: {e}"))?;
     }
+    // A `track --live --record` folder: its decoder and the recorded poses (docs/live-loop.md).
+    let recording = super::live::recording_beside(l)?;
     let mut jobs = Vec::new();
     for i in 0..seq.controllers.len() {
+        let source: Box<dyn FrameSource + Send> = match &recording {
+            Some(rec) => Box::new(rec.source()),
+            None => Box::new(seq.source().map_err(err1)?),
+        };
         jobs.push(Job {
             cl: seq.closed_loop(i).map_err(err1)?,
-            source: Box::new(seq.source().map_err(err1)?),
+            source,
             localizer: seq.localizer().map_err(err1)?,
         });
     }
@@ -289,7 +295,7 @@ fn sequence_setup(a: &TrackArgs, subtitle: String) -> anyhow::Result<Setup> {
         title: format!("Image sequence {}", l.display()),
         subtitle,
         description,
-        opts: seq.options(),
+        opts: super::live::replay_options(seq.options(), recording.as_ref()),
         sample_time: t,
         plant: "physical".into(),
         synthetic: false,

@@ -681,24 +681,48 @@ impl Recording {
     }
 
     /// The pairs as a [`FrameSource`] of `sightline-track` (pair `k` = the `k`-th row), for
-    /// the offline mode (`track --left-dir/--right-dir` extended to a recording).
-    pub fn source(&self) -> RecordedSource<'_> {
+    /// the offline mode (`track --left-dir/--right-dir` extended to a recording). It owns a
+    /// copy of the index, so it can be boxed and sent to a thread.
+    pub fn source(&self) -> RecordedSource {
         RecordedSource {
-            recording: self,
+            recording: self.clone(),
             left: RgbImage::new(0, 0),
             right: RgbImage::new(0, 0),
         }
     }
+
+    /// The pose each pair was turned into `A_d` with (rad, one joint vector per pair, in
+    /// order): for `sightline_track::Capture::PerFrame` in the offline mode.
+    pub fn capture_poses(&self) -> Vec<Vec<f64>> {
+        self.pairs.iter().map(|p| p.pose_theta.clone()).collect()
+    }
+
+    /// The recording `dir` is the `left` folder of, if any (its parent holds
+    /// `recording.json`): how `track --left-dir DIR/left` finds the recorded head states.
+    /// `Ok(None)` for any other folder; an error when the recording is there but unreadable.
+    pub fn beside(dir: &Path) -> Result<Option<Recording>, RigError> {
+        if dir.file_name().and_then(|n| n.to_str()) != Some("left") {
+            return Ok(None);
+        }
+        let parent = match dir.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        if !parent.join("recording.json").is_file() {
+            return Ok(None);
+        }
+        Recording::open(parent).map(Some)
+    }
 }
 
 /// [`Recording::source`].
-pub struct RecordedSource<'a> {
-    recording: &'a Recording,
+pub struct RecordedSource {
+    recording: Recording,
     left: RgbImage,
     right: RgbImage,
 }
 
-impl FrameSource for RecordedSource<'_> {
+impl FrameSource for RecordedSource {
     fn acquire(&mut self, k: usize, _head: &CameraPose) -> sightline_track::Result<Acquired<'_>> {
         match self.recording.load(k) {
             Ok((l, r)) => {

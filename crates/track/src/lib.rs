@@ -18,7 +18,8 @@
 //!   the camera frame equals the base frame (optical axis e3, image x along e1, image y along
 //!   e2); see `sightline_scene`.
 //! - Frame `k` is captured at `t = kT` from the head's pose θ_k ([`Capture::Live`], synthetic
-//!   scenes) or from a fixed pose ([`Capture::Fixed`], the paper's offline mode).
+//!   scenes), from a fixed pose ([`Capture::Fixed`], the paper's offline mode) or from one
+//!   recorded pose per frame ([`Capture::PerFrame`], a live run's recording).
 //! - A lost target (no blob, invalid triangulation, unreadable frame, delay line still filling)
 //!   never produces NaN: the [`LostPolicy`] holds, predicts or stops, the controller's integral
 //!   state is frozen (`StepMode::Hold`/`Stop`), and tracking resumes on the next valid

@@ -26,6 +26,10 @@ pub enum Capture {
     /// From a fixed head pose: recorded sequences captured with the head held at these joint
     /// angles (the paper's offline mode); the controller and plant run in simulation.
     Fixed(Vec<f64>),
+    /// Frame `k` from the `k`-th of these joint vectors (frames past the last use the last):
+    /// a live run's recording (`sightline-rig`), each pair with the head pose at its capture
+    /// instant; the controller and plant run in simulation.
+    PerFrame(Vec<Vec<f64>>),
 }
 
 /// Options of [`run_tracking`].
@@ -146,7 +150,8 @@ pub struct VisionReference<'a> {
     source: &'a mut dyn FrameSource,
     localizer: &'a mut Localizer,
     observer: &'a mut dyn FnMut(&FrameEvent<'_>),
-    fixed_pose: Option<CameraPose>,
+    /// Capture poses: none (live), one (fixed) or one per frame.
+    fixed_pose: Vec<CameraPose>,
     refs: ReferenceTracker,
     summary: TrackSummary,
     loc_errors: Vec<f64>,
@@ -165,8 +170,12 @@ impl<'a> VisionReference<'a> {
         observer: &'a mut dyn FnMut(&FrameEvent<'_>),
     ) -> Result<Self> {
         let fixed_pose = match &opts.capture {
-            Capture::Live => None,
-            Capture::Fixed(theta) => Some(pose_of(&chain.forward(theta)?)),
+            Capture::Live => Vec::new(),
+            Capture::Fixed(theta) => vec![pose_of(&chain.forward(theta)?)],
+            Capture::PerFrame(thetas) => thetas
+                .iter()
+                .map(|th| Ok(pose_of(&chain.forward(th)?)))
+                .collect::<Result<_>>()?,
         };
         Ok(VisionReference {
             source,
@@ -209,7 +218,12 @@ impl ReferenceSource for VisionReference<'_> {
     fn setpoint(&mut self, state: &LoopState) -> Result<Setpoint> {
         let k = state.k();
         let live = pose_of(state.forward());
-        let pose = self.fixed_pose.unwrap_or(live);
+        let pose = self
+            .fixed_pose
+            .get(k)
+            .or(self.fixed_pose.last())
+            .copied()
+            .unwrap_or(live);
         let a_now = state.forward().a;
         let (meas, truth) = match self.source.acquire(k, &pose)? {
             Acquired::Pair { left, right, truth } => {
