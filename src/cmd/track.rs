@@ -35,8 +35,9 @@ pub struct TrackArgs {
     /// Folder of right images (the reference camera).
     #[arg(long, value_name = "DIR", requires = "left_dir")]
     pub right_dir: Option<PathBuf>,
-    /// Stereo calibration (OpenCV YAML/XML with M1, D1, M2, D2, R, T).
-    #[arg(long, value_name = "STEREO.yml", requires = "left_dir")]
+    /// Stereo calibration (OpenCV YAML/XML with M1, D1, M2, D2, R, T; with --live also an
+    /// http://…/calib.yml URL, as the twin serves it).
+    #[arg(long, value_name = "STEREO.yml")]
     pub calib: Option<PathBuf>,
     /// HSV range `H,S,V:H,S,V` (OpenCV scale, H in [0,180)); repeat for a union.
     #[arg(long = "range", value_name = "H,S,V:H,S,V")]
@@ -91,6 +92,8 @@ pub struct TrackArgs {
     /// Print the summary as JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub live: Box<super::live::LiveArgs>,
 }
 
 /// `sightline demo`: the embedded default scene, DISMC beside PID.
@@ -279,11 +282,17 @@ fn sequence_setup(a: &TrackArgs, subtitle: String) -> anyhow::Result<Setup> {
     if let Some(s) = &a.select {
         seq.select = parse_select(s)?;
     }
+    // A `track --live --record` folder: its decoder and the recorded poses (docs/live-loop.md).
+    let recording = super::live::recording_beside(l)?;
     let mut jobs = Vec::new();
     for i in 0..seq.controllers.len() {
+        let source: Box<dyn FrameSource + Send> = match &recording {
+            Some(rec) => Box::new(rec.source()),
+            None => Box::new(seq.source().map_err(err1)?),
+        };
         jobs.push(Job {
             cl: seq.closed_loop(i).map_err(err1)?,
-            source: Box::new(seq.source().map_err(err1)?),
+            source,
             localizer: seq.localizer().map_err(err1)?,
         });
     }
@@ -304,7 +313,7 @@ fn sequence_setup(a: &TrackArgs, subtitle: String) -> anyhow::Result<Setup> {
         title: format!("Image sequence {}", l.display()),
         subtitle,
         description,
-        opts: seq.options(),
+        opts: super::live::replay_options(seq.options(), recording.as_ref()),
         sample_time: t,
         plant: sightline_sim::PlantKind::Physical,
         synthetic: false,
@@ -835,6 +844,9 @@ fn command_line() -> String {
 /// `sightline track --scene SCENE.toml --out DIR [--realtime]` or
 /// `sightline track --left-dir L --right-dir R --calib STEREO.yml --range … --sample-time T --out DIR`.
 pub fn track(a: TrackArgs) -> anyhow::Result<()> {
+    if a.live.live {
+        return super::live::execute(&a);
+    }
     let setup = match &a.scene {
         Some(path) => {
             if a.sample_time.is_some() {
