@@ -139,8 +139,9 @@ pub enum RigError {
     #[error(transparent)]
     Sim(#[from] SimError),
     /// Vision or tracking set-up failed (colour ranges, kinematics).
+    /// Boxed: `TrackError` is large and every `Result<_, RigError>` would pay for it.
     #[error(transparent)]
-    Track(#[from] TrackError),
+    Track(Box<TrackError>),
     /// The stereo calibration could not be read.
     #[error("calibration {path}: {source}")]
     Calibration {
@@ -172,7 +173,7 @@ pub enum RigError {
 
 impl From<sightline_kinematics::KinematicsError> for RigError {
     fn from(e: sightline_kinematics::KinematicsError) -> RigError {
-        RigError::Track(TrackError::Kinematics(Box::new(e)))
+        RigError::Track(Box::new(TrackError::Kinematics(Box::new(e))))
     }
 }
 
@@ -188,5 +189,11 @@ impl RigError {
             head,
             Some(HeadError::Disconnected { .. } | HeadError::Timeout { .. })
         )
+    }
+}
+
+impl From<TrackError> for RigError {
+    fn from(e: TrackError) -> Self {
+        RigError::Track(Box::new(e))
     }
 }

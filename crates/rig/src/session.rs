@@ -250,7 +250,7 @@ fn halt_report<H: Head>(
 /// What a run accumulates besides the trace rows.
 struct RunContext {
     label: String,
-    kind: String,
+    kind: sightline_control::ControllerKind,
     joint_names: Vec<String>,
     device: String,
     protocol: String,
@@ -284,7 +284,7 @@ impl RunContext {
         let (l, r) = stream.uris();
         RunContext {
             label: opts.label(),
-            kind: opts.controller.kind().to_owned(),
+            kind: opts.controller.kind(),
             joint_names: opts.chain.joint_names().to_vec(),
             device: info.device,
             protocol: info.protocol,
@@ -329,8 +329,8 @@ impl RunContext {
     ) -> LiveRun {
         let trace = Trace {
             label: self.label.clone(),
-            kind: self.kind.clone(),
-            plant: "physical".into(),
+            kind: self.kind,
+            plant: sightline_sim::PlantKind::Physical,
             sample_time: opts.sample_time,
             joint_names: self.joint_names.clone(),
             rows: self.rows,
@@ -352,7 +352,7 @@ impl RunContext {
         };
         let summary = LiveSummary {
             label: self.label,
-            controller: self.kind,
+            controller: self.kind.as_str().to_owned(),
             head: HeadSummary {
                 device: self.device,
                 protocol: self.protocol,
@@ -528,7 +528,7 @@ fn drive<H: Head + Send + 'static>(
                 .map(|x| format!("{x:.4}"))
                 .collect::<Vec<_>>()
                 .join(", "),
-            ctx.kind
+            ctx.kind.as_str()
         );
         observer(&LiveEvent::Info(&line));
     }
