@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Fuzz one target the way docs/robustness.md ("Fuzzing") reports it: until 10^6 executions or
+# SECONDS seconds (default 600), at the lowest priority, then minimise the corpus.
+#
+#   fuzz/run.sh TARGET [SECONDS] [extra libFuzzer flags...]
+#
+# Needs cargo-fuzz (`cargo install cargo-fuzz`) and a C++ compiler. RUSTC_BOOTSTRAP=1 lets the
+# stable toolchain accept the -Z flags cargo-fuzz passes (sanitizers, coverage): no nightly needed.
+# The working corpus is fuzz/corpus-work/TARGET (seeded from fuzz/corpus/TARGET and
+# fuzz/seeds/TARGET when present); crashes land in fuzz/artifacts/TARGET/; the minimised
+# result replaces fuzz/corpus/TARGET (committed; replayed by `cargo test -p sightline-fuzz-targets`).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+target=${1:?usage: fuzz/run.sh TARGET [SECONDS] [libFuzzer flags...]}
+secs=${2:-600}
+shift $(( $# >= 2 ? 2 : 1 ))
+export RUSTC_BOOTSTRAP=1
+work=fuzz/corpus-work/$target
+mkdir -p "$work" "fuzz/corpus/$target" "fuzz/artifacts/$target"
+cp -n fuzz/corpus/"$target"/* "$work"/ 2>/dev/null || true
+[ -d "fuzz/seeds/$target" ] && cp -n fuzz/seeds/"$target"/* "$work"/ 2>/dev/null || true
+log=fuzz/artifacts/$target.log
+start=$(date +%s)
+set +e
+nice -n 19 cargo fuzz run --fuzz-dir fuzz "$target" "$work" -- \
+    -runs=1000000 -max_total_time="$secs" -rss_limit_mb=2048 -timeout=10 -max_len=16384 \
+    -print_final_stats=1 -artifact_prefix="fuzz/artifacts/$target/" "$@" 2>&1 | tee "$log" | grep -E "^#[0-9]+.*(DONE|pulse)|ERROR|panicked|SUMMARY|stat::" || true
+rc=${PIPESTATUS[0]}
+set -e
+echo "target $target: exit $rc, $(( $(date +%s) - start )) s wall"
+exit "$rc"
