@@ -343,6 +343,9 @@ impl MultipartParser {
         }
         let core = self.core.clone().unwrap_or_default();
         match find_delimiter(window, &core, 0) {
+            // The limit holds for junk however the stream is split (found by fuzzing: a
+            // delimiter arriving in the same read as the junk used to lift it).
+            Some(d) if d.start > self.max_part => self.no_boundary_yet(d.start),
             Some(d) => {
                 let junk = &window[..d.start];
                 if junk.iter().any(|b| !b.is_ascii_whitespace()) {
@@ -394,6 +397,14 @@ impl MultipartParser {
                 }
                 return Ok(None);
             };
+            if nl > self.max_header {
+                // As when the line end has not arrived yet: the limit does not depend on how
+                // the stream is split.
+                return Err(MultipartError::HeaderTooLong {
+                    part: self.stats.parts,
+                    limit: self.max_header,
+                });
+            }
             let line = trim_line(&window[..nl]);
             let line = String::from_utf8_lossy(line).into_owned();
             self.start += nl + 1;
@@ -448,6 +459,15 @@ impl MultipartParser {
                     if end > 0 && window[end - 1] == b'\r' {
                         end -= 1;
                     }
+                }
+                if end > self.max_part {
+                    // Found by fuzzing: a body and its delimiter arriving in one read were
+                    // returned whatever their size.
+                    return Err(MultipartError::PartTooLarge {
+                        part: self.stats.parts,
+                        limit: self.max_part,
+                        detail: String::new(),
+                    });
                 }
                 Ok(Ok((end, d.start)))
             }

@@ -320,6 +320,49 @@ fn limits_are_errors_not_unbounded_buffers() {
     );
 }
 
+#[test]
+fn fuzz_mjpeg_multipart_limits_hold_when_the_delimiter_comes_in_the_same_read() {
+    // Found by the `mjpeg_multipart` fuzz target (fuzz/regressions/mjpeg_multipart/): a body,
+    // junk or header line over the limit was accepted when its end arrived in the same feed,
+    // and refused when fed in pieces. Expected: the limit errors of
+    // `limits_are_errors_not_unbounded_buffers`, fed whole or byte by byte alike.
+    let cases: [(&[u8], fn(&MultipartError) -> bool); 3] = [
+        (b"--b\r\n\r\n\xFF\xD8", |e| {
+            matches!(e, MultipartError::PartTooLarge { limit: 1000, .. })
+        }),
+        (b"", |e| {
+            matches!(e, MultipartError::NoBoundary { limit: 1000, .. })
+        }),
+        (b"--b\r\nX-Long: ", |e| {
+            matches!(e, MultipartError::HeaderTooLong { limit: 64, .. })
+        }),
+    ];
+    for (i, (head, is_limit)) in cases.iter().enumerate() {
+        let mut stream = head.to_vec();
+        stream.extend(std::iter::repeat_n(b'a', 1500));
+        stream.extend(b"\r\n--b\r\n\r\nnext\r\n--b--\r\n");
+        for split in [stream.len(), 1] {
+            let mut p = MultipartParser::new(Some("b")).with_limits(1000, 64);
+            let mut got = None;
+            for piece in stream.chunks(split) {
+                p.feed(piece);
+                match p.next_part() {
+                    Ok(Some(part)) => {
+                        panic!("case {i}, split {split}: part of {} bytes", part.body.len())
+                    }
+                    Ok(None) => {}
+                    Err(e) => {
+                        got = Some(e);
+                        break;
+                    }
+                }
+            }
+            let e = got.unwrap_or_else(|| panic!("case {i}, split {split}: no error"));
+            assert!(is_limit(&e), "case {i}, split {split}: {e}");
+        }
+    }
+}
+
 /// Chunked transfer coding of `body` with the given chunk sizes (cycled), extensions on
 /// some chunks, a trailer at the end.
 fn chunk_encode(body: &[u8], sizes: &[usize], eol: &str) -> Vec<u8> {

@@ -1,5 +1,8 @@
-//! Dynamixel Protocol 2.0 framing, for the emulator side: CRC-16, byte stuffing, status packets,
-//! and an incremental instruction-packet reader. (The driver side uses `dynamixel2`'s own.)
+//! Dynamixel Protocol 2.0 framing: CRC-16, byte stuffing, status packets, an incremental
+//! packet reader for the emulator ([`PacketReader`]) and one for the driver
+//! ([`StatusReader`]; the driver writes instructions through `dynamixel2`, but reads statuses
+//! with this reader: `dynamixel2` 0.9.1's own panics on a length field below 2, found by
+//! fuzzing, and drops a stuffing byte after `FF FF FF FD`).
 //!
 //! Packets: `FF FF FD 00 | ID | LEN_L LEN_H | INST | params… | CRC_L CRC_H`, LEN = bytes after
 //! the length field (stuffed parameters + 3 for an instruction, + 4 for a status, whose INST is
@@ -178,6 +181,84 @@ impl PacketReader {
                 crc_ok: crc == crc16(&packet[..total - 2]),
             });
         }
+    }
+}
+
+/// A status packet as received by the driver.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Status {
+    /// The servo's ID.
+    pub id: u8,
+    /// The error byte: bit 7 the alert bit, bits 0–6 the error number of the instruction.
+    pub error: u8,
+    /// The parameters, unstuffed.
+    pub params: Vec<u8>,
+}
+
+impl Status {
+    /// The alert bit: the servo has a hardware error (read Hardware Error Status).
+    pub fn alert(&self) -> bool {
+        self.error & 0x80 != 0
+    }
+
+    /// The error number (bits 0–6): 0 when the instruction was carried out.
+    pub fn error_number(&self) -> u8 {
+        self.error & 0x7F
+    }
+}
+
+/// Reads status packets out of the byte stream from a bus: skips garbage before a header,
+/// waits for the whole packet, refuses (one packet at a time, then goes on) a packet with a bad
+/// CRC, an instruction other than `0x55` (Status) or no error byte, and unstuffs.
+///
+/// ```
+/// use sightline_ptu::dxl::packet::{StatusReader, status};
+/// let mut r = StatusReader::default();
+/// let s = status(1, 0x80, &[0xFF, 0xFF, 0xFD, 0x07]);
+/// r.push(&[0x42]); // garbage
+/// r.push(&s[..6]);
+/// assert_eq!(r.next_status(), None);
+/// r.push(&s[6..]);
+/// let got = r.next_status().unwrap().unwrap();
+/// assert_eq!((got.id, got.alert(), got.params), (1, true, vec![0xFF, 0xFF, 0xFD, 0x07]));
+/// // A length field of 0 (no instruction, no error byte) is skipped as garbage, never a panic.
+/// r.push(&[0xFF, 0xFF, 0xFD, 0x00, 0x01, 0x00, 0x00, 0x55, 0x00, 0x00, 0x00]);
+/// assert_eq!(r.next_status(), None);
+/// ```
+#[derive(Debug, Clone, Default)]
+pub struct StatusReader {
+    packets: PacketReader,
+}
+
+impl StatusReader {
+    /// Append received bytes.
+    pub fn push(&mut self, bytes: &[u8]) {
+        self.packets.push(bytes);
+    }
+
+    /// Drop everything buffered (the driver does when it sends an instruction).
+    pub fn clear(&mut self) {
+        self.packets.clear();
+    }
+
+    /// The next complete packet: `Some(Ok(status))`, `Some(Err(why))` for a packet that is no
+    /// valid status (a one-line reason), `None` until more bytes arrive.
+    pub fn next_status(&mut self) -> Option<Result<Status, String>> {
+        let p = self.packets.next_packet()?;
+        let head = format!("packet from ID {} (instruction 0x{:02X})", p.id, p.inst);
+        Some(if !p.crc_ok {
+            Err(format!("{head} has a bad CRC"))
+        } else if p.inst != 0x55 {
+            Err(format!("{head} is not a status (0x55)"))
+        } else if let Some((&error, params)) = p.params.split_first() {
+            Ok(Status {
+                id: p.id,
+                error,
+                params: params.to_vec(),
+            })
+        } else {
+            Err(format!("{head} has no error byte"))
+        })
     }
 }
 
