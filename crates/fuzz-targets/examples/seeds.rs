@@ -265,7 +265,7 @@ fn main() {
     let jpeg = std::fs::read(root().join("data/opencv-stereo-chessboard/left01.jpg")).unwrap();
     let small = small_jpeg();
     for (mode, name, body) in [
-        (0u8, "sized_crlf", format!("--frame\r\nContent-Type: image/jpeg\r\nContent-Length: 3\r\n\r\nabc\r\n--frame\r\nContent-Length: 2\r\n\r\nxy\r\n--frame--\r\n").into_bytes()),
+        (0u8, "sized_crlf", b"--frame\r\nContent-Type: image/jpeg\r\nContent-Length: 3\r\n\r\nabc\r\n--frame\r\nContent-Length: 2\r\n\r\nxy\r\n--frame--\r\n".to_vec()),
         (1, "unsized_lf", b"--frame\nContent-Type: image/jpeg\n\n\xFF\xD8xyz\xFF\xD9\n--frame\n\n\xFF\xD8ab\xFF\xD9--frame--\n".to_vec()),
         (2, "learnt", b"junk\r\n----myboundary\r\nContent-Type: image/jpeg\r\n\r\n\xFF\xD8\xFF\xD9\r\n----myboundary\r\n\xFF\xD8q\xFF\xD9\r\n".to_vec()),
     ] {

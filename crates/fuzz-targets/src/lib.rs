@@ -80,6 +80,10 @@ pub const TARGETS: &[Target] = &[
         run: flir_emu,
     },
     Target {
+        name: "dxl_driver",
+        run: dxl_driver,
+    },
+    Target {
         name: "dxl_emu",
         run: dxl_emu,
     },

@@ -326,7 +326,8 @@ fn fuzz_mjpeg_multipart_limits_hold_when_the_delimiter_comes_in_the_same_read() 
     // junk or header line over the limit was accepted when its end arrived in the same feed,
     // and refused when fed in pieces. Expected: the limit errors of
     // `limits_are_errors_not_unbounded_buffers`, fed whole or byte by byte alike.
-    let cases: [(&[u8], fn(&MultipartError) -> bool); 3] = [
+    type IsLimit = fn(&MultipartError) -> bool;
+    let cases: [(&[u8], IsLimit); 3] = [
         (b"--b\r\n\r\n\xFF\xD8", |e| {
             matches!(e, MultipartError::PartTooLarge { limit: 1000, .. })
         }),

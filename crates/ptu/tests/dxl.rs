@@ -318,10 +318,27 @@ fn fault_bad_crc_is_an_invalid_status_and_the_next_step_works() {
 
 #[test]
 fn fault_garbage_before_a_status_is_skipped() {
-    // dynamixel2 skips bytes before a header (notes §2.4): the step succeeds.
+    // The driver skips bytes before a header (notes §2.4), as dynamixel2 does: the step
+    // succeeds.
     let mut head = short_timeout_head("garbage@18=00FF42");
     let mut s = JointState::default();
     head.apply_and_read(&[0.5, 0.0], 0.1, &mut s).unwrap();
+}
+
+#[test]
+fn fuzz_dxl_driver_status_length_below_two_is_skipped_not_a_panic() {
+    // Found by the `dxl_driver` fuzz target: a header whose length field is 0 or 1 (a status
+    // needs at least 4: instruction, error byte, CRC; Protocol 2.0, notes §2.1) made
+    // dynamixel2 0.9.1's status reader subtract past zero (a panic with overflow checks, a
+    // slice out of range without). Expected: such a header is garbage (the step succeeds on
+    // the real status after it), as the emulator's reader treats it.
+    for bogus in ["FFFFFD0001000055000000", "FFFFFD000101005500000000"] {
+        let mut head = short_timeout_head(&format!("garbage@18={bogus}"));
+        let mut s = JointState::default();
+        head.apply_and_read(&[0.5, 0.0], 0.1, &mut s)
+            .unwrap_or_else(|e| panic!("{bogus}: {e}"));
+        assert!(s.theta.iter().all(|t| t.is_finite()), "{s:?}");
+    }
 }
 
 #[test]

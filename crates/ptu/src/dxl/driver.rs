@@ -1,15 +1,19 @@
-//! The Dynamixel head driver, on `dynamixel2` 0.9.1.
+//! The Dynamixel head driver: instructions written through `dynamixel2` 0.9.1, statuses read
+//! with our own [`StatusReader`] (`dynamixel2`'s reader panics on a status whose length field
+//! is below 2, found by the `dxl_driver` fuzz target, and drops a stuffing byte after
+//! `FF FF FF FD`).
 
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use dynamixel2::{Bus, ReadError};
+use dynamixel2::Bus;
 use serial2::SerialPort;
 use sightline_head::{
     Head, HeadError, HeadInfo, JointLimits, JointState, TimeBase, check_positions, check_rates,
 };
 
 use super::headfile::{DxlHeadFile, DxlJoint};
+use super::packet::{Status, StatusReader};
 use super::table::*;
 use crate::emu::byte_time;
 use crate::transport::open_serial;
@@ -91,6 +95,9 @@ pub struct DxlWireStats {
 /// - Joint angle `θ = sign·(count − zero)·2π/4096`; rates `sign·units·0.229·2π/60`.
 pub struct DynamixelHead {
     bus: Bus<Vec<u8>, Vec<u8>>,
+    /// The same port as the bus's, for reading statuses with our own reader.
+    input: SerialPort,
+    statuses: StatusReader,
     info: HeadInfo,
     joints: [DxlJoint; 2],
     servos: Vec<DxlServoInfo>,
@@ -141,6 +148,11 @@ impl DynamixelHead {
         device: &str,
         config: DxlConfig,
     ) -> Result<DynamixelHead, HeadError> {
+        let input = port.try_clone().map_err(|e| HeadError::Device {
+            head: device.to_owned(),
+            message: format!("serial port: {e}"),
+            source: Some(Box::new(e)),
+        })?;
         let bus =
             Bus::with_buffers(port, vec![0; 512], vec![0; 512]).map_err(|e| HeadError::Device {
                 head: device.to_owned(),
@@ -149,6 +161,8 @@ impl DynamixelHead {
             })?;
         let mut h = DynamixelHead {
             bus,
+            input,
+            statuses: StatusReader::default(),
             info: HeadInfo::new(device, "dynamixel"),
             joints: head.joints(),
             servos: Vec::new(),
@@ -308,29 +322,63 @@ impl DynamixelHead {
         usize::from(self.joints[1].id == id)
     }
 
-    /// Map a `dynamixel2` read error.
-    fn read_error(&self, e: ReadError, what: &str, timeout: Duration) -> HeadError {
-        match e {
-            ReadError::Io(io) if io.kind() == std::io::ErrorKind::TimedOut => HeadError::Timeout {
-                head: self.info.device.clone(),
-                command: what.to_owned(),
-                timeout_ms: timeout.as_millis() as u64,
-            },
-            ReadError::Io(io) => HeadError::Disconnected {
-                head: self.info.device.clone(),
-                message: format!("{what}: {io}"),
-            },
-            ReadError::MotorError(m) => HeadError::Refused {
+    /// The next status packet from the bus, read until `deadline`: a timeout, a lost port, a
+    /// packet that is no valid status, and a status with an error number (the instruction was
+    /// refused) are errors; the alert bit is the caller's.
+    fn next_status(
+        &mut self,
+        deadline: Instant,
+        what: &str,
+        timeout: Duration,
+    ) -> Result<Status, HeadError> {
+        let mut buf = [0u8; 512];
+        // Bounded: each pass reads bytes, or waits until the deadline, which then ends it.
+        let status = loop {
+            if let Some(s) = self.statuses.next_status() {
+                break s.map_err(|why| {
+                    self.device_error(format!("{what}: invalid status packet: {why}"))
+                })?;
+            }
+            let Some(left) = deadline.checked_duration_since(Instant::now()) else {
+                return Err(HeadError::Timeout {
+                    head: self.info.device.clone(),
+                    command: what.to_owned(),
+                    timeout_ms: timeout.as_millis() as u64,
+                });
+            };
+            self.input
+                .set_read_timeout(left.max(Duration::from_micros(100)))
+                .ok();
+            match self.input.read(&mut buf) {
+                Ok(n) => self.statuses.push(&buf[..n]),
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::TimedOut
+                            | std::io::ErrorKind::WouldBlock
+                            | std::io::ErrorKind::Interrupted
+                    ) => {}
+                Err(e) => {
+                    return Err(HeadError::Disconnected {
+                        head: self.info.device.clone(),
+                        message: format!("{what}: {e}"),
+                    });
+                }
+            }
+        };
+        self.stats.bytes_in += 11 + status.params.len() as u64;
+        if status.error_number() != 0 {
+            return Err(HeadError::Refused {
                 head: self.info.device.clone(),
                 command: what.to_owned(),
                 message: format!(
                     "status error {} ({})",
-                    m.error_number(),
-                    status_error_text(m.error_number())
+                    status.error_number(),
+                    status_error_text(status.error_number())
                 ),
-            },
-            other => self.device_error(format!("{what}: invalid status packet: {other}")),
+            });
         }
+        Ok(status)
     }
 
     fn write_packet(
@@ -340,6 +388,9 @@ impl DynamixelHead {
         params: &[u8],
         what: &str,
     ) -> Result<(), HeadError> {
+        // What was buffered answers an earlier instruction (the bus also discards the kernel's
+        // input buffer).
+        self.statuses.clear();
         let r = self
             .bus
             .write_instruction(id, inst, params.len(), |buf| buf.copy_from_slice(params));
@@ -384,34 +435,20 @@ impl DynamixelHead {
         what: &str,
     ) -> Result<(u8, Vec<u8>, bool), HeadError> {
         let timeout = self.status_timeout(expect.unwrap_or(4));
-        let deadline = Instant::now() + timeout;
-        let (pid, alert, mut data) = match self.bus.read_status_response_deadline(deadline) {
-            Ok(s) => (s.packet_id(), s.alert(), s.parameters().to_vec()),
-            Err(e) => return Err(self.read_error(e, what, timeout)),
-        };
-        self.stats.bytes_in += 11 + data.len() as u64;
+        let status = self.next_status(Instant::now() + timeout, what, timeout)?;
+        let (pid, alert, data) = (status.id, status.alert(), status.params);
         if !ids.contains(&pid) {
             return Err(
                 self.device_error(format!("{what}: status from ID {pid}, expected ID {ids:?}"))
             );
         }
-        if let Some(n) = expect {
-            // dynamixel2 0.9.1 misses a stuffing byte when the pattern `FF FF FD` follows
-            // another `FF` (its unstuffer restarts its match on the third `FF`): e.g. Present
-            // Velocity −1 (`FF FF FF FF`) then a position whose low byte is `FD` comes back
-            // one byte long. Unstuff the remainder properly; a count still wrong is an error.
-            if data.len() > n {
-                let fixed = super::packet::unstuff(&data);
-                if fixed.len() == n {
-                    data = fixed;
-                }
-            }
-            if data.len() != n {
-                return Err(self.device_error(format!(
-                    "{what}: status with {} parameters, expected {n}",
-                    data.len()
-                )));
-            }
+        if let Some(n) = expect
+            && data.len() != n
+        {
+            return Err(self.device_error(format!(
+                "{what}: status with {} parameters, expected {n}",
+                data.len()
+            )));
         }
         Ok((pid, data, alert))
     }
@@ -429,13 +466,8 @@ impl DynamixelHead {
         let what = format!("read Hardware Error Status of ID {id}");
         self.write_packet(id, READ, &[70, 0, 1, 0], &what)?;
         let timeout = self.status_timeout(1);
-        match self
-            .bus
-            .read_status_response_deadline(Instant::now() + timeout)
-        {
-            Ok(s) => Ok(s.parameters().first().copied().unwrap_or(0)),
-            Err(e) => Err(self.read_error(e, &what, timeout)),
-        }
+        let s = self.next_status(Instant::now() + timeout, &what, timeout)?;
+        Ok(s.params.first().copied().unwrap_or(0))
     }
 
     fn transfer(
