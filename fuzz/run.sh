@@ -28,4 +28,9 @@ nice -n 19 cargo fuzz run --fuzz-dir fuzz "$target" "$work" -- \
 rc=${PIPESTATUS[0]}
 set -e
 echo "target $target: exit $rc, $(( $(date +%s) - start )) s wall"
+# Minimise (keeps the inputs that add coverage, smallest first) into the committed corpus.
+nice -n 19 cargo fuzz cmin --fuzz-dir fuzz "$target" "$work" -- -max_len=16384 -rss_limit_mb=2048 -timeout=10 \
+    >"fuzz/artifacts/$target.cmin.log" 2>&1 || { echo "cmin of $target failed: see fuzz/artifacts/$target.cmin.log"; exit 1; }
+rm -rf "fuzz/corpus/$target" && cp -r "$work" "fuzz/corpus/$target"
+echo "target $target: corpus $(ls "fuzz/corpus/$target" | wc -l) files, $(du -sk "fuzz/corpus/$target" | cut -f1) KiB"
 exit "$rc"

@@ -306,6 +306,89 @@ fn main() {
     }
     put("live_jpeg", "small.jpg", &small);
     put("live_jpeg", "chessboard.jpg", &jpeg);
+
+    // The loader: a real JPEG frame, small encoded images in each layout it decodes.
+    put("image_io", "small.jpg", &small);
+    copy("image_io", &["data/opencv-stereo-chessboard/left01.jpg"]);
+    for (name, img) in [
+        (
+            "rgb8.png",
+            image::DynamicImage::ImageRgb8(image::RgbImage::from_fn(9, 5, |x, y| {
+                image::Rgb([x as u8 * 20, y as u8 * 40, 7])
+            })),
+        ),
+        (
+            "grey16.png",
+            image::DynamicImage::ImageLuma16(image::ImageBuffer::from_fn(4, 3, |x, y| {
+                image::Luma([(x * 9000 + y * 300) as u16])
+            })),
+        ),
+        (
+            "rgba8.png",
+            image::DynamicImage::ImageRgba8(image::RgbaImage::from_fn(3, 7, |x, y| {
+                image::Rgba([x as u8 * 60, y as u8 * 30, 200, 128])
+            })),
+        ),
+    ] {
+        let mut out = std::io::Cursor::new(Vec::new());
+        img.write_to(&mut out, image::ImageFormat::Png).unwrap();
+        put("image_io", name, out.get_ref());
+    }
+    // Colour ranges (first byte: hue scale), as the demo scene and the docs write them.
+    for (name, seed) in [
+        ("orange", &b"\x000,120,60:20,255,255"[..]),
+        (
+            "red_union",
+            b"\x000,100,100:10,255,255\n170,100,100:180,255,255",
+        ),
+        ("red_wrap", b"\x00170, 100, 100 : 10, 255, 255"),
+        ("full_scale", b"\x01240,50,50:16,255,255"),
+    ] {
+        put("color_spec", name, seed);
+    }
+
+    // Scenarios and scenes: the repository's own files.
+    copy("scenario_toml", &["crates/sim/scenarios/paper.toml"]);
+    put(
+        "scenario_toml",
+        "files",
+        b"sample_time = 0.1\nsteps = 3\ntheta0 = [0.0, 0.5]\ndisturbance = { csv = \"g.csv\" }\n[reference]\ndirections = \"ref.csv\"\n[[controller]]\nkind = \"pid\"\nkp = 1.0\nki = 0.0\nkd = 0.0\n",
+    );
+    copy(
+        "track_scene_toml",
+        &["data/scenes/demo.toml", "data/scenes/photo_backdrop.toml"],
+    );
+    let demo: toml::Table =
+        toml::from_str(&std::fs::read_to_string(root().join("data/scenes/demo.toml")).unwrap())
+            .unwrap();
+    put(
+        "scene_toml",
+        "demo_scene",
+        toml::to_string(&demo["scene"]).unwrap().as_bytes(),
+    );
+    copy(
+        "scene_csv",
+        &[
+            "crates/track/tests/fixtures/down_past_horizon.csv",
+            "crates/track/tests/fixtures/over_the_top.csv",
+        ],
+    );
+    for (name, seed) in [
+        (
+            "directions",
+            &b"\x00k,ad_x,ad_y,ad_z\n0,1,0,0\n1,0.8,0.6,0\n2,0,0,-2.5\n"[..],
+        ),
+        (
+            "points",
+            b"\x01# target\nt,x,y,z\n0.0,1.0,0.0,0.5\n0.25,1.0,0.1,0.5\n",
+        ),
+        (
+            "disturbance",
+            b"\x02k,g_x,g_y,g_z\r\n0,0.5,0.2,-3\r\n1,0.5,0.25,-2.99\r\n",
+        ),
+    ] {
+        put("sim_csv", name, seed);
+    }
 }
 
 /// A 16 × 8 baseline JPEG cut from nothing: encoded by the `image` crate.

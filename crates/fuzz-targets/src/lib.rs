@@ -29,11 +29,15 @@ mod camera;
 mod kinematics;
 mod live;
 mod ptu;
+mod sim;
+mod vision;
 
 pub use camera::{middlebury_calib, opencv_xml, opencv_yaml, pfm, ros_camera_info};
 pub use kinematics::urdf;
 pub use live::{http_chunked, http_response_head, live_jpeg, mjpeg_multipart, source_uri};
 pub use ptu::{ScriptedLink, dxl_driver, dxl_emu, dxl_head_toml, flir_driver, flir_emu};
+pub use sim::{scenario_toml, scene_csv, scene_toml, sim_csv, track_scene_toml};
+pub use vision::{color_spec, image_io};
 
 /// A fuzz target: its name (the cargo-fuzz binary, the corpus folder) and its function.
 #[derive(Debug, Clone, Copy)]
@@ -111,6 +115,34 @@ pub const TARGETS: &[Target] = &[
         name: "live_jpeg",
         run: live_jpeg,
     },
+    Target {
+        name: "image_io",
+        run: image_io,
+    },
+    Target {
+        name: "color_spec",
+        run: color_spec,
+    },
+    Target {
+        name: "scenario_toml",
+        run: scenario_toml,
+    },
+    Target {
+        name: "sim_csv",
+        run: sim_csv,
+    },
+    Target {
+        name: "scene_toml",
+        run: scene_toml,
+    },
+    Target {
+        name: "scene_csv",
+        run: scene_csv,
+    },
+    Target {
+        name: "track_scene_toml",
+        run: track_scene_toml,
+    },
 ];
 
 /// The target called `name`.
@@ -139,6 +171,18 @@ pub const KNOWN_FAILING: &[KnownFailure] = &[];
 /// anything else before a parser sees it), or `None`.
 pub fn text(data: &[u8]) -> Option<&str> {
     std::str::from_utf8(data).ok()
+}
+
+/// The weaker rule, for parsers whose messages do not all name the file yet: one line.
+///
+/// # Panics
+/// When the message has a line break.
+pub fn check_one_line(e: &dyn Display) {
+    let msg = e.to_string();
+    assert!(
+        !msg.contains(['\n', '\r']),
+        "error message of more than one line: {msg:?}"
+    );
 }
 
 /// The rule for every error message: one line, naming `name` (the file, device or URI).
