@@ -367,7 +367,7 @@ fn main() {
         toml::to_string(&demo["scene"]).unwrap().as_bytes(),
     );
     copy(
-        "scene_csv",
+        "points_csv",
         &[
             "crates/track/tests/fixtures/down_past_horizon.csv",
             "crates/track/tests/fixtures/over_the_top.csv",

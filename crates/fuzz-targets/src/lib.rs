@@ -36,7 +36,7 @@ pub use camera::{middlebury_calib, opencv_xml, opencv_yaml, pfm, ros_camera_info
 pub use kinematics::urdf;
 pub use live::{http_chunked, http_response_head, live_jpeg, mjpeg_multipart, source_uri};
 pub use ptu::{ScriptedLink, dxl_driver, dxl_emu, dxl_head_toml, flir_driver, flir_emu};
-pub use sim::{scenario_toml, scene_csv, scene_toml, sim_csv, track_scene_toml};
+pub use sim::{points_csv, scenario_toml, scene_toml, sim_csv, track_scene_toml};
 pub use vision::{color_spec, image_io};
 
 /// A fuzz target: its name (the cargo-fuzz binary, the corpus folder) and its function.
@@ -136,8 +136,8 @@ pub const TARGETS: &[Target] = &[
         run: scene_toml,
     },
     Target {
-        name: "scene_csv",
-        run: scene_csv,
+        name: "points_csv",
+        run: points_csv,
     },
     Target {
         name: "track_scene_toml",

@@ -1,12 +1,12 @@
-//! Targets of the simulation side: the scenario TOML and its CSV readers (`sightline-sim`),
-//! the scene TOML and points CSV (`sightline-scene`) and the track scene file
-//! (`sightline-track`).
+//! Targets of the simulation side: the scenario TOML, its CSV readers and the one points CSV
+//! reader of target paths (`sightline-sim`), the scene TOML (`sightline-scene`) and the track
+//! scene file (`sightline-track`).
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use sightline_scene::{SceneSpec, TargetPath};
-use sightline_sim::{Disturbance, DisturbanceSpec, Reference, ReferenceSpec, Scenario};
+use sightline_scene::SceneSpec;
+use sightline_sim::{Disturbance, DisturbanceSpec, Reference, ReferenceSpec, Scenario, TargetPath};
 
 use crate::{check_error, check_one_line, text};
 
@@ -19,8 +19,8 @@ fn scenes_dir() -> PathBuf {
 /// Scenario files ([`Scenario::from_toml_str`], relative paths against `data/scenes/`).
 ///
 /// Properties: errors are one line; an accepted scenario has a finite positive sample time,
-/// 1.. steps and at least one controller, and its spec written back as TOML parses again to
-/// the same spec.
+/// 1.. steps and at least one controller, and its spec written back
+/// ([`Scenario::to_toml_string`]) loads again to the same spec.
 pub fn scenario_toml(data: &[u8]) {
     let Some(t) = text(data) else { return };
     let base = scenes_dir();
@@ -29,13 +29,13 @@ pub fn scenario_toml(data: &[u8]) {
         // Not every message names the file yet (`scenario key …`): one line is checked.
         Err(e) => return check_one_line(&e),
     };
-    let spec = &sc.spec;
-    assert!(spec.sample_time.is_finite() && spec.sample_time > 0.0);
-    assert!(spec.steps > 0 && !spec.controller.is_empty());
-    let written = toml::to_string(spec).expect("a scenario spec serialises");
+    let run = &sc.spec.run;
+    assert!(run.sample_time.is_finite() && run.sample_time > 0.0);
+    assert!(run.steps > 0 && !run.controller.is_empty());
+    let written = sc.to_toml_string();
     let back = Scenario::from_toml_str(&written, &base)
         .unwrap_or_else(|e| panic!("written scenario does not load: {e}\n{written}"));
-    assert_eq!(back.spec, *spec, "scenario round trip:\n{written}");
+    assert_eq!(back.spec, sc.spec, "scenario round trip:\n{written}");
 }
 
 /// A scratch folder of this process for the CSV targets (the sim readers read files).
@@ -77,19 +77,7 @@ pub fn sim_csv(data: &[u8]) {
             Err(e) => check_error(&e, &file),
         },
         1 => match Reference::load(&ReferenceSpec::Points(path.clone()), scratch()) {
-            Ok(Reference::Points(v)) => {
-                assert!(!v.is_empty());
-                for (t, p) in &v {
-                    assert!(
-                        t.is_finite() && p.iter().all(|x| x.is_finite()),
-                        "{t} {p:?}"
-                    );
-                }
-                assert!(
-                    v.windows(2).all(|w| w[1].0 > w[0].0),
-                    "times do not increase"
-                );
-            }
+            Ok(Reference::Target(p)) => check_points(&p),
             Ok(other) => panic!("points CSV loaded as {other:?}"),
             Err(e) => check_error(&e, &file),
         },
@@ -122,19 +110,24 @@ pub fn scene_toml(data: &[u8]) {
     assert_eq!(back, spec, "scene round trip:\n{written}");
 }
 
-/// The points CSV of a scene's target path ([`TargetPath::parse_csv`]).
+/// The points CSV of target paths ([`TargetPath::parse_csv`], the reader behind the
+/// scenario's `reference.points` and the scene's `path = { csv = … }`).
 ///
-/// Properties: errors are one line naming the file; accepted samples are finite with strictly
-/// increasing times, and the path evaluates to finite points at, between and beyond them.
-pub fn scene_csv(data: &[u8]) {
+/// Properties: errors are one line naming the file; see [`check_points`].
+pub fn points_csv(data: &[u8]) {
     const FILE: &str = "path.csv";
     let Some(t) = text(data) else { return };
-    let path = match TargetPath::parse_csv(t, Path::new(FILE)) {
-        Ok(p) => p,
-        Err(e) => return check_error(&e, FILE),
-    };
-    let TargetPath::Points(pts) = &path else {
-        panic!("a points CSV parsed as {path:?}");
+    match TargetPath::parse_csv(t, FILE) {
+        Ok(p) => check_points(&p),
+        Err(e) => check_error(&e, FILE),
+    }
+}
+
+/// An accepted points path: at least one sample, finite, times strictly increasing, and the
+/// path gives finite points at, between and beyond them.
+fn check_points(path: &TargetPath) {
+    let TargetPath::Points(pts) = path else {
+        panic!("a points CSV loaded as {path:?}");
     };
     assert!(!pts.is_empty());
     assert!(
@@ -149,8 +142,8 @@ pub fn scene_csv(data: &[u8]) {
     }
     let (t0, t1) = (pts[0].0, pts[pts.len() - 1].0);
     for t in [t0 - 1.0, t0, 0.5 * (t0 + t1), t1, t1 + 1.0] {
-        let p = path.at(t);
-        assert!(p.iter().all(|x| x.is_finite()), "at({t}) = {p:?}");
+        let p = path.point(t);
+        assert!(p.iter().all(|x| x.is_finite()), "point({t}) = {p:?}");
     }
 }
 

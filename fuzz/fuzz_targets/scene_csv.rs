@@ -1,4 +1,0 @@
-#![no_main]
-//! cargo-fuzz binary of `sightline_fuzz_targets::scene_csv` (see that function for the properties).
-
-libfuzzer_sys::fuzz_target!(|data: &[u8]| sightline_fuzz_targets::scene_csv(data));
