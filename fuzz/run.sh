@@ -24,13 +24,14 @@ start=$(date +%s)
 set +e
 nice -n 19 cargo fuzz run --fuzz-dir fuzz "$target" "$work" -- \
     -runs=1000000 -max_total_time="$secs" -rss_limit_mb=2048 -timeout=10 -max_len=16384 \
-    -print_final_stats=1 -artifact_prefix="fuzz/artifacts/$target/" "$@" 2>&1 | tee "$log" | grep -E "^#[0-9]+.*(DONE|pulse)|ERROR|panicked|SUMMARY|stat::" || true
-rc=${PIPESTATUS[0]}
+    -print_final_stats=1 -artifact_prefix="fuzz/artifacts/$target/" "$@" >"$log" 2>&1
+rc=$?
 set -e
+grep -E "^#[0-9]+.*DONE|ERROR|panicked|SUMMARY|stat::" "$log" || true
 echo "target $target: exit $rc, $(( $(date +%s) - start )) s wall"
 # Minimise (keeps the inputs that add coverage, smallest first) into the committed corpus.
 nice -n 19 cargo fuzz cmin --fuzz-dir fuzz "$target" "$work" -- -max_len=16384 -rss_limit_mb=2048 -timeout=10 \
     >"fuzz/artifacts/$target.cmin.log" 2>&1 || { echo "cmin of $target failed: see fuzz/artifacts/$target.cmin.log"; exit 1; }
 rm -rf "fuzz/corpus/$target" && cp -r "$work" "fuzz/corpus/$target"
-echo "target $target: corpus $(ls "fuzz/corpus/$target" | wc -l) files, $(du -sk "fuzz/corpus/$target" | cut -f1) KiB"
+echo "target $target: corpus $(ls "fuzz/corpus/$target" | wc -l) files, $(cat "fuzz/corpus/$target"/* | wc -c) bytes"
 exit "$rc"

@@ -43,9 +43,20 @@ pub enum SourceUri {
 }
 
 impl SourceUri {
-    /// Parse `text` (see the [module docs](self)).
+    /// Parse `text` (see the [module docs](self)). A control character (a line break, a NUL)
+    /// is refused wherever it is, with the text escaped in the message, which stays one line
+    /// (RFC 3986 §2 allows none in a URI; found by the `source_uri` fuzz target).
     pub fn parse(text: &str) -> Result<Self, LiveError> {
         let uri = text.trim();
+        if let Some((at, c)) = uri.char_indices().find(|(_, c)| c.is_control()) {
+            return Err(LiveError::BadUri {
+                uri: uri.escape_debug().to_string(),
+                message: format!(
+                    "control character U+{:04X} at byte {at} (a URI has none)",
+                    u32::from(c)
+                ),
+            });
+        }
         parse_in(uri, uri)
     }
 
@@ -498,6 +509,22 @@ mod tests {
 
     fn err(s: &str) -> String {
         SourceUri::parse(s).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn fuzz_source_uri_control_characters_are_refused_on_one_line() {
+        // Found by the `source_uri` fuzz target (fuzz/regressions/source_uri/): an unknown
+        // scheme followed by a line break gave a two-line message. Expected (RFC 3986 §2: no
+        // control characters in a URI): refused, the text escaped, one line.
+        assert_eq!(
+            err("sbspw@541.0.06.001:8:v4l2\0\n:/dev/v"),
+            "`sbspw@541.0.06.001:8:v4l2\\0\\n:/dev/v`: control character U+0000 at byte 25 \
+             (a URI has none)"
+        );
+        assert!(err("dir:frames\n?fps=2").contains("U+000A at byte 10"));
+        assert!(err("http://127.0.0.1:8080/a\tb").contains("U+0009"));
+        // Surrounding white space is still trimmed, as before.
+        assert!(SourceUri::parse(" dir:frames\n").is_ok());
     }
 
     #[test]
