@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Fuzz one target the way docs/robustness.md ("Fuzzing") reports it: until 10^6 executions or
+# Fuzz one target the way docs/fuzzing.md reports it: until 10^6 executions or
 # SECONDS seconds (default 600), at the lowest priority, then minimise the corpus.
 #
 #   fuzz/run.sh TARGET [SECONDS] [extra libFuzzer flags...]
@@ -29,9 +29,13 @@ rc=$?
 set -e
 grep -E "^#[0-9]+.*DONE|ERROR|panicked|SUMMARY|stat::" "$log" || true
 echo "target $target: exit $rc, $(( $(date +%s) - start )) s wall"
-# Minimise (keeps the inputs that add coverage, smallest first) into the committed corpus.
-nice -n 19 cargo fuzz cmin --fuzz-dir fuzz "$target" "$work" -- -max_len=16384 -rss_limit_mb=2048 -timeout=10 \
+# Minimise: the working corpus keeps every input that adds a feature (edges and hit counts);
+# the committed one only those that add an edge (-use_counters=0), which is tens of files.
+flags=(-max_len=16384 -rss_limit_mb=2048 -timeout=10)
+nice -n 19 cargo fuzz cmin --fuzz-dir fuzz "$target" "$work" -- "${flags[@]}" \
     >"fuzz/artifacts/$target.cmin.log" 2>&1 || { echo "cmin of $target failed: see fuzz/artifacts/$target.cmin.log"; exit 1; }
 rm -rf "fuzz/corpus/$target" && cp -r "$work" "fuzz/corpus/$target"
+nice -n 19 cargo fuzz cmin --fuzz-dir fuzz "$target" "fuzz/corpus/$target" -- "${flags[@]}" -use_counters=0 \
+    >>"fuzz/artifacts/$target.cmin.log" 2>&1 || { echo "cmin of $target failed: see fuzz/artifacts/$target.cmin.log"; exit 1; }
 echo "target $target: corpus $(ls "fuzz/corpus/$target" | wc -l) files, $(cat "fuzz/corpus/$target"/* | wc -c) bytes"
 exit "$rc"

@@ -401,10 +401,14 @@ fn parse_http(whole: &str, url_full: &str, rest: &str) -> Result<HttpSpec, LiveE
     })
 }
 
+/// The path and the query of `PATH?QUERY`; white space around the path is not part of it (as
+/// around the whole URI), so the URI prints as text that parses back the same (found by the
+/// `source_uri` fuzz target: `v4l2:/dev/video0 ?` kept the space, printed without the `?`, and
+/// read back without the space).
 fn split_query(rest: &str) -> (&str, &str) {
     match rest.split_once('?') {
-        Some((p, q)) => (p, q),
-        None => (rest, ""),
+        Some((p, q)) => (p.trim(), q),
+        None => (rest.trim(), ""),
     }
 }
 
@@ -525,6 +529,22 @@ mod tests {
         assert!(err("http://127.0.0.1:8080/a\tb").contains("U+0009"));
         // Surrounding white space is still trimmed, as before.
         assert!(SourceUri::parse(" dir:frames\n").is_ok());
+    }
+
+    #[test]
+    fn fuzz_source_uri_white_space_around_the_path_is_not_the_path() {
+        // Found by the `source_uri` fuzz target (fuzz/regressions/source_uri/): `v4l2:/dhtQi  ?`
+        // parsed with the device `/dhtQi  `, printed as `v4l2:/dhtQi  ` and parsed back as
+        // `/dhtQi`. Expected: the path is trimmed like the whole URI, and printing round-trips.
+        for text in ["v4l2:/dhtQi  ?", "v4l2: /dhtQi", "dir:frames ?fps=2"] {
+            let u = SourceUri::parse(text).unwrap();
+            assert_eq!(SourceUri::parse(&u.to_string()).unwrap(), u, "{text}");
+        }
+        let SourceUri::V4l2(v) = SourceUri::parse("v4l2:/dev/video0 ?fps=30").unwrap() else {
+            panic!("not v4l2");
+        };
+        assert_eq!(v.device, std::path::Path::new("/dev/video0"));
+        assert!(err("v4l2:  ?fps=30").contains("no device after `v4l2:`"));
     }
 
     #[test]
