@@ -321,6 +321,13 @@ fn parse_http(whole: &str, url_full: &str, rest: &str) -> Result<HttpSpec, LiveE
         Some((u, _)) => u.to_owned(),
         None => url_full.to_owned(),
     };
+    // A space would end the request target of `GET TARGET HTTP/1.1` (RFC 9112 §3.2) and be lost
+    // when the URI is printed and read back (found by the `source_uri` fuzz target).
+    if let Some(at) = url.find(char::is_whitespace) {
+        return Err(bad(format!(
+            "white space at byte {at} of the URL (an HTTP URL has none: write it as %20)"
+        )));
+    }
     let (authority, target) = match rest.find(['/', '?']) {
         Some(i) => (&rest[..i], rest[i..].to_owned()),
         None => (rest, "/".to_owned()),
@@ -545,6 +552,21 @@ mod tests {
         };
         assert_eq!(v.device, std::path::Path::new("/dev/video0"));
         assert!(err("v4l2:  ?fps=30").contains("no device after `v4l2:`"));
+    }
+
+    #[test]
+    fn fuzz_source_uri_white_space_in_an_http_url_is_refused() {
+        // Found by the `source_uri` fuzz target (fuzz/regressions/source_uri/):
+        // `http://hnt`bs?heigh'' #` kept the space in the request target, which would split the
+        // request line (RFC 9112 §3.2: `GET TARGET HTTP/1.1`) and was trimmed off when printed.
+        // Expected: refused, naming the byte.
+        assert_eq!(
+            err("http://cam/video feed.mjpg"),
+            "`http://cam/video feed.mjpg`: white space at byte 16 of the URL (an HTTP URL has \
+             none: write it as %20)"
+        );
+        assert!(err("http://hnt`bs?heigh'' #").contains("white space at byte 21"));
+        assert!(SourceUri::parse("http://cam/video%20feed.mjpg#timeout_ms=100").is_ok());
     }
 
     #[test]
