@@ -43,9 +43,20 @@ pub enum SourceUri {
 }
 
 impl SourceUri {
-    /// Parse `text` (see the [module docs](self)).
+    /// Parse `text` (see the [module docs](self)). A control character (a line break, a NUL)
+    /// is refused wherever it is, with the text escaped in the message, which stays one line
+    /// (RFC 3986 §2 allows none in a URI; found by the `source_uri` fuzz target).
     pub fn parse(text: &str) -> Result<Self, LiveError> {
         let uri = text.trim();
+        if let Some((at, c)) = uri.char_indices().find(|(_, c)| c.is_control()) {
+            return Err(LiveError::BadUri {
+                uri: uri.escape_debug().to_string(),
+                message: format!(
+                    "control character U+{:04X} at byte {at} (a URI has none)",
+                    u32::from(c)
+                ),
+            });
+        }
         parse_in(uri, uri)
     }
 
@@ -310,6 +321,13 @@ fn parse_http(whole: &str, url_full: &str, rest: &str) -> Result<HttpSpec, LiveE
         Some((u, _)) => u.to_owned(),
         None => url_full.to_owned(),
     };
+    // A space would end the request target of `GET TARGET HTTP/1.1` (RFC 9112 §3.2) and be lost
+    // when the URI is printed and read back (found by the `source_uri` fuzz target).
+    if let Some(at) = url.find(char::is_whitespace) {
+        return Err(bad(format!(
+            "white space at byte {at} of the URL (an HTTP URL has none: write it as %20)"
+        )));
+    }
     let (authority, target) = match rest.find(['/', '?']) {
         Some(i) => (&rest[..i], rest[i..].to_owned()),
         None => (rest, "/".to_owned()),
@@ -390,10 +408,14 @@ fn parse_http(whole: &str, url_full: &str, rest: &str) -> Result<HttpSpec, LiveE
     })
 }
 
+/// The path and the query of `PATH?QUERY`; white space around the path is not part of it (as
+/// around the whole URI), so the URI prints as text that parses back the same (found by the
+/// `source_uri` fuzz target: `v4l2:/dev/video0 ?` kept the space, printed without the `?`, and
+/// read back without the space).
 fn split_query(rest: &str) -> (&str, &str) {
     match rest.split_once('?') {
-        Some((p, q)) => (p, q),
-        None => (rest, ""),
+        Some((p, q)) => (p.trim(), q),
+        None => (rest.trim(), ""),
     }
 }
 
@@ -498,6 +520,53 @@ mod tests {
 
     fn err(s: &str) -> String {
         SourceUri::parse(s).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn fuzz_source_uri_control_characters_are_refused_on_one_line() {
+        // Found by the `source_uri` fuzz target (fuzz/regressions/source_uri/): an unknown
+        // scheme followed by a line break gave a two-line message. Expected (RFC 3986 §2: no
+        // control characters in a URI): refused, the text escaped, one line.
+        assert_eq!(
+            err("sbspw@541.0.06.001:8:v4l2\0\n:/dev/v"),
+            "`sbspw@541.0.06.001:8:v4l2\\0\\n:/dev/v`: control character U+0000 at byte 25 \
+             (a URI has none)"
+        );
+        assert!(err("dir:frames\n?fps=2").contains("U+000A at byte 10"));
+        assert!(err("http://127.0.0.1:8080/a\tb").contains("U+0009"));
+        // Surrounding white space is still trimmed, as before.
+        assert!(SourceUri::parse(" dir:frames\n").is_ok());
+    }
+
+    #[test]
+    fn fuzz_source_uri_white_space_around_the_path_is_not_the_path() {
+        // Found by the `source_uri` fuzz target (fuzz/regressions/source_uri/): `v4l2:/dhtQi  ?`
+        // parsed with the device `/dhtQi  `, printed as `v4l2:/dhtQi  ` and parsed back as
+        // `/dhtQi`. Expected: the path is trimmed like the whole URI, and printing round-trips.
+        for text in ["v4l2:/dhtQi  ?", "v4l2: /dhtQi", "dir:frames ?fps=2"] {
+            let u = SourceUri::parse(text).unwrap();
+            assert_eq!(SourceUri::parse(&u.to_string()).unwrap(), u, "{text}");
+        }
+        let SourceUri::V4l2(v) = SourceUri::parse("v4l2:/dev/video0 ?fps=30").unwrap() else {
+            panic!("not v4l2");
+        };
+        assert_eq!(v.device, std::path::Path::new("/dev/video0"));
+        assert!(err("v4l2:  ?fps=30").contains("no device after `v4l2:`"));
+    }
+
+    #[test]
+    fn fuzz_source_uri_white_space_in_an_http_url_is_refused() {
+        // Found by the `source_uri` fuzz target (fuzz/regressions/source_uri/):
+        // `http://hnt`bs?heigh'' #` kept the space in the request target, which would split the
+        // request line (RFC 9112 §3.2: `GET TARGET HTTP/1.1`) and was trimmed off when printed.
+        // Expected: refused, naming the byte.
+        assert_eq!(
+            err("http://cam/video feed.mjpg"),
+            "`http://cam/video feed.mjpg`: white space at byte 16 of the URL (an HTTP URL has \
+             none: write it as %20)"
+        );
+        assert!(err("http://hnt`bs?heigh'' #").contains("white space at byte 21"));
+        assert!(SourceUri::parse("http://cam/video%20feed.mjpg#timeout_ms=100").is_ok());
     }
 
     #[test]
