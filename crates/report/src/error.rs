@@ -71,6 +71,24 @@ pub enum ReportError {
         /// serde_json's message.
         message: String,
     },
+    /// A trace lacks a column the report reads (boxed: the simulator's error is large).
+    #[error(transparent)]
+    Sim(Box<sightline_sim::SimError>),
+    /// A tracking run's data could not be read (e.g. a trace without the tracking columns).
+    #[error(transparent)]
+    Track(Box<sightline_track::TrackError>),
+}
+
+impl From<sightline_sim::SimError> for ReportError {
+    fn from(e: sightline_sim::SimError) -> Self {
+        ReportError::Sim(Box::new(e))
+    }
+}
+
+impl From<sightline_track::TrackError> for ReportError {
+    fn from(e: sightline_track::TrackError) -> Self {
+        ReportError::Track(Box::new(e))
+    }
 }
 
 /// Shorthand result type.

@@ -27,6 +27,7 @@ mod output;
 pub mod paper;
 mod sweep;
 mod table;
+pub mod tracking;
 
 pub use error::{ReportError, Result};
 pub use figure::{
@@ -37,3 +38,7 @@ pub use html::{Block, Report, Section, escape};
 pub use output::{OutputDir, Staged, write_atomic};
 pub use sweep::{SweepCell, SweepOutcome, sweep_figure, theorem1_lower};
 pub use table::{Table, fmt_num};
+pub use tracking::{
+    FrameSaver, RunSummary, TrackingOutputs, TrackingReport, png_bytes, run_notes, summary_table,
+    tracking_outputs,
+};

@@ -866,33 +866,29 @@ pub fn build_outputs(runs: &[Run], opts: &OutputOptions) -> Result<Staged> {
     }
     report.push(summary);
 
-    let mut claims_sec = Section::new("The paper's claims in this run");
-    match pick_claim_runs(&refs) {
-        Some((d, p, s)) => {
-            let claims = paper_claims(refs[d], refs[p], s.map(|i| refs[i]));
+    let claims_sec = claims_section(
+        &refs,
+        |claims, dismc, pid| {
             let held = claims
                 .iter()
                 .filter(|c| c.verdict == Verdict::Holds)
                 .count();
-            claims_sec = claims_sec
-                .paragraph(format!(
-                    "{held} of {} claims hold for {} against {}. Each verdict is computed \
-                     from the metrics below with the rule shown (strict comparisons; a tie is \
-                     undecided).",
-                    claims.len(),
-                    refs[d].trace.label,
-                    refs[p].trace.label
-                ))
-                .table(claims_table(&claims, "baseline"));
-        }
-        None => {
-            claims_sec = claims_sec.paragraph(
-                "The claims compare DISMC with PID; this scenario does not contain both, so no \
-                 verdict is given.",
-            );
-        }
+            format!(
+                "{held} of {} claims hold for {} against {}. Each verdict is computed from the \
+                 metrics below with the rule shown (strict comparisons; a tie is undecided).",
+                claims.len(),
+                dismc.trace.label,
+                pid.trace.label
+            )
+        },
+        Some(
+            "The claims compare DISMC with PID; this scenario does not contain both, so no \
+             verdict is given.",
+        ),
+    );
+    if let Some(sec) = claims_sec {
+        report.push(sec);
     }
-    report.push(claims_sec);
 
     report.push(
         Section::new("Metrics")
@@ -909,14 +905,7 @@ pub fn build_outputs(runs: &[Run], opts: &OutputOptions) -> Result<Staged> {
             .table(metrics_table(&refs)),
     );
 
-    let mut fig_sec = Section::new("Figures");
-    for (stem, fig, caption) in &figures {
-        let svg = fig.to_svg_string()?;
-        staged.add(&format!("{stem}.png"), fig.to_png_bytes()?)?;
-        fig_sec = fig_sec.svg(svg.clone(), format!("{stem}: {caption}"));
-        staged.add(&format!("{stem}.svg"), svg.into_bytes())?;
-    }
-    report.push(fig_sec);
+    report.push(stage_figures(&figures, &mut staged)?);
     let sample_time = runs.first().map_or(0.0, |r| r.trace.sample_time);
     report.push(equations_section_at(plant, sample_time));
     report.push(
@@ -930,4 +919,42 @@ pub fn build_outputs(runs: &[Run], opts: &OutputOptions) -> Result<Staged> {
 
     staged.add("report.html", report.to_html().into_bytes())?;
     Ok(staged)
+}
+
+/// Stages each figure as `<stem>.png` and `<stem>.svg` and returns the report's "Figures"
+/// section (the SVGs inline, captioned `<stem>: <caption>`).
+pub fn stage_figures(figures: &[(&str, Figure, String)], staged: &mut Staged) -> Result<Section> {
+    let mut sec = Section::new("Figures");
+    for (stem, fig, caption) in figures {
+        let svg = fig.to_svg_string()?;
+        staged.add(&format!("{stem}.png"), fig.to_png_bytes()?)?;
+        sec = sec.svg(svg.clone(), format!("{stem}: {caption}"));
+        staged.add(&format!("{stem}.svg"), svg.into_bytes())?;
+    }
+    Ok(sec)
+}
+
+/// The claims of the runs DISMC and PID ([`pick_claim_runs`], [`paper_claims`]), or `None`
+/// if the runs do not contain both.
+pub fn claims_of(runs: &[&Run]) -> Option<(Vec<Claim>, usize, usize)> {
+    let (d, p, s) = pick_claim_runs(runs)?;
+    Some((paper_claims(runs[d], runs[p], s.map(|i| runs[i])), d, p))
+}
+
+/// The report section "The paper's claims in this run": `intro(claims, dismc, pid)` then the
+/// [`claims_table`]; without both DISMC and PID the section says `absent` (or there is no
+/// section if `absent` is `None`).
+pub fn claims_section(
+    runs: &[&Run],
+    intro: impl Fn(&[Claim], &Run, &Run) -> String,
+    absent: Option<&str>,
+) -> Option<Section> {
+    let sec = Section::new("The paper's claims in this run");
+    match claims_of(runs) {
+        Some((claims, d, p)) => Some(
+            sec.paragraph(intro(&claims, runs[d], runs[p]))
+                .table(claims_table(&claims, "baseline")),
+        ),
+        None => absent.map(|text| sec.paragraph(text)),
+    }
 }

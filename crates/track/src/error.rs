@@ -92,6 +92,9 @@ pub enum TrackError {
         /// The vision crate's error.
         source: sightline_vision::VisionError,
     },
+    /// A run's thread panicked (a bug: the loop itself never panics on bad input).
+    #[error("a tracking thread panicked")]
+    Panicked,
     /// Kinematics failed (joint vector of the wrong size, non-finite angle).
     /// Boxed, as in `SimError`: the URDF variants carry several strings.
     #[error(transparent)]

@@ -67,6 +67,11 @@ pub use scenario::{
 };
 mod montage;
 pub use montage::{Tile, montage};
+mod session;
+pub use session::{
+    MontageFrames, Pacing, SceneOverrides, SequenceOverrides, SessionOutcome, TrackJob,
+    TrackSession,
+};
 
 /// The workspace README's library example, compiled and run as a doc test of this crate
 /// (the crate that depends on every part the example uses).

@@ -1,0 +1,391 @@
+//! A tracking session: every controller's run of one scene or image sequence, set up and
+//! validated before anything runs, then driven in parallel (simulated time) or one after the
+//! other on the wall clock.
+//!
+//! ```
+//! use sightline_track::{Pacing, SceneOverrides, TrackScene, TrackSession};
+//! let ov = SceneOverrides { steps: Some(3), ..SceneOverrides::default() };
+//! let session = TrackSession::from_scene(TrackScene::demo().unwrap(), &ov).unwrap();
+//! assert_eq!(session.jobs.len(), 2); // the demo runs DISMC beside PID
+//! let out = session.run(Pacing::Simulated, &mut |_| {}).unwrap();
+//! assert_eq!(out.runs.len(), 2);
+//! assert!(out.runs.iter().all(|r| r.trace.rows.len() == 4)); // k = 0..=3
+//! ```
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use sightline_sim::{ClosedLoop, ControllerSpec, PlantKind};
+use sightline_vision::{ColorSpec, SelectPolicy};
+
+use crate::error::{Result, TrackError};
+use crate::measure::Localizer;
+use crate::montage::Tile;
+use crate::reference::{LostPolicy, RefMode};
+use crate::runner::{Capture, FrameEvent, TrackOptions, TrackRun, run_tracking};
+use crate::scenario::{SequenceInputs, SequenceScenario, TrackScene, check_joint_angles};
+use crate::source::FrameSource;
+use crate::{SimulatedClock, WallClock};
+
+/// One controller's run, built before anything runs.
+pub struct TrackJob {
+    /// The closed loop (simulated head at θ_0).
+    pub cl: ClosedLoop,
+    /// A fresh frame source.
+    pub source: Box<dyn FrameSource + Send>,
+    /// A fresh localiser.
+    pub localizer: Localizer,
+}
+
+/// Settings that replace a scene file's (e.g. from a command line); `None` keeps the file's.
+/// Errors name the setting as [`TrackError::Setting`] (`steps`, `capture_theta`, …) or the
+/// scene file's key.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SceneOverrides {
+    /// Control steps (≥ 1).
+    pub steps: Option<usize>,
+    /// Lost-target policy.
+    pub lost: Option<LostPolicy>,
+    /// Measurement delay (samples, ≤ steps).
+    pub delay: Option<usize>,
+    /// Blob selection.
+    pub select: Option<SelectPolicy>,
+    /// Initial joint angles (rad).
+    pub theta0: Option<Vec<f64>>,
+    /// Controllers (replace the file's list).
+    pub controllers: Option<Vec<ControllerSpec>>,
+    /// Colour ranges.
+    pub ranges: Option<ColorSpec>,
+    /// Render every frame from this fixed pose (rad), the offline mode on synthetic data.
+    pub capture_theta: Option<Vec<f64>>,
+}
+
+/// Settings that replace an image sequence's defaults; `None` keeps them.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SequenceOverrides {
+    /// Lost-target policy (default hold).
+    pub lost: Option<LostPolicy>,
+    /// Measurement delay (samples, < the number of pairs).
+    pub delay: Option<usize>,
+    /// Blob selection (default ball).
+    pub select: Option<SelectPolicy>,
+}
+
+/// Every controller's run of one scene or image sequence.
+pub struct TrackSession {
+    /// Report title (the scene's `name`, else from the file or folder).
+    pub title: String,
+    /// The inputs as text, for the report (the scene as TOML, or the sequence's settings).
+    pub description: String,
+    /// One job per controller, in file order.
+    pub jobs: Vec<TrackJob>,
+    /// The run options shared by every job.
+    pub opts: TrackOptions,
+    /// Sample time `T` (s).
+    pub sample_time: f64,
+    /// The simulated plant.
+    pub plant: PlantKind,
+    /// Synthetic scene (the truth is known: pointing errors are true errors).
+    pub synthetic: bool,
+}
+
+/// How a session is paced.
+#[derive(Clone, Copy)]
+pub enum Pacing<'a> {
+    /// Simulated time, as fast as possible: one thread per controller.
+    Simulated,
+    /// The wall clock at period `T`, one controller after the other; `stop` (e.g. set by a
+    /// Ctrl-C handler) ends the current run, keeping its rows, and skips the rest.
+    Realtime {
+        /// The stop flag.
+        stop: &'a AtomicBool,
+    },
+}
+
+/// The finished runs of a session.
+pub struct SessionOutcome {
+    /// One run per job that started, in job order (fewer than the jobs only if stopped).
+    pub runs: Vec<TrackRun>,
+    /// Wall time of the whole session (s).
+    pub elapsed_s: f64,
+}
+
+impl TrackSession {
+    /// The jobs of a scene after `ov` replaced its settings (the edited scene is validated
+    /// again: limits, gains, ranges).
+    pub fn from_scene(mut scene: TrackScene, ov: &SceneOverrides) -> Result<TrackSession> {
+        if let Some(n) = ov.steps {
+            if n == 0 {
+                return Err(TrackError::Setting {
+                    key: "steps",
+                    value: "0".into(),
+                    reason: "need at least 1 step".into(),
+                });
+            }
+            scene.spec.run.steps = n;
+        }
+        if let Some(l) = ov.lost {
+            scene.spec.lost = l;
+        }
+        if let Some(d) = ov.delay {
+            scene.spec.run.delay = d;
+        }
+        if let Some(s) = ov.select {
+            scene.spec.vision.select = s;
+        }
+        if let Some(t) = &ov.theta0 {
+            scene.spec.run.theta0 = Some(t.clone());
+        }
+        if let Some(c) = &ov.controllers {
+            scene.spec.run.controller = c.clone();
+        }
+        if let Some(r) = &ov.ranges {
+            scene.spec.vision.ranges = r.clone();
+        }
+        if *ov != SceneOverrides::default() {
+            scene = scene.rebuild()?;
+        }
+        let mut opts = scene.options();
+        if let Some(theta) = &ov.capture_theta {
+            check_joint_angles(&scene.chain, "capture_theta", theta)?;
+            opts.capture = Capture::Fixed(theta.clone());
+        }
+        let mut jobs = Vec::new();
+        for i in 0..scene.spec.run.controller.len() {
+            jobs.push(TrackJob {
+                cl: scene.closed_loop(i)?,
+                source: Box::new(scene.source()),
+                localizer: scene.localizer()?,
+            });
+        }
+        Ok(TrackSession {
+            title: scene
+                .spec
+                .run
+                .name
+                .clone()
+                .unwrap_or_else(|| format!("Scene {}", scene.file.display())),
+            description: scene.to_toml_string(),
+            opts,
+            sample_time: scene.spec.run.sample_time,
+            plant: scene.spec.run.plant,
+            synthetic: true,
+            jobs,
+        })
+    }
+
+    /// The jobs of an image sequence (the paper's offline mode) with `ov` applied.
+    pub fn from_sequence(
+        inputs: SequenceInputs<'_>,
+        ov: &SequenceOverrides,
+    ) -> Result<TrackSession> {
+        let (left, right, calib) = (inputs.left_dir, inputs.right_dir, inputs.calib);
+        let ranges = inputs
+            .ranges
+            .ranges
+            .iter()
+            .map(|r| r.to_string())
+            .collect::<Vec<_>>()
+            .join(" ");
+        let mut seq = SequenceScenario::new(inputs)?;
+        if let Some(p) = ov.lost {
+            seq.lost = p;
+        }
+        if let Some(d) = ov.delay {
+            // step k uses pair k − d: with d ≥ the number of pairs nothing is ever measured
+            if d >= seq.pairs {
+                return Err(TrackError::Setting {
+                    key: "delay",
+                    value: d.to_string(),
+                    reason: format!(
+                        "must be < the number of image pairs ({}); a longer delay never \
+                         delivers a measurement",
+                        seq.pairs
+                    ),
+                });
+            }
+            seq.delay = d;
+        }
+        if let Some(s) = ov.select {
+            seq.select = s;
+        }
+        let mut jobs = Vec::new();
+        for i in 0..seq.controllers.len() {
+            jobs.push(TrackJob {
+                cl: seq.closed_loop(i)?,
+                source: Box::new(seq.source()?),
+                localizer: seq.localizer()?,
+            });
+        }
+        let description = format!(
+            "left: {}\nright: {}\ncalibration: {}\nranges: {ranges}\nsample_time: {} s\n\
+             pairs: {}\ntheta0: {:?}\ncapture_theta: {:?}\nlost: {:?}\ndelay: {}\n",
+            left.display(),
+            right.display(),
+            calib.display(),
+            seq.sample_time,
+            seq.pairs,
+            seq.theta0,
+            seq.capture_theta,
+            seq.lost,
+            seq.delay
+        );
+        Ok(TrackSession {
+            title: format!("Image sequence {}", left.display()),
+            description,
+            opts: seq.options(),
+            sample_time: seq.sample_time,
+            plant: seq.plant,
+            synthetic: false,
+            jobs,
+        })
+    }
+
+    /// Run every job. `observer` sees every frame of the first job (e.g. a [`MontageFrames`]).
+    /// On the wall clock a set stop flag ends the session early with the runs so far (the
+    /// interrupted one included, `interrupted = true`).
+    pub fn run(
+        self,
+        pacing: Pacing<'_>,
+        observer: &mut dyn FnMut(&FrameEvent<'_>),
+    ) -> Result<SessionOutcome> {
+        let started = std::time::Instant::now();
+        let TrackSession {
+            jobs,
+            opts,
+            sample_time,
+            ..
+        } = self;
+        let runs = match pacing {
+            Pacing::Realtime { stop } => {
+                let mut v = Vec::new();
+                let mut none = |_: &FrameEvent<'_>| {};
+                for (i, job) in jobs.into_iter().enumerate() {
+                    if stop.load(Ordering::SeqCst) {
+                        break;
+                    }
+                    let obs: &mut dyn FnMut(&FrameEvent<'_>) =
+                        if i == 0 { &mut *observer } else { &mut none };
+                    let mut clock = WallClock::new(sample_time);
+                    v.push(run_job(job, &opts, &mut clock, Some(stop), obs)?);
+                }
+                v
+            }
+            Pacing::Simulated => run_parallel(jobs, &opts, observer)?,
+        };
+        Ok(SessionOutcome {
+            runs,
+            elapsed_s: started.elapsed().as_secs_f64(),
+        })
+    }
+}
+
+fn run_job(
+    mut job: TrackJob,
+    opts: &TrackOptions,
+    clock: &mut dyn sightline_sim::Clock,
+    stop: Option<&AtomicBool>,
+    observer: &mut dyn FnMut(&FrameEvent<'_>),
+) -> Result<TrackRun> {
+    run_tracking(
+        job.cl,
+        job.source.as_mut(),
+        &mut job.localizer,
+        opts,
+        clock,
+        stop,
+        observer,
+    )
+}
+
+/// One thread per job; each renders its own frames (the renderer itself is parallel over rows).
+fn run_parallel(
+    jobs: Vec<TrackJob>,
+    opts: &TrackOptions,
+    observer: &mut dyn FnMut(&FrameEvent<'_>),
+) -> Result<Vec<TrackRun>> {
+    let mut jobs = jobs.into_iter();
+    let first = jobs.next();
+    let rest: Vec<TrackJob> = jobs.collect();
+    std::thread::scope(|s| {
+        let handles: Vec<_> = rest
+            .into_iter()
+            .map(|job| s.spawn(move || run_job(job, opts, &mut SimulatedClock, None, &mut |_| {})))
+            .collect();
+        let mut v = Vec::new();
+        if let Some(job) = first {
+            v.push(run_job(job, opts, &mut SimulatedClock, None, observer)?);
+        }
+        for h in handles {
+            v.push(h.join().map_err(|_| TrackError::Panicked)??);
+        }
+        Ok(v)
+    })
+}
+
+/// Keeps about ten right images of a run (every `every`-th frame, with the selected blob) for
+/// a montage ([`crate::montage`]); an unreadable frame becomes a blank 64×48 tile.
+///
+/// ```
+/// let m = sightline_track::MontageFrames::new(45);
+/// assert_eq!(m.every, 5); // frames 0, 5, …, 45: ten tiles
+/// assert_eq!(sightline_track::MontageFrames::new(3).every, 1);
+/// ```
+#[derive(Debug, Clone, Default)]
+pub struct MontageFrames {
+    /// Keep frames `k` with `k % every == 0`.
+    pub every: usize,
+    /// The tiles kept so far.
+    pub tiles: Vec<Tile>,
+}
+
+impl MontageFrames {
+    /// For a run of `steps` steps (frames `0..=steps`): `every = max(steps / 9, 1)`.
+    pub fn new(steps: usize) -> MontageFrames {
+        MontageFrames {
+            every: (steps / 9).max(1),
+            tiles: Vec::new(),
+        }
+    }
+
+    /// Keep this frame if its index is due.
+    pub fn observe(&mut self, ev: &FrameEvent<'_>) {
+        if !ev.k.is_multiple_of(self.every) {
+            return;
+        }
+        let (image, blob, radius) = match (ev.images, ev.measurement.right) {
+            (Some((_, r)), b) => (
+                r.clone(),
+                b.map(|b| b.centroid),
+                b.map_or(0.0, |b| (b.area as f64 / std::f64::consts::PI).sqrt()),
+            ),
+            (None, _) => (image::RgbImage::new(64, 48), None, 0.0),
+        };
+        self.tiles.push(Tile {
+            image,
+            blob,
+            radius,
+            label: Some(ev.k),
+        });
+    }
+}
+
+impl TrackRun {
+    /// The pointing error per sample `(t, deg)`: in a synthetic scene the true one
+    /// (`true_error_deg`); otherwise the angle to the measured reference, leaving out the
+    /// samples with no measured reference yet (`ref_mode` = no target: their error is
+    /// unknown, not zero). Errors if the trace lacks the tracking columns.
+    pub fn pointing_error(&self, synthetic: bool) -> Result<Vec<(f64, f64)>> {
+        if synthetic {
+            return Ok(self.trace.extra_series("true_error_deg")?);
+        }
+        let mode = self.trace.extra_column("ref_mode")?;
+        let no_target = Some(f64::from(RefMode::NoTarget.code()));
+        Ok(self
+            .trace
+            .rows
+            .iter()
+            .filter(|r| r.extra.get(mode).copied().flatten() != no_target)
+            .map(|r| (r.t, r.angle_error_deg))
+            .collect())
+    }
+}
