@@ -1,18 +1,18 @@
 //! `sightline locate` (owner: camera/triangulation).
 //!
-//! Glue only: read the stereo calibration and both images, segment each image with
-//! `sightline_vision::Segmenter`, triangulate the two selected blob centroids with
-//! `sightline_camera::triangulate`, print JSON or text. A missing target is a normal result
+//! Glue only: read the stereo calibration and both images, then measure the pair with the
+//! tracking loop's localiser (`sightline_track::Localizer`: segment each image, triangulate
+//! the two selected blob centroids), print JSON or text. A missing target is a normal result
 //! (`valid: false` with a `reason`, exit 0); unreadable images, mismatched sizes and bad
 //! calibration files are errors (one line, non-zero exit).
 use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 use sightline_camera::{
-    Frame, MiddleburyCalib, StereoRig, TriangulateOptions, Triangulation, TriangulationMethod,
-    triangulate,
+    Frame, MiddleburyCalib, StereoRig, TriangulateOptions, TriangulationMethod,
 };
-use sightline_vision::{Blob, SelectPolicy};
+use sightline_track::{Localizer, LostReason};
+use sightline_vision::{Blob, BlobDetector, SelectPolicy};
 
 use crate::cmd::vision::{RangeArgs, read_rgb_image};
 
@@ -130,7 +130,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     } else {
         StereoRig::from_file(&a.calib).context("--calib")?
     };
-    let mut segmenter = a.range.segmenter()?;
+    let segmenter = a.range.segmenter()?;
     let left = read_rgb_image(&a.left)?;
     let right = read_rgb_image(&a.right)?;
     if left.dimensions() != right.dimensions() {
@@ -160,29 +160,25 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             );
         }
     }
-    let mut detect = |img: &image::RgbImage| -> anyhow::Result<Option<Blob>> {
-        let (w, h) = img.dimensions();
-        Ok(segmenter
-            .detect_rgb(img.as_raw(), w, h, &a.select)?
-            .selected)
+    let detector = BlobDetector {
+        segmenter,
+        policy: a.select,
     };
-    let bl = detect(&left)?;
-    let br = detect(&right)?;
-
-    let opts = TriangulateOptions {
+    let mut localizer = Localizer::with_detector(rig, Box::new(detector));
+    localizer.options = TriangulateOptions {
         method: a.method,
         max_epipolar_px: a.max_epipolar,
         ..Default::default()
     };
-    let (tri, reason): (Option<Triangulation>, Option<String>) = match (&bl, &br) {
-        (Some(l), Some(r)) => {
-            let t = triangulate(&rig, l.centroid, r.centroid, &opts);
-            let reason = t.reason.map(|r| r.to_string());
-            (Some(t), reason)
-        }
-        (None, None) => (None, Some("no target in either image".into())),
-        (None, Some(_)) => (None, Some("no target in the left image".into())),
-        (Some(_), None) => (None, Some("no target in the right image".into())),
+    let m = localizer
+        .try_measure(&left, &right)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let (bl, br, tri) = (m.left, m.right, m.triangulation);
+    let reason = match (&tri, &m.lost) {
+        (Some(t), _) => t.reason.map(|r| r.to_string()),
+        (None, Some(LostReason::NoBlobLeft)) => Some("no target in the left image".into()),
+        (None, Some(LostReason::NoBlobRight)) => Some("no target in the right image".into()),
+        (None, _) => Some("no target in either image".into()),
     };
     let valid = tri.as_ref().is_some_and(|t| t.valid);
     let finite = |v: &nalgebra::Vector3<f64>| v.iter().all(|c| c.is_finite());

@@ -113,15 +113,28 @@ impl Localizer {
         }
     }
 
-    fn blob(&mut self, img: &RgbImage) -> Option<Blob> {
-        // A detector error (e.g. an image of the wrong size) means no blob in this frame.
-        self.detector.detect(img).ok().flatten()
+    /// Measures one pair; a detector error (e.g. an image of the wrong size) means no blob in
+    /// that image (the loop treats the frame as lost).
+    pub fn measure(&mut self, left: &RgbImage, right: &RgbImage) -> Measurement {
+        let bl = self.detector.detect(left).ok().flatten();
+        let br = self.detector.detect(right).ok().flatten();
+        self.measure_blobs(bl, br)
     }
 
-    /// Measures one pair.
-    pub fn measure(&mut self, left: &RgbImage, right: &RgbImage) -> Measurement {
-        let bl = self.blob(left);
-        let br = self.blob(right);
+    /// Measures one pair; a detector error is returned (a one-shot measurement, e.g.
+    /// `sightline locate`, reports it instead of calling the target lost).
+    pub fn try_measure(&mut self, left: &RgbImage, right: &RgbImage) -> Result<Measurement> {
+        let vision = |source| TrackError::Vision {
+            what: "detector".into(),
+            source,
+        };
+        let bl = self.detector.detect(left).map_err(vision)?;
+        let br = self.detector.detect(right).map_err(vision)?;
+        Ok(self.measure_blobs(bl, br))
+    }
+
+    /// Triangulates two detections (either may be missing).
+    pub fn measure_blobs(&self, bl: Option<Blob>, br: Option<Blob>) -> Measurement {
         let (l, r) = match (bl, br) {
             (Some(l), Some(r)) => (l, r),
             (None, None) => return self.lost(bl, br, LostReason::NoBlobs),
