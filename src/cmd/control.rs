@@ -9,9 +9,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use sightline_report::paper::{
-    OutputOptions, Run, build_outputs, metrics_table, paper_claims, pick_claim_runs,
+    OutputOptions, Run, build_outputs, claims_brief_table, claims_of, metrics_table,
 };
-use sightline_report::{Staged, SweepCell, SweepOutcome, Table, sweep_figure};
+use sightline_report::{Staged, SweepCell, SweepOutcome, sweep_figure};
 use sightline_sim::{PlantKind, Scenario, SweepGrid, write_sweep_csv};
 
 /// `sightline paper`: the paper's experiment (DISMC and PID).
@@ -157,27 +157,9 @@ fn run_and_write(
             );
         }
     }
-    if let Some((d, p, smc)) = pick_claim_runs(&refs) {
-        let claims = paper_claims(refs[d], refs[p], smc.map(|i| refs[i]));
-        let mut t = Table::new([
-            "paper's claim",
-            "decided by",
-            "DISMC",
-            "baseline",
-            "verdict",
-        ]);
-        for c in &claims {
-            let metric = c.metric.split(" (").next().unwrap_or(c.metric);
-            t.row([
-                c.claim.to_string(),
-                metric.to_string(),
-                c.dismc.clone(),
-                c.baseline.clone(),
-                c.verdict.as_str().to_string(),
-            ]);
-        }
+    if let Some((claims, _, _)) = claims_of(&refs) {
         emit("\n");
-        emit(&t.to_text());
+        emit(&claims_brief_table(&claims).to_text());
     }
     emitln!("wrote {} files to {}", written.len(), out.display());
     Ok(())

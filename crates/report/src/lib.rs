@@ -17,8 +17,6 @@
 //! This crate never parses command lines; `sightline paper | simulate | sweep` (in the binary)
 //! call into it.
 
-#![warn(missing_docs)]
-
 mod error;
 mod figure;
 mod font;
@@ -36,7 +34,7 @@ pub use figure::{
 pub use font::{DEJAVU_SANS, ensure_font};
 pub use html::{Block, Report, Section, escape};
 pub use output::{OutputDir, Staged, write_atomic};
-pub use sweep::{SweepCell, SweepOutcome, sweep_figure, theorem1_lower};
+pub use sweep::{SweepCell, SweepOutcome, sweep_figure};
 pub use table::{Table, fmt_num};
 pub use tracking::{
     FrameSaver, RunSummary, TrackingOutputs, TrackingReport, png_bytes, run_notes, summary_table,

@@ -685,6 +685,30 @@ pub fn claims_table(claims: &[Claim], baseline_name: &str) -> Table {
     t
 }
 
+/// The claims in brief, for a terminal: claim, the metric that decides it (without its
+/// parenthesised detail), the two values and the verdict. The report's full table is
+/// [`claims_table`].
+pub fn claims_brief_table(claims: &[Claim]) -> Table {
+    let mut t = Table::new([
+        "paper's claim",
+        "decided by",
+        "DISMC",
+        "baseline",
+        "verdict",
+    ]);
+    for c in claims {
+        let metric = c.metric.split(" (").next().unwrap_or(c.metric);
+        t.row([
+            c.claim.to_string(),
+            metric.to_string(),
+            c.dismc.clone(),
+            c.baseline.clone(),
+            c.verdict.as_str().to_string(),
+        ]);
+    }
+    t
+}
+
 /// Finds the run to compare as "DISMC" (first of kind `dismc`) and "PID" (first `pid`), and
 /// the classic SMC run if any.
 pub fn pick_claim_runs(runs: &[&Run]) -> Option<(usize, usize, Option<usize>)> {

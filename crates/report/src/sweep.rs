@@ -29,10 +29,9 @@ pub struct SweepCell {
     pub residual: f64,
 }
 
-/// Theorem 1's lower bound 2/(T−2) (for 0 < T < 2), else `None`.
-pub fn theorem1_lower(sample_time: f64) -> Option<f64> {
-    (sample_time.is_finite() && sample_time > 0.0 && sample_time < 2.0)
-        .then(|| 2.0 / (sample_time - 2.0))
+/// Theorem 1's lower bound 2/(T−2) from the control crate (for 0 < T < 2), else `None`.
+fn theorem1_lower(sample_time: f64) -> Option<f64> {
+    sightline_sim::control::theorem1_bounds(sample_time).map(|(lo, _)| lo)
 }
 
 fn distinct_ts(cells: &[SweepCell]) -> Vec<f64> {
