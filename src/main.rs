@@ -45,6 +45,8 @@ enum Command {
     Track(cmd::track::TrackArgs),
     /// The embedded default demo (also what runs with no subcommand).
     Demo(cmd::track::DemoArgs),
+    /// The digital twin: an emulated FLIR PTU and two cameras rendered from its pose.
+    Twin(cmd::twin::TwinArgs),
 }
 
 /// Die quietly on a closed pipe (`sightline ... | head`), like other Unix tools, instead of
@@ -75,6 +77,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Calibrate(a)) => cmd::calibrate::run(a),
         Some(Command::Track(a)) => cmd::track::track(a),
         Some(Command::Demo(a)) => cmd::track::demo(a),
+        Some(Command::Twin(a)) => cmd::twin::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

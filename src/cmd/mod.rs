@@ -4,6 +4,7 @@ pub mod control;
 pub mod kinematics;
 pub mod locate;
 pub mod track;
+pub mod twin;
 pub mod vision;
 
 /// Collapses a multi-line message (e.g. a TOML parser's snippet) into one line.

@@ -774,6 +774,11 @@ impl TwinHandle {
         &self.inner.model
     }
 
+    /// Frames per second of both cameras (asked for; [`TwinStats::fps`] is the rate reached).
+    pub fn fps(&self) -> f64 {
+        self.inner.fps
+    }
+
     /// The emulated unit now: angles, actual speeds, velocity mode, connection.
     pub fn unit(&self) -> UnitSnapshot {
         let (now, unit_theta, unit_rates, velocity_mode, commands) = self.inner.sample_unit();
