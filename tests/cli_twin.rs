@@ -230,6 +230,61 @@ fn the_twin_serves_calibration_cameras_and_a_ptu_until_ctrl_c() {
 }
 
 #[test]
+fn serve_starts_the_console_whose_halt_holds_the_unit() {
+    let twin = Running::start(&["--serve", "127.0.0.1:0", "--for", "60"]);
+    let url = twin.value("console").expect("a `console:` line");
+    let addr = url
+        .trim_start_matches("http://")
+        .trim_end_matches('/')
+        .to_owned();
+    let post = |path: &str| {
+        let mut c = TcpStream::connect(&addr).unwrap();
+        c.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+        write!(
+            c,
+            "POST {path} HTTP/1.0\r\nHost: {addr}\r\nContent-Length: 0\r\n\r\n"
+        )
+        .unwrap();
+        let mut t = String::new();
+        c.read_to_string(&mut t).unwrap();
+        t
+    };
+    let device = twin.value("ptu").unwrap();
+    let mut o = OpenOptions::default();
+    o.flir.quiet = Duration::from_millis(50);
+    let mut unit = open(&device, &o).unwrap();
+    let reply = post("/api/halt");
+    assert!(
+        reply.starts_with("HTTP/1.1 200") && reply.contains("\"halted\":true"),
+        "{reply}"
+    );
+    // Held: a velocity command is answered but the unit stays at rest (its measured speed,
+    // read back by the driver, is zero; 0.2 rad/s would be 223 positions/s).
+    unit.apply_rates(&[0.2, 0.0], 0.1).unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let mut s = JointState::default();
+    unit.read_state(&mut s).unwrap();
+    assert_eq!(s.theta[0], 0.0, "{s:?}");
+    assert!(post("/api/resume").starts_with("HTTP/1.1 200"));
+    // Released: the next motion command is obeyed. (A changed rate: the driver does not resend
+    // an unchanged one, and the held unit's speed register reads 0 as after `H`.)
+    unit.apply_rates(&[0.25, 0.0], 0.1).unwrap();
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        unit.read_state(&mut s).unwrap();
+        if s.theta[0] > 0.0 {
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the unit did not move after resume"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    unit.halt().unwrap();
+}
+
+#[test]
 fn for_seconds_stops_it() {
     let twin = Running::start(&["--for", "0.5", "--model", "e46"]);
     assert!(twin.lines[0].contains("; E46; 10 fps"), "{:?}", twin.lines);
@@ -286,6 +341,12 @@ fn bad_inputs_are_one_line_errors_and_a_non_zero_exit() {
     let mut a = FREE.to_vec();
     a.extend(["--faults", "cameras-down@soon"]);
     refused(&a, "fault spec item `cameras-down@soon`");
+    let mut a = FREE.to_vec();
+    a.extend(["--serve", "0.0.0.0:0"]);
+    refused(
+        &a,
+        "console address `0.0.0.0:0`: 0.0.0.0 is not a loopback address",
+    );
 
     // Scene files: missing, and a typo (the file and key named).
     let mut a = FREE.to_vec();

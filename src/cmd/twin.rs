@@ -38,6 +38,10 @@ pub struct TwinArgs {
     /// (`late@25=1`, …), comma-separated; see docs/twin.md.
     #[arg(long, value_name = "SPEC", default_value = "")]
     pub faults: String,
+    /// Also serve the live console (docs/console.md) on ADDR: the unit's state and both
+    /// images; its halt holds the emulated unit stopped, resume releases it.
+    #[arg(long, value_name = "ADDR")]
+    pub serve: Option<String>,
     /// Stop after SECONDS (default: run until Ctrl-C).
     #[arg(long = "for", value_name = "SECONDS")]
     pub for_s: Option<f64>,
@@ -55,15 +59,23 @@ pub fn run(a: TwinArgs) -> Result<()> {
     };
     let opts = options(&a)?;
     let twin = Twin::start(opts).map_err(|e| explain(e, a.allow_remote))?;
+    let console = match &a.serve {
+        Some(addr) => Some(
+            twin.serve_console(addr, a.allow_remote)
+                .map_err(|e| explain(e, a.allow_remote))?,
+        ),
+        None => None,
+    };
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
         .context("installing the Ctrl-C handler")?;
-    announce(&twin, None);
+    announce(&twin, console.as_ref().map(|c| c.url()));
     let started = Instant::now();
     while !stop.load(Ordering::SeqCst) && limit.is_none_or(|l| started.elapsed() < l) {
         std::thread::sleep(Duration::from_millis(50));
     }
+    drop(console);
     let stats = twin.stop();
     summary(&stats);
     Ok(())
@@ -115,10 +127,11 @@ fn announce(twin: &TwinHandle, console: Option<String>) {
     println!("ptu: {}", twin.ptu_device());
     println!("left: {}", twin.left_url());
     println!("right: {}", twin.right_url());
-    println!("calib: {}", twin.calib_url());
     if let Some(url) = console {
         println!("console: {url}");
     }
+    // Last: a script may read up to this line.
+    println!("calib: {}", twin.calib_url());
     eprintln!("twin: serving; Ctrl-C stops");
 }
 

@@ -79,6 +79,12 @@ pub enum TwinError {
         /// The encoder's message.
         message: String,
     },
+    /// The console could not start (its address, its configuration).
+    #[error("console: {message}")]
+    Console {
+        /// What the console says.
+        message: String,
+    },
     /// The twin has been stopped.
     #[error("the twin has been stopped")]
     Stopped,

@@ -41,12 +41,14 @@
 //! ```
 
 mod capture;
+mod console;
 mod error;
 pub mod faults;
 mod twin;
 mod world;
 
 pub use capture::{Capture, CapturedPair};
+pub use console::TwinConsole;
 pub use error::TwinError;
 pub use faults::{RigFault, TimedFault, TwinFaults};
 pub use twin::{

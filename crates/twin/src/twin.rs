@@ -4,11 +4,12 @@
 
 use std::collections::VecDeque;
 use std::net::{SocketAddr, ToSocketAddrs};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use image::RgbImage;
 use nalgebra::Vector3;
 use serde::Serialize;
 use sightline_head::Mount;
@@ -125,6 +126,8 @@ pub struct UnitSnapshot {
     pub chain_rates: [f64; 2],
     /// Whether pure velocity mode (`CV`) is on.
     pub velocity_mode: bool,
+    /// Whether the unit is held stopped ([`TwinHandle::halt_unit`], a console's halt).
+    pub held: bool,
     /// Commands the unit received since power-up.
     pub commands: u64,
     /// Whether a host is connected now.
@@ -264,13 +267,13 @@ struct Counters {
 
 /// A stop flag that sleeping threads wake on at once.
 #[derive(Default)]
-struct Stopper {
+pub(crate) struct Stopper {
     stopped: Mutex<bool>,
     cv: Condvar,
 }
 
 impl Stopper {
-    fn stop(&self) {
+    pub(crate) fn stop(&self) {
         *lock(&self.stopped) = true;
         self.cv.notify_all();
     }
@@ -280,7 +283,7 @@ impl Stopper {
     }
 
     /// Sleep until `deadline`; `false` if stopped meanwhile (or before).
-    fn sleep_until(&self, deadline: Instant) -> bool {
+    pub(crate) fn sleep_until(&self, deadline: Instant) -> bool {
         let mut stopped = lock(&self.stopped);
         loop {
             if *stopped {
@@ -299,21 +302,41 @@ impl Stopper {
     }
 }
 
-fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+pub(crate) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     // Nothing here can be left half-updated by a panicking holder: hand the value on.
     m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// The unit at one instant, in its own terms (rad, rad/s).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct UnitNow {
+    pub at: Instant,
+    pub theta: [f64; 2],
+    pub rates: [f64; 2],
+    pub velocity_mode: bool,
+    pub commands: u64,
+    pub held: bool,
+}
+
+/// The last rendered pair, shared with a console ([`crate::TwinConsole`]) while it wants
+/// images.
+#[derive(Clone)]
+pub(crate) struct Views {
+    pub index: u64,
+    pub left: Arc<RgbImage>,
+    pub right: Arc<RgbImage>,
 }
 
 /// Lock order: `frames` before `cameras` (the camera thread publishes a pair while holding
 /// the frame log, so that a client holding a frame finds its record); `counters`, `unit` and
 /// the stopper are leaves, never held while another lock is taken.
-struct Inner {
-    scene: TwinScene,
-    chain: Chain,
-    mount: Mount,
+pub(crate) struct Inner {
+    pub(crate) scene: TwinScene,
+    pub(crate) chain: Chain,
+    pub(crate) mount: Mount,
     model: FlirModel,
-    fps: f64,
-    epoch: Instant,
+    pub(crate) fps: f64,
+    pub(crate) epoch: Instant,
     unit: SharedUnit<FlirEmu>,
     ptu: Arc<ServerControl>,
     ptu_addr: SocketAddr,
@@ -323,7 +346,10 @@ struct Inner {
     sessions: AtomicU64,
     frames: Mutex<VecDeque<FrameRecord>>,
     counters: Mutex<Counters>,
-    stopper: Stopper,
+    pub(crate) stopper: Stopper,
+    /// Whether a console wants the rendered images (`views`, a leaf lock).
+    pub(crate) want_views: AtomicBool,
+    pub(crate) views: Mutex<Option<Views>>,
 }
 
 impl Inner {
@@ -336,20 +362,28 @@ impl Inner {
         ]
     }
 
-    /// The unit advanced to now: (instant, angles rad, speeds rad/s, velocity mode, commands).
-    fn sample_unit(&self) -> (Instant, [f64; 2], [f64; 2], bool, u64) {
+    /// The unit advanced to now.
+    pub(crate) fn sample_unit(&self) -> UnitNow {
         let k = self.rad_per_position();
         let mut u = self.unit.lock();
         let now = Instant::now();
         u.advance(now.saturating_duration_since(self.epoch));
         let (p, v) = (u.positions(), u.speeds());
-        (
-            now,
-            [p[0] * k[0], p[1] * k[1]],
-            [v[0] * k[0], v[1] * k[1]],
-            u.velocity_mode(),
-            u.commands_received(),
-        )
+        UnitNow {
+            at: now,
+            theta: [p[0] * k[0], p[1] * k[1]],
+            rates: [v[0] * k[0], v[1] * k[1]],
+            velocity_mode: u.velocity_mode(),
+            commands: u.commands_received(),
+            held: u.is_held(),
+        }
+    }
+
+    /// Hold the unit stopped or release it (`FlirEmu::set_held`: the halt the host's `H`
+    /// does, kept while held).
+    pub(crate) fn hold_unit(&self, held: bool) {
+        let mut u = self.unit.lock();
+        u.set_held(Instant::now().saturating_duration_since(self.epoch), held);
     }
 
     fn bind_cameras(&self, addr: &str) -> Result<Cameras, TwinError> {
@@ -510,6 +544,8 @@ impl Twin {
             frames: Mutex::new(VecDeque::with_capacity(FRAME_LOG)),
             counters: Mutex::new(Counters::default()),
             stopper: Stopper::default(),
+            want_views: AtomicBool::new(false),
+            views: Mutex::new(None),
         });
 
         let (u, c) = (inner.unit.clone(), inner.ptu.clone());
@@ -589,7 +625,11 @@ fn unit_start_positions(model: &FlirModel, start: [f64; 2]) -> Result<[f64; 2], 
 }
 
 /// Refuse an address that resolves to nothing or (unless allowed) beyond loopback.
-fn check_address(what: &'static str, addr: &str, allow: bool) -> Result<(), TwinError> {
+pub(crate) fn check_address(
+    what: &'static str,
+    addr: &str,
+    allow: bool,
+) -> Result<SocketAddr, TwinError> {
     let err = |reason: String| TwinError::Address {
         what,
         addr: addr.to_owned(),
@@ -609,7 +649,7 @@ fn check_address(what: &'static str, addr: &str, allow: bool) -> Result<(), Twin
             first.ip()
         )));
     }
-    Ok(())
+    Ok(*first)
 }
 
 /// Lower the calling thread's scheduling priority (Linux: nice is per thread).
@@ -642,12 +682,22 @@ fn camera_loop(inner: &Inner, mut capture: Capture) {
         if lock(&inner.cameras).is_none() {
             continue; // down: nothing to render for
         }
-        let (captured, unit_theta, unit_rates, _, _) = inner.sample_unit();
+        let now = inner.sample_unit();
+        let (captured, unit_theta, unit_rates) = (now.at, now.theta, now.rates);
         let t = captured
             .saturating_duration_since(inner.epoch)
             .as_secs_f64();
         match capture.capture(unit_theta, t, index) {
             Ok(pair) => {
+                if inner.want_views.load(Ordering::Relaxed) {
+                    let (l, r) = capture.images();
+                    let views = Views {
+                        index,
+                        left: Arc::new(l.clone()),
+                        right: Arc::new(r.clone()),
+                    };
+                    *lock(&inner.views) = Some(views);
+                }
                 let render_ms = pair.render.as_secs_f64() * 1e3;
                 let encode_ms = pair.encode.as_secs_f64() * 1e3;
                 {
@@ -707,7 +757,7 @@ fn camera_loop(inner: &Inner, mut capture: Capture) {
 /// velocity mode), [`with_unit`](Self::with_unit) (the emulator itself),
 /// [`frames`](Self::frames) (the ground truth of every served pair), [`stats`](Self::stats).
 pub struct TwinHandle {
-    inner: Arc<Inner>,
+    pub(crate) inner: Arc<Inner>,
     threads: Vec<JoinHandle<()>>,
     ptu_thread: Option<JoinHandle<Result<ServeStats, PtuError>>>,
 }
@@ -781,12 +831,17 @@ impl TwinHandle {
 
     /// The emulated unit now: angles, actual speeds, velocity mode, connection.
     pub fn unit(&self) -> UnitSnapshot {
-        let (now, unit_theta, unit_rates, velocity_mode, commands) = self.inner.sample_unit();
+        let UnitNow {
+            at,
+            theta: unit_theta,
+            rates: unit_rates,
+            velocity_mode,
+            commands,
+            held,
+        } = self.inner.sample_unit();
         let a = self.inner.mount.axes();
         UnitSnapshot {
-            t: now
-                .saturating_duration_since(self.inner.epoch)
-                .as_secs_f64(),
+            t: at.saturating_duration_since(self.inner.epoch).as_secs_f64(),
             unit_theta,
             unit_rates,
             chain_theta: [a[0].to_chain(unit_theta[0]), a[1].to_chain(unit_theta[1])],
@@ -795,6 +850,7 @@ impl TwinHandle {
                 a[1].rate_to_chain(unit_rates[1]),
             ],
             velocity_mode,
+            held,
             commands,
             connected: self.inner.ptu.is_connected(),
             connections: self.inner.ptu.connections(),
@@ -911,6 +967,20 @@ impl TwinHandle {
     /// Accept PTU connections again.
     pub fn ptu_up(&self) {
         self.inner.apply(RigFault::PtuUp);
+    }
+
+    /// Stop the unit and hold it stopped, as an emergency stop on the unit itself would: both
+    /// axes halt as the host's `H` command halts them (decelerating to rest), and while held
+    /// the unit answers every command as usual but stays at rest. The host's line is not
+    /// touched (no reply is sent). This is what a console's halt does
+    /// ([`TwinHandle::serve_console`]).
+    pub fn halt_unit(&self) {
+        self.inner.hold_unit(true);
+    }
+
+    /// Release [`TwinHandle::halt_unit`]: the unit obeys the host's next motion command.
+    pub fn resume_unit(&self) {
+        self.inner.hold_unit(false);
     }
 
     /// Stop everything and wait for the threads; returns the final counters.

@@ -8,6 +8,8 @@
 //! path (sightline-sim `lissajous-2m`), the pinhole + Brown–Conrady projection of the rig
 //! (`sightline_camera::CameraModel::project`), and the documented behaviour of each hook.
 
+mod support;
+
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_3, FRAC_PI_6};
 use std::io::{Read, Write};
 use std::net::TcpStream;
@@ -16,7 +18,6 @@ use std::time::{Duration, Instant};
 use nalgebra::Vector3;
 use sightline_camera::{FileStorage, StereoRig, TriangulateOptions, triangulate};
 use sightline_head::{Head, HeadError, JointState, Mounted};
-use sightline_live::multipart::{MultipartParser, content_type_boundary, parse_response_head};
 use sightline_live::{Camera, Frame, MjpegCamera, SourceEvent, SourceUri};
 use sightline_ptu::open::{OpenOptions, PtuHead, open};
 use sightline_twin::{FrameRecord, Twin, TwinError, TwinHandle, TwinOptions, TwinScene};
@@ -215,35 +216,7 @@ fn both_streams_the_timestamps_and_the_calibration_are_served() {
     assert!((rec.stamp_s - rec.t).abs() < 1e-9, "{rec:?}");
 
     // The raw stream: X-Timestamp is the record's capture time (%.6f), X-Sequence its number.
-    let mut raw = TcpStream::connect(twin.http_addr()).unwrap();
-    raw.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
-    raw.write_all(b"GET /right.mjpg HTTP/1.0\r\n\r\n").unwrap();
-    let mut buf = Vec::new();
-    let mut chunk = vec![0u8; 64 << 10];
-    let (head, body_at) = loop {
-        let n = raw.read(&mut chunk).unwrap();
-        assert!(n > 0, "the stream ended before its head");
-        buf.extend_from_slice(&chunk[..n]);
-        if let Some(h) = parse_response_head(&buf).unwrap() {
-            break h;
-        }
-    };
-    let (_, boundary) = content_type_boundary(head.header("content-type").unwrap());
-    let mut parser = MultipartParser::new(boundary.as_deref());
-    parser.feed(&buf[body_at..]);
-    let mut parts = Vec::new();
-    for _ in 0..500 {
-        while let Some(p) = parser.next_part().unwrap() {
-            parts.push(p);
-        }
-        if parts.len() >= 3 {
-            break;
-        }
-        let n = raw.read(&mut chunk).unwrap();
-        assert!(n > 0, "the stream ended");
-        parser.feed(&chunk[..n]);
-    }
-    assert!(parts.len() >= 3);
+    let parts = support::mjpeg_parts(twin.http_addr(), "/right.mjpg", 3);
     for p in &parts {
         let seq: u64 = p.header("x-sequence").unwrap().parse().unwrap();
         let stamp = p.header("x-timestamp").unwrap();

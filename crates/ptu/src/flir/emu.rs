@@ -128,6 +128,8 @@ pub struct FlirEmu {
     disconnected: bool,
     /// The host that sent the pending `A`/`R` hung up: its reply goes to no one.
     orphan_block: bool,
+    /// Held stopped from outside the host's line ([`FlirEmu::set_held`]).
+    held: bool,
 }
 
 impl FlirEmu {
@@ -157,6 +159,7 @@ impl FlirEmu {
             banner: (framing == Framing::Tcp).then(|| default_banner(&model)),
             disconnected: false,
             orphan_block: false,
+            held: false,
             model,
         };
         for f in faults.faults() {
@@ -235,6 +238,51 @@ impl FlirEmu {
             a.motion.v = 0.0;
             a.motion.goal = Goal::Velocity(0.0);
         }
+    }
+
+    /// Hold the unit stopped from outside the host's line (an emergency stop, a console's halt
+    /// button): at once both axes halt as the host's `H` halts them (the same code: each
+    /// decelerates to rest at its acceleration; in velocity mode its speed is set to 0), and
+    /// while held every command is answered as usual but followed by that halt, so the axes
+    /// stay at rest whatever the host sends. Nothing is written on the line. `false` releases
+    /// the hold; the unit then moves on the host's next motion command.
+    ///
+    /// ```
+    /// use std::time::Duration;
+    /// use sightline_ptu::emu::Emulator;
+    /// use sightline_ptu::flir::{FlirEmu, FlirModel};
+    /// let s = Duration::from_secs;
+    /// let mut emu = FlirEmu::new(FlirModel::d46());
+    /// emu.receive(s(0), b"cv ps500 ");
+    /// emu.advance(s(1));
+    /// assert_eq!(emu.speeds()[0], 500.0);
+    /// emu.set_held(s(1), true);
+    /// emu.advance(s(2)); // 500 pos/s at 2000 pos/s²: at rest after 0.25 s
+    /// assert_eq!(emu.speeds()[0], 0.0);
+    /// emu.receive(s(2), b"ps400 "); // answered, not obeyed
+    /// emu.advance(s(3));
+    /// assert_eq!(emu.speeds()[0], 0.0);
+    /// let mut out = Vec::new();
+    /// emu.poll(s(3), &mut out);
+    /// assert_eq!(out, b"*\r\n*\r\n*\r\n");
+    /// emu.set_held(s(3), false);
+    /// emu.receive(s(3), b"ps400 ");
+    /// emu.advance(s(4));
+    /// assert_eq!((emu.is_held(), emu.speeds()[0]), (false, 400.0));
+    /// ```
+    pub fn set_held(&mut self, now: Duration, held: bool) {
+        self.advance(now);
+        self.held = held;
+        if held {
+            for i in 0..2 {
+                self.halt_axis(i);
+            }
+        }
+    }
+
+    /// Whether the unit is held stopped ([`FlirEmu::set_held`]).
+    pub fn is_held(&self) -> bool {
+        self.held
     }
 
     fn frame(&self, echo: &[u8], body: &str) -> Vec<u8> {
@@ -446,6 +494,11 @@ impl FlirEmu {
         if let Some(body) = self.command(name, arg, index, &token) {
             let r = self.frame(&token, &body);
             self.reply(index, r);
+        }
+        if self.held {
+            for i in 0..2 {
+                self.halt_axis(i);
+            }
         }
     }
 
