@@ -1,5 +1,6 @@
-//! Run the digital twin in a terminal until the `sightline twin` subcommand exists (it will
-//! be the same options over `TwinOptions`):
+//! The twin's frame-rate measurement (docs/twin.md): the digital twin as `sightline twin` runs
+//! it (the same options over `TwinOptions`), printing its counters every second, optionally
+//! with both streams read in the same process:
 //!
 //! ```console
 //! $ cargo run --release -p sightline-twin --example twin -- \
