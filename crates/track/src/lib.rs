@@ -18,7 +18,8 @@
 //!   the camera frame equals the base frame (optical axis e3, image x along e1, image y along
 //!   e2); see `sightline_scene`.
 //! - Frame `k` is captured at `t = kT` from the head's pose θ_k ([`Capture::Live`], synthetic
-//!   scenes) or from a fixed pose ([`Capture::Fixed`], the paper's offline mode).
+//!   scenes), from a fixed pose ([`Capture::Fixed`], the paper's offline mode) or from one
+//!   recorded pose per frame ([`Capture::PerFrame`], a live run's recording).
 //! - A lost target (no blob, invalid triangulation, unreadable frame, delay line still filling)
 //!   never produces NaN: the [`LostPolicy`] holds, predicts or stops, the controller's integral
 //!   state is frozen (`StepMode::Hold`/`Stop`), and tracking resumes on the next valid
@@ -34,7 +35,7 @@
 //! ```
 //! use sightline_track::{EXTRA_COLUMNS, SimulatedClock, TrackScene, run_tracking};
 //! let mut scene = TrackScene::demo().unwrap();
-//! scene.spec.steps = 3;
+//! scene.spec.run.steps = 3;
 //! let mut src = scene.source();
 //! let mut loc = scene.localizer().unwrap();
 //! let run = run_tracking(scene.closed_loop(0).unwrap(), &mut src, &mut loc, &scene.options(),
@@ -62,7 +63,8 @@ pub use runner::{
 };
 mod scenario;
 pub use scenario::{
-    DEMO_TOML, SequenceScenario, TrackScene, TrackSceneSpec, VisionSpec, controller_from_name,
+    DEMO_TOML, SequenceInputs, SequenceScenario, TrackScene, TrackSceneSpec, VisionSpec,
+    check_joint_angles, select_text,
 };
 mod montage;
 pub use montage::{Tile, montage};
