@@ -5,6 +5,7 @@ pub mod kinematics;
 pub mod live;
 pub mod locate;
 pub mod track;
+pub mod twin;
 pub mod vision;
 
 /// Collapses a multi-line message (e.g. a TOML parser's snippet) into one line.
