@@ -1,9 +1,7 @@
 //! `sightline hsv` and `sightline bench segment` end to end.
 
 use std::path::PathBuf;
-use std::process::Command;
 
-const BIN: &str = env!("CARGO_BIN_EXE_sightline");
 const SMARTIES: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
     "/data/opencv-color-samples/smarties.png"
@@ -11,22 +9,10 @@ const SMARTIES: &str = concat!(
 const RED_LO: &str = "0,100,100:10,255,255";
 const RED_HI: &str = "170,100,100:179,255,255";
 
-fn run(args: &[&str]) -> (i32, String, String) {
-    let o = Command::new(BIN).args(args).output().unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8(o.stdout).unwrap(),
-        String::from_utf8(o.stderr).unwrap(),
-    )
-}
+use crate::run_text as run;
 
 fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!(
-        "sightline-cli-vision-{name}-{}",
-        std::process::id()
-    ));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    crate::scratch_dir(&format!("vision-{name}"))
 }
 
 #[test]

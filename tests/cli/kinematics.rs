@@ -2,10 +2,10 @@
 //! (Section 4: A = [s1 s2, −c1 s2, c2], printed J_A, σ_min = |sin θ2|) and, for URDF chains,
 //! the library (itself checked against a matrix chain and the `k` crate in its own tests).
 
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sightline"))
+    crate::sightline()
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .arg("kinematics")
         .args(args)

@@ -9,14 +9,11 @@ use std::process::Command;
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data/opencv-stereo-chessboard");
 
 fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_sightline"))
+    crate::sightline()
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("sightline-cli-calib-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("tmp dir");
-    d
+    crate::scratch_dir(&format!("calib-{name}"))
 }
 
 fn run(args: &[&str]) -> (bool, String, String) {

@@ -5,11 +5,9 @@
 //! metrics keys, "no NaN or inf in any output", "a bad scenario fails with a message naming
 //! the key, nothing half-written") and from Theorem 1 of the paper (2/(T−2) < G < 0).
 
+use crate::{TempDir, run, sightline, stderr, stdout};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-const BIN: &str = env!("CARGO_BIN_EXE_sightline");
 const HEADER: &str = "k,t,theta_1,theta_2,a_x,a_y,a_z,ad_x,ad_y,ad_z,e_x,e_y,e_z,u_1,u_2";
 const METRIC_KEYS: [&str; 13] = [
     "ts2_s",
@@ -32,48 +30,6 @@ const FIGURES: [&str; 4] = [
     "fig_sliding",
     "fig_angle_error",
 ];
-
-static COUNTER: AtomicUsize = AtomicUsize::new(0);
-
-/// A fresh, empty temporary directory (removed when dropped).
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> Self {
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let p = std::env::temp_dir().join(format!(
-            "sightline-cli-control-{tag}-{}-{n}",
-            std::process::id()
-        ));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).unwrap();
-        TempDir(p)
-    }
-    fn path(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn run(args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .output()
-        .expect("run sightline")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
 
 fn files(dir: &Path) -> Vec<String> {
     let mut v: Vec<String> = match std::fs::read_dir(dir) {
@@ -299,7 +255,7 @@ fn simulate_all_controllers() {
     let sc = write(tmp.path(), "all.toml", ALL_CONTROLLERS);
     let out = tmp.path().join("out");
     // Run from another working directory: the CSV must resolve against the file's folder.
-    let o = Command::new(BIN)
+    let o = sightline()
         .current_dir(std::env::temp_dir())
         .args([
             "simulate",

@@ -6,14 +6,14 @@
 //! unreadable frame is a lost-target frame, reported, not fatal", "nothing half-written") and
 //! from the scene's own ground truth (the rendered target's true direction).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::path::Path;
+use std::process::Command;
+
+use crate::{TempDir, run, sightline};
 
 use sightline_scene::CameraPose;
 use sightline_track::{Acquired, EXTRA_COLUMNS, FrameSource, TrackScene};
 
-const BIN: &str = env!("CARGO_BIN_EXE_sightline");
 const HEADER: &str = "k,t,theta_1,theta_2,a_x,a_y,a_z,ad_x,ad_y,ad_z,e_x,e_y,e_z,u_1,u_2";
 const RIG: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
@@ -24,34 +24,6 @@ const OCCLUDED: &str = concat!(
     "/crates/track/tests/fixtures/occluded.toml"
 );
 const RANGE: &str = "0,120,60:20,255,255";
-
-static COUNTER: AtomicUsize = AtomicUsize::new(0);
-
-/// A fresh, empty temporary directory (removed when dropped).
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> Self {
-        let n = COUNTER.fetch_add(1, Ordering::SeqCst);
-        let p = std::env::temp_dir().join(format!(
-            "sightline-cli-track-{tag}-{}-{n}",
-            std::process::id()
-        ));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).unwrap();
-        TempDir(p)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn run(args: &[&str]) -> Output {
-    Command::new(BIN).args(args).output().unwrap()
-}
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
@@ -480,7 +452,7 @@ fn realtime_ctrl_c_writes_the_trace_so_far_with_the_timing_stats() {
     // `missed_deadlines`, `max_lateness_ms`, `jitter_p99_ms` are written. No timing assertion.
     let tmp = TempDir::new("sigint");
     let out = tmp.0.join("out");
-    let mut child = Command::new(BIN)
+    let mut child = sightline()
         .args([
             "track",
             "--scene",

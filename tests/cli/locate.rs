@@ -4,12 +4,10 @@
 //! `X_right = R·X_left + T`), to within the digitisation of the disc.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use nalgebra::Vector3;
 use sightline_camera::StereoRig;
 
-const BIN: &str = env!("CARGO_BIN_EXE_sightline");
 const RIG: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
     "/data/rig/opencv_samples_stereo.yml"
@@ -19,22 +17,10 @@ const YELLOW: &str = "20,100,100:35,255,255";
 const BALL_RGB: [u8; 3] = [255, 200, 0];
 const BACKGROUND: [u8; 3] = [40, 60, 90];
 
-fn run(args: &[&str]) -> (i32, String, String) {
-    let o = Command::new(BIN).args(args).output().unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8(o.stdout).unwrap(),
-        String::from_utf8(o.stderr).unwrap(),
-    )
-}
+use crate::run_text as run;
 
 fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!(
-        "sightline-cli-locate-{name}-{}",
-        std::process::id()
-    ));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    crate::scratch_dir(&format!("locate-{name}"))
 }
 
 fn rig() -> StereoRig {
@@ -539,7 +525,7 @@ fn closed_stdout_is_not_a_panic() {
         if json {
             args.push("--json");
         }
-        let mut child = Command::new(BIN)
+        let mut child = crate::sightline()
             .args(&args)
             .stdout(std::process::Stdio::piped())
             .stderr(std::process::Stdio::piped())
