@@ -23,25 +23,10 @@
 use std::path::Path;
 
 use crate::error::Result;
+use crate::escape::escape;
 use crate::figure::Figure;
 use crate::output::write_atomic;
 use crate::table::Table;
-
-/// Escapes `& < > " '` for HTML text and attribute values.
-pub fn escape(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&#39;"),
-            c => out.push(c),
-        }
-    }
-    out
-}
 
 /// One block of content.
 #[derive(Debug, Clone, PartialEq)]

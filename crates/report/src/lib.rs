@@ -18,6 +18,7 @@
 //! call into it.
 
 mod error;
+mod escape;
 mod figure;
 mod font;
 mod html;
@@ -28,11 +29,12 @@ mod table;
 pub mod tracking;
 
 pub use error::{ReportError, Result};
+pub use escape::escape;
 pub use figure::{
     Color, Figure, LegendPosition, MAX_PIXELS, Panel, RefGeometry, RefLine, Series, SeriesKind,
 };
 pub use font::{DEJAVU_SANS, ensure_font};
-pub use html::{Block, Report, Section, escape};
+pub use html::{Block, Report, Section};
 pub use output::{OutputDir, Staged, write_atomic};
 pub use sweep::{SweepCell, SweepOutcome, sweep_figure};
 pub use table::{Table, fmt_num};

@@ -1,6 +1,6 @@
 //! Plain tables rendered as aligned terminal text, Markdown or HTML.
 
-use crate::html::escape;
+use crate::escape::escape;
 
 /// A table of strings: headers plus rows (short rows are padded with empty cells).
 ///
