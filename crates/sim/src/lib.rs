@@ -63,7 +63,9 @@
 //! The controller sees `y_{k−delay}` (`y_0` while `k < delay`; `J_k`, `J_k⁺` and `A_{d,k}` are
 //! current, so its error is `y_{k−delay} − A_{d,k}`) plus optional seeded Gaussian noise
 //! (PCG-64, drawn at measurement time); the trace records the true output and the true error
-//! `e_k = y_k − A_{d,k}`.
+//! `e_k = y_k − A_{d,k}`. A fractional `latency` (samples) reads the output between two samples,
+//! on the trajectory the held command produces (`θ` linear within a sample), at `kT − τ`: the
+//! loop that `sightline_control::latency` analyses (see [`DriveOptions::latency`]).
 //!
 //! ## Divergence
 //! A run stops, and is marked `diverged`, when any joint leaves ±1e4 rad, a command exceeds
@@ -101,8 +103,8 @@ mod trace;
 
 pub use clock::{Clock, RealtimeStats, SimulatedClock, WallClock};
 pub use closed_loop::{
-    ClosedLoop, DIVERGED_THETA, DIVERGED_U, DIVERGED_X2, DriveOptions, LoopOptions, LoopState,
-    NoiseOptions, Outcome, ReferenceSource, Setpoint, StepMode,
+    ClosedLoop, DIVERGED_THETA, DIVERGED_U, DIVERGED_X2, DriveOptions, JointHistory, LoopOptions,
+    LoopState, MAX_LATENCY, NoiseOptions, Outcome, ReferenceSource, Setpoint, StepMode,
 };
 pub use error::SimError;
 pub use kinematics::Kinematics;

@@ -79,6 +79,7 @@ impl ScenarioSpec {
                 plant: PlantKind::Physical,
                 disturbance: DisturbanceSpec::Paper,
                 delay: 0,
+                latency: 0.0,
                 velocity_limits: false,
                 position_limits: false,
                 noise: None,

@@ -324,7 +324,7 @@ fn unknown_top_level_key_lists_the_loop_keys_and_reference() {
         m,
         "<scenario>: line 6, column 3: unknown field `colour`, expected one of `name`, \
          `sample_time`, `steps`, `theta0`, `chain`, `plant`, `disturbance`, `delay`, \
-         `velocity_limits`, `position_limits`, `noise`, `controller`, `reference`"
+         `latency`, `velocity_limits`, `position_limits`, `noise`, `controller`, `reference`"
     );
     // theta0 is required in a scenario (scene files default to the paper's).
     let s = format!("sample_time = 0.22\nsteps = 4\n[reference]\npreset = \"default\"\n{CTRL}");

@@ -2,7 +2,8 @@
 //!
 //! Per step `k` ([`ClosedLoop::step`]) the pieces run in this order:
 //! 1. **measure** ([`Sensor`]): `y_k` (the head's [`Head::measured_axis`], else `A(θ_k)` from
-//!    the chain) with noise, then the delay line;
+//!    the chain) with noise, then the latency (a delay line of whole samples; a fraction of a
+//!    sample read off the held trajectory, see [`DriveOptions::latency`]);
 //! 2. **bound** ([`RateBounds`]): per-joint velocity bounds from the head's limits and θ_k;
 //! 3. **control**: the controller's step on `e = ŷ − A_{d,k}`, `J_k`, `J_k⁺`
 //!    ([`Kinematics`], the PTU closed-form fast path where it applies);
@@ -15,6 +16,7 @@
 //! [`ClosedLoop::run`] drives a whole run from a [`ReferenceSource`] on a [`Clock`].
 
 mod bounds;
+mod history;
 mod recorder;
 mod run;
 mod sensor;
@@ -32,6 +34,7 @@ use crate::plant::SimHead;
 use crate::trace::{angle_error_deg, unit_angle_deg};
 use crate::{Disturbance, PlantKind, SimError, Trace, TraceRow};
 use bounds::RateBounds;
+pub use history::JointHistory;
 use recorder::{Recorder, RowValues};
 pub use run::{Outcome, ReferenceSource, Setpoint};
 pub use sensor::NoiseOptions;
@@ -62,6 +65,16 @@ pub struct DriveOptions {
     /// `k < delay`) and the error `y_{k−delay} − A_{d,k}`; only the measurement is delayed, the
     /// Jacobian `J_k`, `J_k⁺` and the reference `A_{d,k}` are those of step `k`.
     pub delay: usize,
+    /// Measurement latency in samples, fractional (finite, `0 ≤ latency ≤` [`MAX_LATENCY`]),
+    /// added to [`DriveOptions::delay`]: the controller sees the output at `kT − τ` with
+    /// `τ = (delay + latency)·T = (d + α)·T`. The command is held over each sample, so the
+    /// joints move linearly between samples and `y(kT − τ) = A((1 − α)θ_{k−d} + αθ_{k−d−1})`
+    /// (the head rests at `θ_0` before the run; a head measuring its own axis, the paper-literal
+    /// `x₂`, is interpolated linearly). This is the loop `sightline_control::latency` analyses
+    /// with `Timing::pure_latency(delay + latency)` (the reference `A_{d,k}` is current), so its
+    /// delay margin is where the simulated loop starts to diverge. A whole `latency` is the same
+    /// as `delay` bit for bit.
+    pub latency: f64,
     /// Trace label (file stem).
     pub label: String,
     /// An extra symmetric velocity cap (rad/s) for every joint, on top of the head's limits.
@@ -78,6 +91,7 @@ impl DriveOptions {
             sample_time,
             noise: None,
             delay: 0,
+            latency: 0.0,
             label: "run".into(),
             max_velocity: None,
             record: true,
@@ -101,6 +115,9 @@ pub struct LoopOptions {
     /// Measurement delay in samples (see [`DriveOptions::delay`]). Noise is drawn at
     /// measurement time, so a delayed sample carries the noise of the step it was measured at.
     pub delay: usize,
+    /// Fractional measurement latency in samples, added to the delay (see
+    /// [`DriveOptions::latency`]).
+    pub latency: f64,
     /// Trace label (file stem).
     pub label: String,
     /// Apply the chain's per-joint velocity limits (default true).
@@ -127,6 +144,7 @@ impl LoopOptions {
             disturbance: Disturbance::None,
             noise: None,
             delay: 0,
+            latency: 0.0,
             label: "run".into(),
             velocity_limits: true,
             position_limits: true,
@@ -141,6 +159,7 @@ impl LoopOptions {
             sample_time: self.sample_time,
             noise: self.noise,
             delay: self.delay,
+            latency: self.latency,
             label: self.label.clone(),
             max_velocity: self.max_velocity,
             record: self.record,
@@ -364,7 +383,25 @@ fn check_drive_options(opts: &DriveOptions) -> Result<(), SimError> {
     if let Some(v) = opts.max_velocity {
         check_positive("max_velocity", v, "> 0")?;
     }
-    Ok(())
+    check_latency(opts.latency)
+}
+
+/// Largest accepted [`DriveOptions::latency`] (samples; a run keeps `latency + 2` joint states).
+pub const MAX_LATENCY: f64 = crate::spec::MAX_STEPS as f64;
+
+/// A latency (samples) must be finite, `≥ 0` and `≤` [`MAX_LATENCY`]; the error names the key.
+pub(crate) fn check_latency(latency: f64) -> Result<(), SimError> {
+    if latency.is_finite() && (0.0..=MAX_LATENCY).contains(&latency) {
+        Ok(())
+    } else {
+        Err(SimError::Scenario {
+            key: "latency".into(),
+            message: format!(
+                "{latency} must be a finite number of samples in [0, {MAX_LATENCY}] (fractions \
+                 allowed, e.g. 0.66)"
+            ),
+        })
+    }
 }
 
 impl<H: Head + 'static> ClosedLoop<H> {
@@ -410,7 +447,7 @@ impl<H: Head + 'static> ClosedLoop<H> {
         let next = JointState::default();
         Ok(ClosedLoop {
             bounds: RateBounds::new(head.limits(), opts.max_velocity),
-            sensor: Sensor::new(opts.noise, opts.delay),
+            sensor: Sensor::new(opts.noise, opts.delay, opts.latency),
             recorder: Recorder::new(opts.record, kin.theta(), kin.a()),
             u: vec![0.0; n],
             next,
@@ -555,7 +592,7 @@ impl<H: Head + 'static> ClosedLoop<H> {
         };
         let t = self.opts.sample_time;
         let y = self.state.y;
-        let y_seen = self.sensor.measure(y, !self.state.measured);
+        let y_seen = self.sensor.measure(y, &self.state.kin, self.state.measured);
         let input = StepInput {
             e: y_seen - a_d,
             y: y_seen,

@@ -237,6 +237,44 @@ impl ControllerSpec {
         }
     }
 
+    /// The law as the latency analysis sees it (`sightline_control::latency`): the same
+    /// parameters the controller is built with ([`build_controller`]).
+    ///
+    /// ```
+    /// use sightline_sim::ControllerSpec;
+    /// use sightline_sim::control::delay_margin;
+    /// let m = delay_margin(&ControllerSpec::paper_dismc().loop_law(), 0.22).unwrap();
+    /// assert!((m.samples - 0.6640).abs() < 5e-5); // docs/latency.md
+    /// ```
+    pub fn loop_law(&self) -> sightline_control::LoopLaw {
+        let dismc = |s: &DismcSpec, variant| {
+            sightline_control::LoopLaw::Dismc(DismcParams {
+                g: s.g,
+                k: s.k,
+                reading: s.reading,
+                variant,
+                allow_unproven_gains: s.allow_unproven_gains,
+            })
+        };
+        match self {
+            ControllerSpec::Dismc(s) => dismc(s, DismcVariant::Paper),
+            ControllerSpec::XuAbidi(s) => dismc(s, DismcVariant::XuAbidi),
+            ControllerSpec::DismcTangent(s) => dismc(s, DismcVariant::Tangent),
+            ControllerSpec::Pid(s) => sightline_control::LoopLaw::Pid(PidParams {
+                kp: s.kp,
+                ki: s.ki,
+                kd: s.kd,
+                placement: s.placement,
+                bumpless: s.bumpless,
+            }),
+            ControllerSpec::Smc(s) => sightline_control::LoopLaw::Smc(SmcParams {
+                q: s.q,
+                eps: s.eps,
+                boundary_layer: s.boundary_layer,
+            }),
+        }
+    }
+
     /// The paper's DISMC (`G = −0.5`, [`PAPER`]).
     pub fn paper_dismc() -> ControllerSpec {
         ControllerSpec::Dismc(DismcSpec::default())

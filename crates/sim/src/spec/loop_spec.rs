@@ -32,7 +32,8 @@ pub struct NoiseSpec {
 /// chain = "ptu"             # or { urdf = "...", base = "...", tip = "...", axis = [0, 0, 1] }
 /// plant = "physical"        # or "paper-literal"
 /// disturbance = "paper"     # or "none" (default), or { csv = "g.csv" } (k,g_x,g_y,g_z)
-/// delay = 0                 # measurement delay (samples)
+/// delay = 0                 # measurement delay (whole samples)
+/// latency = 0.0             # or: measurement latency (samples, fractional, e.g. 0.66)
 /// velocity_limits = true    # clamp commands to the chain's joint velocity limits
 /// position_limits = true    # clamp θ into the chain's joint position limits
 /// # [noise]
@@ -68,6 +69,12 @@ pub struct LoopSpec {
     /// vision measurement in a scene.
     #[serde(default)]
     pub delay: usize,
+    /// Measurement latency in samples, fractional and `≥ 0` (default 0): the controller sees
+    /// the output of `τ = latency·T` before the command's onset, read off the held trajectory
+    /// between samples ([`crate::DriveOptions::latency`]); in a scene, the vision measurement's.
+    /// Set `delay` or `latency`, not both (`latency = 2` is `delay = 2`).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub latency: f64,
     /// Clamp to the chain's velocity limits (default true).
     #[serde(default = "yes")]
     pub velocity_limits: bool,
@@ -85,6 +92,10 @@ pub struct LoopSpec {
 
 fn yes() -> bool {
     true
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// A [`LoopSpec`] checked and resolved: the chain built, `θ0` checked against it, the
@@ -138,6 +149,21 @@ impl LoopSpec {
             return Err(bad(
                 "controller",
                 "at least one [[controller]] is needed".into(),
+            ));
+        }
+        crate::closed_loop::check_latency(self.latency)?;
+        if self.delay > 0 && self.latency > 0.0 {
+            return Err(bad(
+                "latency",
+                format!(
+                    "{} together with delay = {}: set one of them (latency = {} is delay = {} \
+                     plus {} of a sample)",
+                    self.latency,
+                    self.delay,
+                    self.delay as f64 + self.latency,
+                    self.delay,
+                    self.latency
+                ),
             ));
         }
         if let Some(n) = self.noise
@@ -226,6 +252,7 @@ impl LoopSpec {
                 seed: n.seed,
             }),
             delay: self.delay,
+            latency: self.latency,
             label: c.label(),
             velocity_limits: self.velocity_limits,
             position_limits: self.position_limits,
