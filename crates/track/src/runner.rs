@@ -37,8 +37,29 @@ pub struct TrackOptions {
     pub lost: LostPolicy,
     /// Measurement delay (whole samples).
     pub delay: usize,
+    /// Image latency in samples, fractional, added to `delay` (finite, ≥ 0): with a latency or
+    /// a misalignment, the pair used at step k is exposed at `t_img = kT − τ`,
+    /// `τ = (delay + latency)·T`, the target rendered where it is at `t_img` from the head's
+    /// pose at `t_img` (the joints move linearly between samples under the held command; see
+    /// [`sightline_sim::JointHistory`]). Before the first exposure (`t_img < 0`) there is no
+    /// measurement ([`LostReason::Delayed`]).
+    pub latency: f64,
+    /// Pose/image misalignment in samples: the camera direction is turned into the base frame
+    /// with the head pose at `t_img − δ`, `δ = misalignment·T` (> 0: the pose is older than the
+    /// image; ≥ −(delay + latency): not newer than the step). This is the loop
+    /// `sightline_control::latency` analyses with `Timing::misaligned(delay + latency,
+    /// misalignment)` (the output `y` is fresh).
+    pub misalignment: f64,
     /// Capture pose.
     pub capture: Capture,
+}
+
+impl TrackOptions {
+    /// Whether the frames are timed ([`TrackOptions::latency`] or
+    /// [`TrackOptions::misalignment`] set) rather than one per sample through the delay line.
+    pub fn timed(&self) -> bool {
+        self.latency != 0.0 || self.misalignment != 0.0
+    }
 }
 
 /// Names of the extra trace columns, in order, appended after the simulator's standard ones.
@@ -148,6 +169,8 @@ pub struct VisionReference<'a> {
     observer: &'a mut dyn FnMut(&FrameEvent<'_>),
     fixed_pose: Option<CameraPose>,
     refs: ReferenceTracker,
+    /// Timed frames: (image age, pose age) in samples, the chain, the recent joint states.
+    timed: Option<Timed>,
     summary: TrackSummary,
     loc_errors: Vec<f64>,
     extra: Vec<Option<f64>>,
@@ -168,12 +191,27 @@ impl<'a> VisionReference<'a> {
             Capture::Live => None,
             Capture::Fixed(theta) => Some(pose_of(&chain.forward(theta)?)),
         };
+        let timed = opts.timed().then(|| {
+            let image_age = opts.delay as f64 + opts.latency;
+            let pose_age = image_age + opts.misalignment;
+            Timed {
+                image_age,
+                pose_age,
+                sample_time: 0.0,
+                chain: chain.clone(),
+                history: sightline_sim::JointHistory::new(image_age.max(pose_age)),
+                theta: Vec::new(),
+            }
+        });
+        // Timed frames are taken at their own instant: no delay line.
+        let delay = if timed.is_some() { 0 } else { opts.delay };
         Ok(VisionReference {
             source,
             localizer,
             observer,
             fixed_pose,
-            refs: ReferenceTracker::new(opts.lost, opts.delay),
+            refs: ReferenceTracker::new(opts.lost, delay),
+            timed,
             summary: TrackSummary {
                 frames: 0,
                 measured_frames: 0,
@@ -209,10 +247,42 @@ impl ReferenceSource for VisionReference<'_> {
     fn setpoint(&mut self, state: &LoopState) -> Result<Setpoint> {
         let k = state.k();
         let live = pose_of(state.forward());
-        let pose = self.fixed_pose.unwrap_or(live);
         let a_now = state.forward().a;
-        let (meas, truth) = match self.source.acquire(k, &pose)? {
-            Acquired::Pair { left, right, truth } => {
+        // The exposure: the frame index and instant, the capture pose, and the pose that turns
+        // the camera direction into the base frame (the same one unless misaligned).
+        let (frame, t_img, pose, rotation) = match self.timed.as_mut() {
+            None => {
+                let p = self.fixed_pose.unwrap_or(live);
+                (Some(k), k as f64 * state.sample_time(), p, p)
+            }
+            Some(tm) => {
+                tm.sample_time = state.sample_time();
+                tm.history.push(state.theta(), state.output());
+                let at = k as f64 - tm.image_age;
+                let (capture, rotation) = match self.fixed_pose {
+                    Some(p) => (p, p),
+                    None => (tm.pose(tm.image_age)?, tm.pose(tm.pose_age)?),
+                };
+                let frame = (at >= 0.0).then(|| at.floor() as usize);
+                (frame, at * tm.sample_time, capture, rotation)
+            }
+        };
+        let acquired = match frame {
+            Some(j) => Some(self.source.acquire_at(j, t_img, &pose)?),
+            None => None,
+        };
+        let (meas, truth) = match acquired {
+            None => (
+                Measurement {
+                    left: None,
+                    right: None,
+                    triangulation: None,
+                    direction_camera: None,
+                    lost: Some(LostReason::Delayed),
+                },
+                None,
+            ),
+            Some(Acquired::Pair { left, right, truth }) => {
                 let m = self.localizer.measure(left, right);
                 (self.observer)(&FrameEvent {
                     k,
@@ -221,7 +291,7 @@ impl ReferenceSource for VisionReference<'_> {
                 });
                 (m, truth)
             }
-            Acquired::Unreadable(msg) => {
+            Some(Acquired::Unreadable(msg)) => {
                 self.summary.unreadable.push((k, msg.clone()));
                 let m = Measurement::unreadable(msg);
                 (self.observer)(&FrameEvent {
@@ -232,8 +302,10 @@ impl ReferenceSource for VisionReference<'_> {
                 (m, None)
             }
         };
-        self.summary.frames += 1;
-        let meas_base = meas.direction_camera.map(|d| pose.base_from_camera * d);
+        if frame.is_some() {
+            self.summary.frames += 1;
+        }
+        let meas_base = meas.direction_camera.map(|d| rotation.base_from_camera * d);
         if meas_base.is_some() {
             self.summary.measured_frames += 1;
         }
@@ -332,6 +404,24 @@ pub fn run_tracking<H: Head + 'static>(
         trace: out.trace,
         summary,
     })
+}
+
+/// The state of timed frames ([`TrackOptions::timed`]).
+struct Timed {
+    image_age: f64,
+    pose_age: f64,
+    sample_time: f64,
+    chain: sightline_kinematics::Chain,
+    history: sightline_sim::JointHistory,
+    theta: Vec<f64>,
+}
+
+impl Timed {
+    /// The camera pose `age` samples ago.
+    fn pose(&mut self, age: f64) -> Result<CameraPose> {
+        self.history.at_age(age, &mut self.theta);
+        Ok(pose_of(&self.chain.forward(&self.theta)?))
+    }
 }
 
 fn median(sorted: &[f64]) -> f64 {

@@ -110,6 +110,8 @@ pub fn select_text(p: &SelectPolicy) -> String {
 /// plant = "physical"
 /// disturbance = "none"
 /// delay = 0                      # measurement delay (whole samples, ≤ steps)
+/// # latency = 0.66               # or: image latency (samples, fractional; not with delay)
+/// # misalignment = 0.05          # pose for A_d older (> 0) / newer (< 0) than the image
 /// [[controller]]
 /// kind = "dismc"
 /// g = -0.5
@@ -136,6 +138,15 @@ pub struct TrackSceneSpec {
     pub lost: LostPolicy,
     /// The rendered world.
     pub scene: SceneSpec,
+    /// Pose/image misalignment in samples (default 0; fractional; `> 0`: the head pose that
+    /// turns the camera direction into `A_d` is older than the image, `< 0` newer, at least
+    /// `−(delay + latency)`): see [`TrackOptions::misalignment`].
+    #[serde(skip_serializing_if = "is_zero")]
+    pub misalignment: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// The scene file's own keys (besides [`LoopSpec`]'s).
@@ -145,6 +156,8 @@ struct SceneOwn {
     #[serde(default)]
     lost: LostPolicy,
     scene: SceneSpec,
+    #[serde(default)]
+    misalignment: f64,
 }
 
 impl TrackSceneSpec {
@@ -169,6 +182,7 @@ impl TrackSceneSpec {
             vision: own.vision,
             lost: own.lost,
             scene: own.scene,
+            misalignment: own.misalignment,
         })
     }
 }
@@ -277,6 +291,31 @@ impl TrackScene {
                 ),
             ));
         }
+        let age = spec.run.delay as f64 + spec.run.latency;
+        if spec.run.latency > spec.run.steps as f64 {
+            return Err(bad(
+                "latency",
+                spec.run.latency.to_string(),
+                &format!(
+                    "must be ≤ steps ({}): a longer latency never delivers a measurement",
+                    spec.run.steps
+                ),
+            ));
+        }
+        let m = spec.misalignment;
+        if !(m.is_finite() && m >= -age && m <= sightline_sim::MAX_LATENCY) {
+            return Err(bad(
+                "misalignment",
+                m.to_string(),
+                &format!(
+                    "must be a finite number of samples ≥ −(delay + latency) = {} (a pose newer \
+                     than the image by more than its latency would be from after the step) and \
+                     ≤ {}",
+                    -age,
+                    sightline_sim::MAX_LATENCY
+                ),
+            ));
+        }
         if spec.vision.max_epipolar_px.is_nan() || spec.vision.max_epipolar_px <= 0.0 {
             return Err(bad(
                 "vision.max_epipolar_px",
@@ -366,6 +405,7 @@ impl TrackScene {
         let ctrl = build_controller(c, self.spec.run.sample_time)?;
         let mut opts = self.spec.run.loop_options(&self.resolved, c);
         opts.delay = 0;
+        opts.latency = 0.0;
         Ok(ClosedLoop::new(
             self.chain.clone(),
             self.spec.run.plant,
@@ -380,6 +420,8 @@ impl TrackScene {
             steps: self.spec.run.steps,
             lost: self.spec.lost,
             delay: self.spec.run.delay,
+            latency: self.spec.run.latency,
+            misalignment: self.spec.misalignment,
             capture: Capture::Live,
         }
     }
@@ -534,6 +576,8 @@ impl SequenceScenario {
             steps: self.pairs - 1,
             lost: self.lost,
             delay: self.delay,
+            latency: 0.0,
+            misalignment: 0.0,
             capture: Capture::Fixed(self.capture_theta.clone()),
         }
     }

@@ -43,6 +43,14 @@ pub enum Acquired<'a> {
 pub trait FrameSource {
     /// The pair for sample `k` (k = 0, 1, … in order).
     fn acquire(&mut self, k: usize, head: &CameraPose) -> Result<Acquired<'_>>;
+    /// The pair of frame `k` exposed at time `t` (s), for a loop whose images are not taken at
+    /// the sample instants (a latency; `TrackOptions::latency`): synthetic sources show the
+    /// world at `t`; recorded ones have no other instant than their frame's (the default:
+    /// [`FrameSource::acquire`]).
+    fn acquire_at(&mut self, k: usize, t: f64, head: &CameraPose) -> Result<Acquired<'_>> {
+        let _ = t;
+        self.acquire(k, head)
+    }
     /// How many pairs the source has (`None` = unbounded).
     fn len(&self) -> Option<usize>;
     /// Whether the source is known to be empty.
@@ -108,7 +116,11 @@ impl SceneSource {
 
 impl FrameSource for SceneSource {
     fn acquire(&mut self, k: usize, head: &CameraPose) -> Result<Acquired<'_>> {
-        let t = k as f64 * self.sample_time;
+        self.acquire_at(k, k as f64 * self.sample_time, head)
+    }
+
+    /// Frame `k` (its noise and occlusion) with the target where it is at `t`.
+    fn acquire_at(&mut self, k: usize, t: f64, head: &CameraPose) -> Result<Acquired<'_>> {
         let p = self.path.point(t);
         let visible = !self.hidden(k as u64);
         let sphere = Sphere {
