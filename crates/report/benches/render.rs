@@ -43,6 +43,7 @@ fn paper_outputs(b: divan::Bencher) {
         title: "bench".into(),
         subtitle: String::new(),
         scenario_toml: Scenario::paper().to_toml_string(),
+        laws: Vec::new(),
     };
     b.bench(|| build_outputs(&runs, &opts).unwrap());
 }

@@ -71,6 +71,9 @@ pub enum ReportError {
         /// serde_json's message.
         message: String,
     },
+    /// The latency analysis refused a law or timing (names the field and value).
+    #[error("latency analysis: {0}")]
+    Latency(#[from] sightline_sim::control::LatencyError),
 }
 
 /// Shorthand result type.

@@ -23,6 +23,7 @@ mod error;
 mod figure;
 mod font;
 mod html;
+mod latency;
 mod output;
 pub mod paper;
 mod sweep;
@@ -34,6 +35,11 @@ pub use figure::{
 };
 pub use font::{DEJAVU_SANS, ensure_font};
 pub use html::{Block, Report, Section, escape};
+pub use latency::{
+    GainEdge, MISALIGNMENT_AT_LATENCY, RHO_CLASSES, TimingAxis, edge_text, margins_section,
+    margins_table, rho_class, timing_csv, timing_edges, timing_figure, timing_section,
+    timing_table,
+};
 pub use output::{OutputDir, Staged, write_atomic};
 pub use sweep::{SweepCell, SweepOutcome, sweep_figure, theorem1_lower};
 pub use table::{Table, fmt_num};

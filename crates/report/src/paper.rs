@@ -763,6 +763,10 @@ pub struct OutputOptions {
     pub subtitle: String,
     /// The scenario as TOML text, shown verbatim.
     pub scenario_toml: String,
+    /// The controllers' laws as the latency analysis sees them (`(name, law)`, e.g. from
+    /// `ControllerSpec::loop_law`): when not empty the report states their delay margins and
+    /// misalignment tolerances at the run's sample time ([`crate::margins_section`]).
+    pub laws: Vec<(String, sightline_sim::control::LoopLaw)>,
 }
 
 /// Names of the figure files (without extension) that [`build_outputs`] produces, in order.
@@ -918,6 +922,16 @@ pub fn build_outputs(runs: &[Run], opts: &OutputOptions) -> Result<Staged> {
     }
     report.push(fig_sec);
     let sample_time = runs.first().map_or(0.0, |r| r.trace.sample_time);
+    if !opts.laws.is_empty() {
+        // A law the analysis refuses (e.g. a sample time it does not cover) costs the section,
+        // not the run's outputs.
+        report.push(
+            crate::margins_section(&opts.laws, sample_time).unwrap_or_else(|e| {
+                Section::new("Latency and misalignment margins")
+                    .paragraph(format!("Not computed: {e}."))
+            }),
+        );
+    }
     report.push(equations_section_at(plant, sample_time));
     report.push(
         Section::new("Files").list(

@@ -166,6 +166,7 @@ fn paper_scenario_outputs() {
             title: "t".into(),
             subtitle: String::new(),
             scenario_toml: Scenario::paper().to_toml_string(),
+            laws: Vec::new(),
         },
     )
     .unwrap();
@@ -249,4 +250,46 @@ fn settling_falls_back_to_pointing_band() {
         .unwrap();
     assert!(c.metric.starts_with("angle_ts_5deg_s"), "{}", c.metric);
     assert_eq!(c.verdict, Verdict::Holds);
+}
+
+/// Expected (docs/latency.md, "The numbers", T = 0.22 s): the paper's DISMC has a delay margin
+/// of 0.6640 T = 146.1 ms, the paper's PID (paper placement) 0.7243 T = 159.3 ms, the same gains
+/// in the textbook placement are unstable without latency (ρ = 3.5969); at τ = 0.5 T DISMC
+/// tolerates a pose 0.0806 T older / 0.2765 T newer than the image. The report computes them
+/// from the laws it is given.
+#[test]
+fn the_paper_report_states_the_latency_margins_of_its_gains() {
+    use sightline_sim::ControllerSpec;
+    use sightline_sim::control::{LoopLaw, PidParams, PidPlacement};
+    let traces = Scenario::paper().run().unwrap();
+    let runs: Vec<Run> = traces.into_iter().map(Run::new).collect();
+    let textbook = LoopLaw::Pid(PidParams {
+        placement: PidPlacement::Textbook,
+        ..PidParams::default()
+    });
+    let opts = OutputOptions {
+        laws: vec![
+            ("dismc".into(), ControllerSpec::paper_dismc().loop_law()),
+            ("pid".into(), ControllerSpec::paper_pid().loop_law()),
+            ("pid, textbook placement".into(), textbook),
+        ],
+        ..OutputOptions::default()
+    };
+    let staged = build_outputs(&runs, &opts).unwrap();
+    let html = String::from_utf8(staged.get("report.html").unwrap().to_vec()).unwrap();
+    for s in [
+        "Latency and misalignment margins",
+        "0.6640 T = 146.1 ms",
+        "0.7243 T = 159.3 ms",
+        "3.5969",
+        "unstable without latency",
+        "0.0806 T = 17.7 ms",
+        "0.2765 T = 60.8 ms",
+    ] {
+        assert!(html.contains(s), "report.html lacks {s:?}");
+    }
+    // Without laws the section is absent (as before).
+    let staged = build_outputs(&runs, &OutputOptions::default()).unwrap();
+    let html = String::from_utf8(staged.get("report.html").unwrap().to_vec()).unwrap();
+    assert!(!html.contains("Latency and misalignment margins"));
 }
