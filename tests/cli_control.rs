@@ -658,3 +658,201 @@ fn simulate_plant_override() {
     assert!(html.contains("plant = &quot;paper-literal&quot;"));
     assert_no_nan_inf(&out);
 }
+
+/// The rows of a latency-sweep CSV: (gain, latency samples, misalignment samples, ρ, stable).
+fn timing_rows(path: &Path) -> Vec<(f64, f64, f64, f64, bool)> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "gain,latency_samples,latency_s,misalignment_samples,misalignment_s,output_age_samples,\
+         spectral_radius,stable"
+    );
+    lines
+        .map(|l| {
+            let c: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            (c[0], c[1], c[3], c[6], c[7] == 1.0)
+        })
+        .collect()
+}
+
+// `sweep --latency`: the (G, τ) grid of the latency analysis at the chosen T. Expected: every
+// CSV row equals sightline_control::latency::sweep at that point (the library call the CLI
+// is glue for), the figure and a report section are written, and the terminal table gives the
+// paper's G = −0.5 its delay margin 0.6640 T = 146.1 ms (docs/latency.md).
+#[test]
+fn sweep_latency_axis() {
+    use sightline_control::{DismcParams, LoopLaw, Timing, analyse};
+    let tmp = TempDir::new("sweeplat");
+    let out = tmp.path().join("sw");
+    let o = run(&[
+        "sweep",
+        "--g-min",
+        "-1",
+        "--g-max",
+        "0.5",
+        "--g-steps",
+        "7",
+        "--t-values",
+        "0.22",
+        "--latency",
+        "0..1T",
+        "--timing-steps",
+        "5",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let want = [
+        "latency.csv",
+        "latency.png",
+        "latency.svg",
+        "report.html",
+        "sweep.csv",
+        "sweep.png",
+        "sweep.svg",
+    ];
+    assert_eq!(files(&out), want);
+    let rows = timing_rows(&out.join("latency.csv"));
+    assert_eq!(rows.len(), 35);
+    let law = LoopLaw::Dismc(DismcParams::default());
+    for (g, tau, delta, rho, stable) in rows {
+        assert_eq!(delta, 0.0);
+        let a = analyse(&law.with_gain(g), Timing::pure_latency(tau), 0.22).unwrap();
+        assert_eq!(
+            (rho, stable),
+            (a.spectral_radius, a.stable),
+            "G = {g}, τ = {tau}"
+        );
+    }
+    let text = stdout(&o);
+    assert!(text.contains("0.6640 T = 146.1 ms"), "{text}");
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("Latency (analysis, T = 0.22 s)") && html.contains("146.1 ms"));
+    let svg = std::fs::read_to_string(out.join("latency.svg")).unwrap();
+    assert!(svg.contains("Theorem 1") && svg.contains("latency τ [s]"));
+}
+
+// `sweep --misalignment` in seconds at T = 0.22 s with the image 0.5 T old (the default).
+// Expected: rows equal latency::sweep of Timing::misaligned(0.5, δ/T); G = −0.5 tolerates a
+// pose 0.0806 T = 17.7 ms older than the image (docs/latency.md) and is stable to the end of
+// the swept range on the newer side (its tolerance there is 0.2765 T > 0.05 s = 0.227 T).
+#[test]
+fn sweep_misalignment_axis() {
+    use sightline_control::{DismcParams, LoopLaw, Timing, analyse};
+    let tmp = TempDir::new("sweepmis");
+    let out = tmp.path().join("sw");
+    let o = run(&[
+        "sweep",
+        "--g-min",
+        "-1",
+        "--g-max",
+        "0",
+        "--g-steps",
+        "5",
+        "--t-values",
+        "0.22",
+        "--misalignment",
+        "-0.05..0.05",
+        "--timing-steps",
+        "5",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows = timing_rows(&out.join("misalignment.csv"));
+    assert_eq!(rows.len(), 25);
+    let law = LoopLaw::Dismc(DismcParams::default());
+    for (g, tau, delta, rho, stable) in rows {
+        assert_eq!(tau, 0.5);
+        let a = analyse(&law.with_gain(g), Timing::misaligned(0.5, delta), 0.22).unwrap();
+        assert_eq!(
+            (rho, stable),
+            (a.spectral_radius, a.stable),
+            "G = {g}, δ = {delta}"
+        );
+    }
+    let text = stdout(&o);
+    assert!(text.contains("0.0806 T = 17.7 ms"), "{text}");
+    assert!(text.contains("≥ 0.2273 T = 50.0 ms"), "{text}");
+    assert!(files(&out).contains(&"misalignment.svg".to_string()));
+}
+
+// Bad --latency / --misalignment / --image-latency / --timing-steps are refused before any
+// work with one line naming the flag and the value; nothing is written.
+#[test]
+fn sweep_bad_timing_flags() {
+    let tmp = TempDir::new("sweeplatbad");
+    let out = tmp.path().join("sw");
+    let o_s = out.to_str().unwrap();
+    for (args, needle) in [
+        (vec!["--latency", "0..x"], "--latency \"0..x\""),
+        (vec!["--latency", "0-0.1"], "--latency \"0-0.1\""),
+        (vec!["--latency", "-0.1..0.1"], "--latency \"-0.1..0.1\""),
+        (vec!["--latency", "0.2..0.1"], "need LO ≤ HI"),
+        (vec!["--latency", "0..20"], "--latency \"0..20\""),
+        (
+            vec!["--misalignment", "-0.2..0"],
+            "--misalignment \"-0.2..0\"",
+        ),
+        (
+            vec!["--misalignment", "0..1", "--image-latency", "zz"],
+            "--image-latency \"zz\"",
+        ),
+        (vec!["--image-latency", "0.1"], "--image-latency \"0.1\""),
+        (
+            vec!["--latency", "0..0.1", "--timing-steps", "1"],
+            "--timing-steps 1",
+        ),
+        (
+            vec![
+                "--latency",
+                "0..0.1",
+                "--timing-steps",
+                "1000",
+                "--g-steps",
+                "1000",
+            ],
+            "1000000 grid points",
+        ),
+        (
+            vec!["--latency", "0..0.1", "--t-values", "0.1,0.22"],
+            "--t-values 0.1,0.22",
+        ),
+    ] {
+        let mut a = vec!["sweep", "--quiet", "--out", o_s];
+        a.extend(args.iter());
+        let o = run(&a);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        let e = stderr(&o);
+        assert!(e.contains(needle), "{args:?}: {e}");
+        assert_eq!(e.trim_end().lines().count(), 1, "{args:?}: {e}");
+        assert!(!out.exists(), "{args:?} wrote output");
+    }
+}
+
+// `sightline paper` states the delay margins and misalignment tolerances of its gains at
+// T = 0.22 s (docs/latency.md: DISMC 0.6640 T = 146.1 ms, PID 0.7243 T = 159.3 ms, the same PID
+// gains in the textbook placement unstable without latency; DISMC at τ = 0.5 T: pose 0.0806 T
+// older, 0.2765 T newer), on the terminal and in report.html.
+#[test]
+fn paper_states_latency_margins() {
+    let tmp = TempDir::new("papermargins");
+    let out = tmp.path().join("p");
+    let o = run(&["paper", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    for s in [
+        "0.6640 T = 146.1 ms",
+        "0.7243 T = 159.3 ms",
+        "unstable without latency",
+        "0.0806 T = 17.7 ms",
+        "0.2765 T = 60.8 ms",
+    ] {
+        assert!(text.contains(s), "terminal lacks {s}: {text}");
+        assert!(html.contains(s), "report.html lacks {s}");
+    }
+}
