@@ -77,6 +77,9 @@ pub enum ReportError {
     /// A tracking run's data could not be read (e.g. a trace without the tracking columns).
     #[error(transparent)]
     Track(Box<sightline_track::TrackError>),
+    /// The latency analysis refused a law or timing (names the field and value).
+    #[error("latency analysis: {0}")]
+    Latency(#[from] sightline_sim::control::LatencyError),
 }
 
 impl From<sightline_sim::SimError> for ReportError {

@@ -30,7 +30,7 @@ pub struct SweepCell {
 }
 
 /// Theorem 1's lower bound 2/(T−2) from the control crate (for 0 < T < 2), else `None`.
-fn theorem1_lower(sample_time: f64) -> Option<f64> {
+pub(crate) fn theorem1_lower(sample_time: f64) -> Option<f64> {
     sightline_sim::control::theorem1_bounds(sample_time).map(|(lo, _)| lo)
 }
 
