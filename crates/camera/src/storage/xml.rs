@@ -15,7 +15,7 @@ pub(super) fn parse(text: &str, file: &str) -> Result<FileStorage, CameraError> 
     let perr = |message: String| CameraError::Parse {
         file: file.into(),
         format: FORMAT,
-        message,
+        message: escape_controls(&message),
     };
     let doc = roxmltree::Document::parse(text).map_err(|e| perr(e.to_string()))?;
     check_depth(&doc, file)?;
@@ -37,6 +37,21 @@ pub(super) fn parse(text: &str, file: &str) -> Result<FileStorage, CameraError> 
         source: file.into(),
         nodes,
     })
+}
+
+/// `message` with its control characters escaped (`\n`, `\u{1}`), so that it stays one line:
+/// roxmltree quotes the offending character as it is (found by the `opencv_xml` fuzz target).
+fn escape_controls(message: &str) -> String {
+    message
+        .chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
 }
 
 /// Refuses elements nested deeper than [`MAX_DEPTH`] (counting `<opencv_storage>` as 1) before
@@ -273,4 +288,21 @@ fn scalar_from_text(t: &str) -> Node {
         return Node::Real(r);
     }
     Node::Str(t.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn fuzz_opencv_xml_error_quoting_a_line_break_is_one_line() {
+        // Found by the `opencv_xml` fuzz target (fuzz/regressions/opencv_xml/): `<data/` then a
+        // line break made roxmltree's message quote the line break itself. Expected: the rule
+        // of every message (one line naming the file), the character escaped.
+        let e = super::parse("<opencv_storage>\n<data/\n</opencv_storage>\n", "f.xml")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "f.xml: cannot parse OpenCV XML: expected '>' not '\\n' at 2:7"
+        );
+    }
 }
