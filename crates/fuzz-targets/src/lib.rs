@@ -10,7 +10,7 @@
 //!
 //! Two callers share these functions:
 //! - the cargo-fuzz binaries in `fuzz/fuzz_targets/` (one per entry of [`TARGETS`], nightly
-//!   flags: see `docs/robustness.md`, "Fuzzing");
+//!   flags: see `docs/fuzzing.md`);
 //! - `cargo test -p sightline-fuzz-targets`, which replays every file of the committed corpora
 //!   (`fuzz/corpus/<target>/`) and of the recorded findings (`fuzz/regressions/<target>/`)
 //!   on stable Rust, so CI catches a regression without a fuzzer. Findings in crates that this
@@ -49,7 +49,7 @@ pub struct Target {
     pub run: fn(&[u8]),
 }
 
-/// Every target, in the order of `docs/robustness.md`.
+/// Every target, in the order of `docs/fuzzing.md`.
 pub const TARGETS: &[Target] = &[
     Target {
         name: "opencv_yaml",

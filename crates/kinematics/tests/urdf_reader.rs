@@ -618,3 +618,20 @@ fn write_cases_for_check_urdf() {
     }
     std::fs::write(dir.join("verdicts.txt"), verdicts).unwrap();
 }
+
+#[test]
+fn fuzz_urdf_parser_error_quoting_a_line_break_is_one_line() {
+    // Found by the `urdf` fuzz target (fuzz/regressions/urdf/): an unclosed tag before a line
+    // break made the XML parser's message quote the line break itself. Expected: the rule of
+    // every message (one line naming the file), the character escaped.
+    let e = Robot::parse(
+        "<robot name=\"r\">\n<link name=\"a\"/\n</robot>\n",
+        "f.urdf",
+    )
+    .unwrap_err()
+    .to_string();
+    assert_eq!(
+        e,
+        "URDF `f.urdf` does not parse: expected '>' not '\\n' at 2:16"
+    );
+}

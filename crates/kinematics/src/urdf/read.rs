@@ -387,9 +387,21 @@ fn check_tree(file: &str, links: &[Link], joints: &[Joint]) -> Result<String, Ki
 /// Parses a URDF document (see [`Robot::parse`]).
 pub(super) fn parse(xml: &str, file: &str) -> Result<Robot, KinematicsError> {
     let mut storage = String::new();
+    // roxmltree quotes the offending character as it is: a line break made a two-line message
+    // (found by the `urdf` fuzz target); escaped, the message stays one line.
     let doc = parse_xml(xml, &mut storage).map_err(|e| KinematicsError::UrdfParse {
         source_name: file.to_owned(),
-        message: e.to_string(),
+        message: e
+            .to_string()
+            .chars()
+            .map(|c| {
+                if c.is_control() {
+                    c.escape_default().to_string()
+                } else {
+                    c.to_string()
+                }
+            })
+            .collect(),
     })?;
     check_depth(&doc, file)?;
     let root = doc.root_element();
