@@ -45,6 +45,7 @@ pub mod fault;
 pub mod flir;
 pub mod motion;
 pub mod open;
+pub mod report;
 pub mod server;
 
 pub mod transport;

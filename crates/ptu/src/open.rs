@@ -10,6 +10,7 @@
 //! | `emu:dynamixel` | two emulated XM430 servos on simulated time |
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use sightline_head::{Head, HeadError, JointLimits, JointState, TimeBase};
@@ -315,7 +316,59 @@ pub fn open(device: &str, opts: &OpenOptions) -> Result<Box<dyn PtuHead>, PtuErr
 }
 
 fn head_file(opts: &OpenOptions) -> Result<DxlHeadFile, PtuError> {
-    match &opts.head_file {
+    head_file_of(opts.head_file.as_deref())
+}
+
+/// The emulated FLIR model named `model` (default `d46`), for the emulator behind `device`.
+pub(crate) fn flir_model(device: &str, model: Option<&str>) -> Result<FlirModel, PtuError> {
+    match model {
+        None => Ok(FlirModel::d46()),
+        Some(name) => FlirModel::by_name(name).ok_or_else(|| {
+            device_err(
+                device,
+                format!("unknown FLIR model `{name}` (expected d46, e46)"),
+            )
+        }),
+    }
+}
+
+/// The emulated servo model named `model` (default `xm430-w350`).
+pub(crate) fn dxl_model(device: &str, model: Option<&str>) -> Result<DxlModel, PtuError> {
+    match model {
+        None => Ok(DxlModel::xm430_w350()),
+        Some(name) => DxlModel::by_name(name).ok_or_else(|| {
+            device_err(
+                device,
+                format!("unknown Dynamixel model `{name}` (expected xm430-w350, xm430-w210)"),
+            )
+        }),
+    }
+}
+
+/// Refuse faults of the other protocol (`banner` for Dynamixel, `bad-crc` for FLIR).
+pub(crate) fn check_faults(
+    device: &str,
+    protocol: Protocol,
+    faults: &FaultSpec,
+) -> Result<(), PtuError> {
+    match faults.foreign_to(protocol.name()) {
+        Some(f) => Err(device_err(
+            device,
+            format!(
+                "fault {f:?} is not a {} fault",
+                match protocol {
+                    Protocol::Flir => "FLIR",
+                    Protocol::Dynamixel => "Dynamixel",
+                }
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// The head file of `opts` (default: ID 1 pan, ID 2 tilt).
+pub(crate) fn head_file_of(path: Option<&std::path::Path>) -> Result<DxlHeadFile, PtuError> {
+    match path {
         Some(p) => DxlHeadFile::load(p),
         None => Ok(DxlHeadFile::default()),
     }
@@ -326,51 +379,21 @@ fn open_emulated(
     emu: &str,
     opts: &OpenOptions,
 ) -> Result<Box<dyn PtuHead>, PtuError> {
-    let model = opts.model.as_deref().map(str::to_ascii_lowercase);
+    let model = opts.model.as_deref();
     match emu {
         "flir" => {
-            if let Some(f) = opts.faults.foreign_to("flir") {
-                return Err(device_err(
-                    device,
-                    format!("fault {f:?} is not a FLIR fault"),
-                ));
-            }
-            let m = match model.as_deref() {
-                None => FlirModel::d46(),
-                Some(name) => FlirModel::by_name(name).ok_or_else(|| {
-                    device_err(
-                        device,
-                        format!("unknown FLIR model `{name}` (expected d46, e46)"),
-                    )
-                })?,
-            };
+            check_faults(device, Protocol::Flir, &opts.faults)?;
             Ok(Box::new(EmulatedFlir::with_device(
                 device,
-                m,
+                flir_model(device, model)?,
                 Framing::Serial,
                 &opts.faults,
                 opts.flir.clone(),
             )?))
         }
         "dynamixel" => {
-            if let Some(f) = opts.faults.foreign_to("dynamixel") {
-                return Err(device_err(
-                    device,
-                    format!("fault {f:?} is not a Dynamixel fault"),
-                ));
-            }
-            let m = match model.as_deref() {
-                None | Some("xm430-w350") => DxlModel::xm430_w350(),
-                Some("xm430-w210") => DxlModel::xm430_w210(),
-                Some(name) => {
-                    return Err(device_err(
-                        device,
-                        format!(
-                            "unknown Dynamixel model `{name}` (expected xm430-w350, xm430-w210)"
-                        ),
-                    ));
-                }
-            };
+            check_faults(device, Protocol::Dynamixel, &opts.faults)?;
+            let m = dxl_model(device, model)?;
             let head = head_file(opts)?;
             let bus = DxlBus::with_faults(m, &[head.pan.id, head.tilt.id], &opts.faults);
             Ok(Box::new(EmulatedDynamixel::with_device(device, bus, head)?))
@@ -391,23 +414,77 @@ pub fn jog(
     seconds: f64,
     period: f64,
 ) -> Result<Vec<JointState>, HeadError> {
-    let steps = step_count(head, seconds, period)?;
-    let result = run_steps(head, steps, period, |h, dt, s| {
-        h.apply_and_read(rates, dt, s)
+    let mut trace = Vec::new();
+    jog_with(
+        head,
+        rates,
+        seconds,
+        period,
+        &AtomicBool::new(false),
+        &mut |s| trace.push(s.clone()),
+    )?;
+    Ok(trace)
+}
+
+/// [`jog`] for a command line: each state is handed to `each` as it is read, and the run ends
+/// early (still halting) when `stop` is set, e.g. by a Ctrl-C handler. Returns the number of
+/// samples taken.
+///
+/// ```
+/// use std::sync::atomic::AtomicBool;
+/// use sightline_ptu::open::{jog_with, open, OpenOptions};
+/// let mut head = open("emu:flir", &OpenOptions::default()).unwrap();
+/// let stop = AtomicBool::new(false);
+/// let mut last = 0.0;
+/// let n = jog_with(&mut *head, &[0.1, 0.0], 1.0, 0.1, &stop, &mut |s| last = s.theta[0]).unwrap();
+/// assert_eq!(n, 10);
+/// assert!(last > 0.05 && last < 0.1, "{last}"); // 0.1 rad/s for 1 s, less the ramp
+/// // Stopped before the first sample: nothing runs, the head is still halted.
+/// stop.store(true, std::sync::atomic::Ordering::Relaxed);
+/// assert_eq!(jog_with(&mut *head, &[0.1, 0.0], 1.0, 0.1, &stop, &mut |_| ()).unwrap(), 0);
+/// ```
+pub fn jog_with(
+    head: &mut dyn Head,
+    rates: &[f64],
+    seconds: f64,
+    period: f64,
+    stop: &AtomicBool,
+    each: &mut dyn FnMut(&JointState),
+) -> Result<usize, HeadError> {
+    let result = step_count(head, seconds, period).and_then(|steps| {
+        run_steps(head, steps, period, stop, each, |h, dt, s| {
+            h.apply_and_read(rates, dt, s)
+        })
     });
     let halted = head.halt();
-    let trace = result?;
+    let n = result?;
     halted?;
-    Ok(trace)
+    Ok(n)
 }
 
 /// Read the state at `hz` for `seconds` (the head holds still on a simulated time base).
 pub fn watch(head: &mut dyn Head, hz: f64, seconds: f64) -> Result<Vec<JointState>, HeadError> {
+    let mut trace = Vec::new();
+    watch_with(head, hz, seconds, &AtomicBool::new(false), &mut |s| {
+        trace.push(s.clone())
+    })?;
+    Ok(trace)
+}
+
+/// [`watch`] for a command line: each state is handed to `each` as it is read (so a CSV can be
+/// streamed), and the run ends early when `stop` is set. Returns the number of samples.
+pub fn watch_with(
+    head: &mut dyn Head,
+    hz: f64,
+    seconds: f64,
+    stop: &AtomicBool,
+    each: &mut dyn FnMut(&JointState),
+) -> Result<usize, HeadError> {
     let period = 1.0 / hz;
     let steps = step_count(head, seconds, period)?;
     let zero = vec![0.0; head.dof()];
     let simulated = head.time_base() == TimeBase::Simulated;
-    run_steps(head, steps, period, |h, dt, s| {
+    run_steps(head, steps, period, stop, each, |h, dt, s| {
         if simulated {
             // Time passes on a simulated head only through apply_rates.
             h.apply_and_read(&zero, dt, s)
@@ -440,21 +517,29 @@ fn run_steps(
     head: &mut dyn Head,
     steps: usize,
     period: f64,
+    stop: &AtomicBool,
+    each: &mut dyn FnMut(&JointState),
     mut step: impl FnMut(&mut dyn Head, f64, &mut JointState) -> Result<(), HeadError>,
-) -> Result<Vec<JointState>, HeadError> {
+) -> Result<usize, HeadError> {
     let wall = head.time_base() != TimeBase::Simulated;
     let start = Instant::now();
-    let mut trace = Vec::with_capacity(steps);
+    let mut s = JointState::default();
     for k in 0..steps {
         if wall {
+            // Sleep in slices so that a stop request is seen within 50 ms even at low rates.
             let due = start + Duration::from_secs_f64(period * k as f64);
-            if let Some(wait) = due.checked_duration_since(Instant::now()) {
-                std::thread::sleep(wait);
+            while let Some(wait) = due.checked_duration_since(Instant::now()) {
+                if stop.load(Ordering::Relaxed) {
+                    return Ok(k);
+                }
+                std::thread::sleep(wait.min(Duration::from_millis(50)));
             }
         }
-        let mut s = JointState::default();
+        if stop.load(Ordering::Relaxed) {
+            return Ok(k);
+        }
         step(head, period, &mut s)?;
-        trace.push(s);
+        each(&s);
     }
-    Ok(trace)
+    Ok(steps)
 }

@@ -64,6 +64,21 @@ impl DxlModel {
             velocity_limit: 330,
         }
     }
+
+    /// A preset by name (`xm430-w350`, `xm430-w210`, case-insensitive).
+    ///
+    /// ```
+    /// use sightline_ptu::dxl::DxlModel;
+    /// assert_eq!(DxlModel::by_name("XM430-W210").unwrap().model_number, 1030);
+    /// assert!(DxlModel::by_name("ax-12").is_none());
+    /// ```
+    pub fn by_name(name: &str) -> Option<DxlModel> {
+        match name.to_ascii_lowercase().as_str() {
+            "xm430-w350" => Some(DxlModel::xm430_w350()),
+            "xm430-w210" => Some(DxlModel::xm430_w210()),
+            _ => None,
+        }
+    }
 }
 
 #[derive(Debug, Clone)]

@@ -1,0 +1,264 @@
+//! `sightline ptu`: drive a real or emulated pan-tilt unit from the command line. Glue only:
+//! the operations are `sightline_ptu::open` calls, the output formats `sightline_ptu::report`.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::{Result, anyhow};
+use clap::{Subcommand, ValueEnum};
+use sightline_head::JointState;
+use sightline_ptu::fault::FaultSpec;
+use sightline_ptu::open::{self, OpenOptions, Protocol, PtuHead};
+use sightline_ptu::report::{CSV_HEADER, CommandReport, Sample, csv_row};
+
+/// The protocol of a serial device or an emulator.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum ProtocolArg {
+    /// FLIR / Directed Perception ASCII (D46, D48E, E-series, PTU-5).
+    Flir,
+    /// Dynamixel Protocol 2.0 (two X-series servos).
+    Dynamixel,
+}
+
+impl From<ProtocolArg> for Protocol {
+    fn from(p: ProtocolArg) -> Protocol {
+        match p {
+            ProtocolArg::Flir => Protocol::Flir,
+            ProtocolArg::Dynamixel => Protocol::Dynamixel,
+        }
+    }
+}
+
+/// `sightline ptu --device DEV [...] COMMAND [--json]`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The unit: tcp://HOST:PORT (FLIR over Ethernet; port 4000 by default), a serial device
+    /// path (/dev/ttyUSB0, a pty link), or emu:flir / emu:dynamixel (an in-process emulator on
+    /// simulated time).
+    #[arg(long, value_name = "DEV")]
+    device: String,
+    /// Protocol of a serial device [default: flir].
+    #[arg(long, value_enum)]
+    protocol: Option<ProtocolArg>,
+    /// Baud rate of a serial device [default: 9600 FLIR, 57600 Dynamixel].
+    #[arg(long, value_name = "N")]
+    baud: Option<u32>,
+    /// Dynamixel head file (servo IDs, signs, zero offsets) [default: ID 1 pan, ID 2 tilt].
+    #[arg(long, value_name = "HEAD.toml")]
+    head: Option<PathBuf>,
+    /// Model of an emulated unit: d46, e46 (emu:flir); xm430-w350, xm430-w210 (emu:dynamixel).
+    #[arg(long)]
+    model: Option<String>,
+    /// Faults injected into an emulated unit, e.g. `drop@19,late@25=1.5` (docs/hardware.md).
+    #[arg(long, value_name = "SPEC")]
+    faults: Option<String>,
+    /// Print one JSON object instead of text.
+    #[arg(long, global = true)]
+    json: bool,
+    #[command(subcommand)]
+    command: PtuCommand,
+}
+
+#[derive(Subcommand)]
+enum PtuCommand {
+    /// What the unit is: protocol, model, firmware; per axis position, limits, resolution and
+    /// speed bounds (rad, rad/s).
+    Info,
+    /// Move to a position (position mode); refused outside the unit's limits.
+    #[command(allow_negative_numbers = true)]
+    Goto {
+        /// Pan target (rad).
+        #[arg(long, value_name = "RAD")]
+        pan: f64,
+        /// Tilt target (rad).
+        #[arg(long, value_name = "RAD")]
+        tilt: f64,
+        /// Speed (rad/s) [default: the unit's current speed].
+        #[arg(long, value_name = "RAD_S")]
+        speed: Option<f64>,
+        /// Return only when the move is done.
+        #[arg(long)]
+        wait: bool,
+    },
+    /// Velocity mode at constant rates, then halt (also on Ctrl-C and on any error).
+    #[command(allow_negative_numbers = true)]
+    Jog {
+        /// Pan rate (rad/s).
+        #[arg(long, value_name = "R")]
+        pan_rate: f64,
+        /// Tilt rate (rad/s).
+        #[arg(long, value_name = "R")]
+        tilt_rate: f64,
+        /// How long (s).
+        #[arg(long = "for", value_name = "SECONDS")]
+        seconds: f64,
+        /// Samples per second: the rates are re-sent and the state read back each sample.
+        #[arg(long, value_name = "HZ", default_value_t = 20.0)]
+        rate: f64,
+    },
+    /// Stop both axes now.
+    Halt,
+    /// Move to 0 rad on both axes and wait.
+    Home,
+    /// Read the joint state at a rate: CSV `t_s,pan_rad,tilt_rad,pan_rate_rad_s,tilt_rate_rad_s`
+    /// on stdout (a rate the unit does not report is empty), or one JSON object; Ctrl-C ends it.
+    Watch {
+        /// Samples per second.
+        #[arg(long, value_name = "HZ")]
+        rate: f64,
+        /// How long (s).
+        #[arg(long = "for", value_name = "SECONDS")]
+        seconds: f64,
+    },
+}
+
+/// `e` as one line that starts with the device string.
+pub(crate) fn named(device: &str, e: impl std::fmt::Display) -> anyhow::Error {
+    let m = super::one_line(&e.to_string());
+    if m.starts_with(device) {
+        anyhow!(m)
+    } else {
+        anyhow!("{device}: {m}")
+    }
+}
+
+/// Open the device, run the command, print its result. Any failure after the device is open
+/// halts the unit before it is reported.
+pub fn run(a: Args) -> Result<()> {
+    let dev = a.device.as_str();
+    let faults = FaultSpec::parse(a.faults.as_deref().unwrap_or("")).map_err(|e| named(dev, e))?;
+    let rate = match a.command {
+        PtuCommand::Jog { rate, .. } | PtuCommand::Watch { rate, .. } => Some(rate),
+        _ => None,
+    };
+    if let Some(hz) = rate.filter(|hz| !(hz.is_finite() && *hz > 0.0)) {
+        return Err(anyhow!(
+            "{dev}: --rate {hz} Hz is not a positive sample rate"
+        ));
+    }
+    let opts = OpenOptions {
+        protocol: a.protocol.map(Into::into),
+        baud: a.baud,
+        head_file: a.head.clone(),
+        faults,
+        model: a.model.clone(),
+        ..OpenOptions::default()
+    };
+    let mut head = open::open(dev, &opts).map_err(|e| named(dev, e))?;
+    let stop = Arc::new(AtomicBool::new(false));
+    if rate.is_some() {
+        let s = stop.clone();
+        ctrlc::set_handler(move || s.store(true, Ordering::SeqCst))
+            .map_err(|e| named(dev, format!("cannot install the Ctrl-C handler: {e}")))?;
+    }
+    execute(&mut *head, &a, &stop).map_err(|e| {
+        // The unit halted if it was moving; a halt that fails too has nothing to add.
+        let _ = head.halt();
+        named(dev, e)
+    })
+}
+
+fn execute(head: &mut dyn PtuHead, a: &Args, stop: &AtomicBool) -> Result<()> {
+    let name = match a.command {
+        PtuCommand::Info => {
+            let info = head.unit_info()?;
+            return print(a.json, &info, info.to_string());
+        }
+        PtuCommand::Goto { .. } => "goto",
+        PtuCommand::Jog { .. } => "jog",
+        PtuCommand::Halt => "halt",
+        PtuCommand::Home => "home",
+        PtuCommand::Watch { .. } => "watch",
+    };
+    let mut r = CommandReport::new(&a.device, name);
+    match a.command {
+        PtuCommand::Info => unreachable!("handled above"),
+        PtuCommand::Goto {
+            pan,
+            tilt,
+            speed,
+            wait,
+        } => {
+            head.goto(&[pan, tilt], speed, wait)?;
+            r.target_rad = Some([pan, tilt]);
+            r.speed_rad_s = speed;
+            r.waited = Some(wait);
+        }
+        PtuCommand::Jog {
+            pan_rate,
+            tilt_rate,
+            seconds,
+            rate,
+        } => {
+            r.rates_rad_s = Some([pan_rate, tilt_rate]);
+            r.rate_hz = Some(rate);
+            r.seconds = Some(seconds);
+            let rates = [pan_rate, tilt_rate];
+            let mut samples = Vec::new();
+            let mut keep = |s: &JointState| samples.push(Sample::from(s));
+            open::jog_with(head, &rates, seconds, 1.0 / rate, stop, &mut keep)?;
+            r.samples = samples;
+            r.interrupted = stop.load(Ordering::SeqCst);
+        }
+        PtuCommand::Halt => head.halt()?,
+        PtuCommand::Home => head.home()?,
+        PtuCommand::Watch { rate, seconds } => {
+            r.rate_hz = Some(rate);
+            r.seconds = Some(seconds);
+            return watch(head, a.json, (rate, seconds), r, stop);
+        }
+    }
+    let mut s = JointState::default();
+    head.read_state(&mut s)?;
+    r.state = Some(Sample::from(&s));
+    print(a.json, &r, r.to_string())
+}
+
+/// Stream the CSV (text) or collect the samples into one JSON object.
+fn watch(
+    head: &mut dyn PtuHead,
+    json: bool,
+    (hz, seconds): (f64, f64),
+    mut r: CommandReport,
+    stop: &AtomicBool,
+) -> Result<()> {
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    if !json {
+        writeln!(out, "{CSV_HEADER}")?;
+    }
+    let mut samples = Vec::new();
+    let mut write_error = None;
+    let mut each = |s: &JointState| {
+        if json {
+            samples.push(Sample::from(s));
+        } else if write_error.is_none() {
+            // Flushed per row so that a pipe sees each sample when it is taken.
+            write_error = writeln!(out, "{}", csv_row(s))
+                .and_then(|()| out.flush())
+                .err();
+        }
+    };
+    open::watch_with(head, hz, seconds, stop, &mut each)?;
+    if let Some(e) = write_error {
+        return Err(anyhow!("cannot write the CSV to stdout: {e}"));
+    }
+    if json {
+        r.interrupted = stop.load(Ordering::SeqCst);
+        r.state = samples.last().copied();
+        r.samples = samples;
+        writeln!(out, "{}", serde_json::to_string(&r)?)?;
+    }
+    Ok(())
+}
+
+fn print(json: bool, value: &impl serde::Serialize, text: String) -> Result<()> {
+    if json {
+        println!("{}", serde_json::to_string(value)?);
+    } else {
+        println!("{text}");
+    }
+    Ok(())
+}
