@@ -45,6 +45,10 @@ enum Command {
     Track(cmd::track::TrackArgs),
     /// The embedded default demo (also what runs with no subcommand).
     Demo(cmd::track::DemoArgs),
+    /// Drive a pan-tilt unit: FLIR PTU (serial, TCP), Dynamixel head, or an emulated one.
+    Ptu(cmd::ptu::Args),
+    /// Serve an emulated pan-tilt unit on loopback TCP or a pseudo-terminal.
+    PtuEmu(cmd::ptu_emu::Args),
 }
 
 /// Die quietly on a closed pipe (`sightline ... | head`), like other Unix tools, instead of
@@ -75,6 +79,8 @@ fn main() -> std::process::ExitCode {
         Some(Command::Calibrate(a)) => cmd::calibrate::run(a),
         Some(Command::Track(a)) => cmd::track::track(a),
         Some(Command::Demo(a)) => cmd::track::demo(a),
+        Some(Command::Ptu(a)) => cmd::ptu::run(a),
+        Some(Command::PtuEmu(a)) => cmd::ptu_emu::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

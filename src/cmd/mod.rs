@@ -3,6 +3,8 @@ pub mod calibrate;
 pub mod control;
 pub mod kinematics;
 pub mod locate;
+pub mod ptu;
+pub mod ptu_emu;
 pub mod track;
 pub mod vision;
 

@@ -37,8 +37,12 @@ use std::time::{Duration, Instant};
 
 use serial2::SerialPort;
 
+use crate::dxl::{DxlBus, DxlModel};
 use crate::emu::{Emulator, Line};
 use crate::error::PtuError;
+use crate::fault::FaultSpec;
+use crate::flir::{FlirEmu, FlirModel, Framing};
+use crate::open::{Protocol, check_faults, dxl_model, flir_model, head_file_of};
 
 /// How to serve.
 #[derive(Debug, Clone, PartialEq)]
@@ -185,6 +189,75 @@ fn serve<E: Emulator>(
             }
             Ok(None) => {}
             Err(_) => return,
+        }
+    }
+}
+
+/// What `sightline ptu-emu` serves: a protocol, a model, faults and (Dynamixel) the servo IDs,
+/// checked once; [`EmulatorSpec::make`] builds a fresh unit from it (one per TCP connection).
+///
+/// ```
+/// use sightline_ptu::fault::FaultSpec;
+/// use sightline_ptu::flir::Framing;
+/// use sightline_ptu::open::Protocol;
+/// use sightline_ptu::server::EmulatorSpec;
+/// let spec = EmulatorSpec::new(Protocol::Flir, Some("e46"), FaultSpec::none(), None, Framing::Tcp)
+///     .unwrap();
+/// assert_eq!(spec.describe(), "flir E46");
+/// let e = EmulatorSpec::new(Protocol::Dynamixel, None, FaultSpec::parse("banner").unwrap(), None,
+///     Framing::Serial).unwrap_err();
+/// assert_eq!(e.to_string(), "emu:dynamixel: fault Banner(None) is not a Dynamixel fault");
+/// ```
+#[derive(Debug, Clone)]
+pub struct EmulatorSpec {
+    unit: Unit,
+    faults: FaultSpec,
+}
+
+#[derive(Debug, Clone)]
+enum Unit {
+    Flir(FlirModel, Framing),
+    Dynamixel(DxlModel, [u8; 2]),
+}
+
+impl EmulatorSpec {
+    /// Check `model` (default `d46` / `xm430-w350`), `faults` (those of the other protocol are
+    /// refused) and the head file (Dynamixel IDs; default 1 and 2). `framing` is the FLIR
+    /// unit's: [`Framing::Tcp`] (banner, replies starting with a line feed) for a network unit,
+    /// [`Framing::Serial`] for RS-232. Errors start with `emu:flir` / `emu:dynamixel`, or the
+    /// head file's path.
+    pub fn new(
+        protocol: Protocol,
+        model: Option<&str>,
+        faults: FaultSpec,
+        head_file: Option<&Path>,
+        framing: Framing,
+    ) -> Result<EmulatorSpec, PtuError> {
+        let label = format!("emu:{}", protocol.name());
+        check_faults(&label, protocol, &faults)?;
+        let unit = match protocol {
+            Protocol::Flir => Unit::Flir(flir_model(&label, model)?, framing),
+            Protocol::Dynamixel => {
+                let head = head_file_of(head_file)?;
+                Unit::Dynamixel(dxl_model(&label, model)?, [head.pan.id, head.tilt.id])
+            }
+        };
+        Ok(EmulatorSpec { unit, faults })
+    }
+
+    /// A unit that just powered up.
+    pub fn make(&self) -> Box<dyn Emulator> {
+        match &self.unit {
+            Unit::Flir(m, framing) => Box::new(FlirEmu::with(m.clone(), *framing, &self.faults)),
+            Unit::Dynamixel(m, ids) => Box::new(DxlBus::with_faults(m.clone(), ids, &self.faults)),
+        }
+    }
+
+    /// `flir D46`, `dynamixel XM430-W350 ×2 (IDs 1, 2)`.
+    pub fn describe(&self) -> String {
+        match &self.unit {
+            Unit::Flir(m, _) => format!("flir {}", m.name),
+            Unit::Dynamixel(m, [a, b]) => format!("dynamixel {} ×2 (IDs {a}, {b})", m.name),
         }
     }
 }
