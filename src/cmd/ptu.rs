@@ -1,35 +1,18 @@
 //! `sightline ptu`: drive a real or emulated pan-tilt unit from the command line. Glue only:
 //! the operations are `sightline_ptu::open` calls, the output formats `sightline_ptu::report`.
 
-use std::io::Write;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Result, anyhow};
-use clap::{Subcommand, ValueEnum};
-use sightline_head::JointState;
+use clap::Subcommand;
+use sightline_head::{JointState, TimeBase};
 use sightline_ptu::fault::FaultSpec;
-use sightline_ptu::open::{self, OpenOptions, Protocol, PtuHead};
-use sightline_ptu::report::{CSV_HEADER, CommandReport, Sample, csv_row};
+use sightline_ptu::open::{self, OpenOptions, PtuHead};
+use sightline_ptu::report::{CommandReport, CsvStream, Sample};
 
-/// The protocol of a serial device or an emulator.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum ProtocolArg {
-    /// FLIR / Directed Perception ASCII (D46, D48E, E-series, PTU-5).
-    Flir,
-    /// Dynamixel Protocol 2.0 (two X-series servos).
-    Dynamixel,
-}
-
-impl From<ProtocolArg> for Protocol {
-    fn from(p: ProtocolArg) -> Protocol {
-        match p {
-            ProtocolArg::Flir => Protocol::Flir,
-            ProtocolArg::Dynamixel => Protocol::Dynamixel,
-        }
-    }
-}
+use super::ptu_emu::ProtocolArg;
 
 /// `sightline ptu --device DEV [...] COMMAND [--json]`.
 #[derive(clap::Args)]
@@ -196,6 +179,7 @@ fn execute(head: &mut dyn PtuHead, a: &Args, stop: &AtomicBool) -> Result<()> {
             r.rate_hz = Some(rate);
             r.seconds = Some(seconds);
             let rates = [pan_rate, tilt_rate];
+            started(head, "jogging; Ctrl-C halts");
             let mut samples = Vec::new();
             let mut keep = |s: &JointState| samples.push(Sample::from(s));
             open::jog_with(head, &rates, seconds, 1.0 / rate, stop, &mut keep)?;
@@ -224,34 +208,32 @@ fn watch(
     mut r: CommandReport,
     stop: &AtomicBool,
 ) -> Result<()> {
-    let stdout = std::io::stdout();
-    let mut out = stdout.lock();
-    if !json {
-        writeln!(out, "{CSV_HEADER}")?;
-    }
+    started(head, "watching; Ctrl-C stops");
+    let mut csv = (!json).then(|| CsvStream::new(std::io::stdout().lock()));
     let mut samples = Vec::new();
-    let mut write_error = None;
-    let mut each = |s: &JointState| {
-        if json {
-            samples.push(Sample::from(s));
-        } else if write_error.is_none() {
-            // Flushed per row so that a pipe sees each sample when it is taken.
-            write_error = writeln!(out, "{}", csv_row(s))
-                .and_then(|()| out.flush())
-                .err();
-        }
-    };
-    open::watch_with(head, hz, seconds, stop, &mut each)?;
-    if let Some(e) = write_error {
-        return Err(anyhow!("cannot write the CSV to stdout: {e}"));
+    open::watch_with(head, hz, seconds, stop, &mut |s| match csv.as_mut() {
+        Some(csv) => csv.push(s),
+        None => samples.push(Sample::from(s)),
+    })?;
+    if let Some(csv) = csv {
+        csv.finish()
+            .map_err(|e| anyhow!("cannot write the CSV to stdout: {e}"))?;
     }
     if json {
         r.interrupted = stop.load(Ordering::SeqCst);
         r.state = samples.last().copied();
         r.samples = samples;
-        writeln!(out, "{}", serde_json::to_string(&r)?)?;
+        println!("{}", serde_json::to_string(&r)?);
     }
     Ok(())
+}
+
+/// On the wall clock, say on stderr that a run has begun and Ctrl-C is handled (a script may
+/// wait for this line before it sends SIGINT).
+fn started(head: &dyn PtuHead, what: &str) {
+    if head.time_base() != TimeBase::Simulated {
+        eprintln!("{}: {what}", head.info().device);
+    }
 }
 
 fn print(json: bool, value: &impl serde::Serialize, text: String) -> Result<()> {

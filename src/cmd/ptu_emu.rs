@@ -9,12 +9,32 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use anyhow::{Result, anyhow};
+use clap::ValueEnum;
+use sightline_ptu::PtuError;
 use sightline_ptu::fault::FaultSpec;
 use sightline_ptu::flir::Framing;
 use sightline_ptu::open::Protocol;
 use sightline_ptu::server::{EmulatorSpec, PtyServer, ServeOptions, ServeStats, TcpServer};
 
-use super::ptu::{ProtocolArg, named};
+use super::ptu::named;
+
+/// The protocol of a serial device or an emulator.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum ProtocolArg {
+    /// FLIR / Directed Perception ASCII (D46, D48E, E-series, PTU-5).
+    Flir,
+    /// Dynamixel Protocol 2.0 (two X-series servos).
+    Dynamixel,
+}
+
+impl From<ProtocolArg> for Protocol {
+    fn from(p: ProtocolArg) -> Protocol {
+        match p {
+            ProtocolArg::Flir => Protocol::Flir,
+            ProtocolArg::Dynamixel => Protocol::Dynamixel,
+        }
+    }
+}
 
 /// `sightline ptu-emu --protocol P (--tcp ADDR | --pty LINK) [...]`.
 #[derive(clap::Args)]
@@ -98,7 +118,12 @@ pub fn run(a: Args) -> Result<()> {
     };
     let stats = match at {
         At::Tcp(addr) => {
-            let server = TcpServer::bind(addr, a.allow_remote).map_err(|e| named(addr, e))?;
+            let server = TcpServer::bind(addr, a.allow_remote).map_err(|e| match e {
+                PtuError::Server { message, .. } if message.contains("not a loopback") => {
+                    anyhow!("{addr}: {message} (--allow-remote)")
+                }
+                e => named(addr, e),
+            })?;
             announce(format!(
                 "ptu-emu: {} listening on tcp://{} ({pacing}; Ctrl-C stops)",
                 spec.describe(),

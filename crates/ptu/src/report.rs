@@ -17,6 +17,7 @@
 //! ```
 
 use std::fmt;
+use std::io::Write;
 
 use sightline_head::JointState;
 
@@ -38,6 +39,51 @@ pub fn csv_row(s: &JointState) -> String {
         field(rate(0)),
         field(rate(1)),
     )
+}
+
+/// Writes the CSV of a run as its samples arrive: the header first, then one flushed row per
+/// sample (so that a pipe sees every sample when it is taken). The first write error is kept
+/// and returned by [`CsvStream::finish`]; rows after it are dropped.
+///
+/// ```
+/// use sightline_head::JointState;
+/// use sightline_ptu::report::CsvStream;
+/// let mut out = Vec::new();
+/// let mut csv = CsvStream::new(&mut out);
+/// csv.push(&JointState { theta: vec![0.0, 0.5], theta_dot: None, t: 0.25 });
+/// csv.finish().unwrap();
+/// assert_eq!(String::from_utf8(out).unwrap(),
+///     "t_s,pan_rad,tilt_rad,pan_rate_rad_s,tilt_rate_rad_s\n0.25,0,0.5,,\n");
+/// ```
+#[derive(Debug)]
+pub struct CsvStream<W: Write> {
+    out: W,
+    error: Option<std::io::Error>,
+}
+
+impl<W: Write> CsvStream<W> {
+    /// Start a CSV on `out` (the header is written now).
+    pub fn new(mut out: W) -> CsvStream<W> {
+        let error = writeln!(out, "{CSV_HEADER}")
+            .and_then(|()| out.flush())
+            .err();
+        CsvStream { out, error }
+    }
+
+    /// One sample.
+    pub fn push(&mut self, s: &JointState) {
+        if self.error.is_none() {
+            let out = &mut self.out;
+            self.error = writeln!(out, "{}", csv_row(s))
+                .and_then(|()| out.flush())
+                .err();
+        }
+    }
+
+    /// The first write error, if any.
+    pub fn finish(self) -> std::io::Result<()> {
+        self.error.map_or(Ok(()), Err)
+    }
 }
 
 /// One joint state, serialised with the unit-suffixed names of [`CSV_HEADER`].
