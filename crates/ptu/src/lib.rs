@@ -44,6 +44,7 @@ mod error;
 pub mod fault;
 pub mod flir;
 pub mod motion;
+pub mod mount;
 pub mod open;
 pub mod report;
 pub mod server;

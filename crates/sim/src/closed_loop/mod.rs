@@ -69,10 +69,17 @@ pub struct DriveOptions {
     /// Keep every row (default true). With `false` only the current row is kept (no allocation
     /// per step) and [`ClosedLoop::finish`] returns a trace with just the final row.
     pub record: bool,
+    /// Per joint, the acceleration the head ramps its speed with (rad/s², e.g. a FLIR PTU's
+    /// `PA`; `sightline_ptu::open::JointInfo::max_acceleration`). With it each step's bounds
+    /// also keep the command within `u_{k−1} ± a·T`: what the unit can reach within the
+    /// sample, so the controller's anti-windup sees the ramp instead of winding up against it.
+    /// `None` (default): speed changes are instant.
+    pub max_acceleration: Option<Vec<f64>>,
 }
 
 impl DriveOptions {
-    /// Defaults: no noise, no delay, no extra cap, recording on, label `"run"`.
+    /// Defaults: no noise, no delay, no extra cap, no acceleration bound, recording on, label
+    /// `"run"`.
     pub fn new(sample_time: f64) -> DriveOptions {
         DriveOptions {
             sample_time,
@@ -81,6 +88,7 @@ impl DriveOptions {
             label: "run".into(),
             max_velocity: None,
             record: true,
+            max_acceleration: None,
         }
     }
 }
@@ -144,6 +152,7 @@ impl LoopOptions {
             label: self.label.clone(),
             max_velocity: self.max_velocity,
             record: self.record,
+            max_acceleration: None,
         }
     }
 
@@ -364,6 +373,15 @@ fn check_drive_options(opts: &DriveOptions) -> Result<(), SimError> {
     if let Some(v) = opts.max_velocity {
         check_positive("max_velocity", v, "> 0")?;
     }
+    for &a in opts.max_acceleration.iter().flatten() {
+        // Infinite is allowed: an instant speed change (a Dynamixel in velocity mode).
+        if !(a > 0.0) {
+            return Err(SimError::Scenario {
+                key: "max_acceleration".into(),
+                message: format!("{a} must be > 0"),
+            });
+        }
+    }
     Ok(())
 }
 
@@ -401,15 +419,21 @@ impl<H: Head + 'static> ClosedLoop<H> {
         controller: Box<dyn Controller>,
         opts: DriveOptions,
     ) -> Result<ClosedLoop<H>, SimError> {
-        // (Infallible today; a Result so that head checks can join without an API change.)
         let n = kin.chain().dof();
+        if let Some(a) = opts.max_acceleration.as_ref().filter(|a| a.len() != n) {
+            return Err(SimError::Scenario {
+                key: "max_acceleration".into(),
+                message: format!("has {} values, the chain has {n} joints", a.len()),
+            });
+        }
         let measured = head.measured_axis();
         let y = measured.map_or(kin.a(), Vector3::from);
         let wall = matches!(head.time_base(), TimeBase::Wall { .. });
         // Filled by the first read through the trait (a simulated head is read in place).
         let next = JointState::default();
         Ok(ClosedLoop {
-            bounds: RateBounds::new(head.limits(), opts.max_velocity),
+            bounds: RateBounds::new(head.limits(), opts.max_velocity)
+                .with_acceleration(opts.max_acceleration.as_deref()),
             sensor: Sensor::new(opts.noise, opts.delay),
             recorder: Recorder::new(opts.record, kin.theta(), kin.a()),
             u: vec![0.0; n],
@@ -564,7 +588,7 @@ impl<H: Head + 'static> ClosedLoop<H> {
             pinv: self.state.kin.pinv(),
             sample_time: t,
             hold: mode != StepMode::Track,
-            bounds: self.bounds.at(self.state.kin.theta(), 1.0 / t),
+            bounds: self.bounds.at(self.state.kin.theta(), 1.0 / t, &self.u),
         };
         if let Err(source) = self.controller.step(&input, &mut self.u) {
             return Err(self.control_error(source));
