@@ -90,6 +90,7 @@ mod csvio;
 mod error;
 mod kinematics;
 pub mod metrics;
+pub mod on_head;
 mod path;
 mod plant;
 mod scenario;

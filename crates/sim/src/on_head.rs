@@ -1,0 +1,135 @@
+//! Scenarios on an emulated pan-tilt unit: `head = "emu:flir"` (or `"emu:dynamixel"`) in a
+//! scenario file runs the loop through the real driver and the emulator's protocol bytes
+//! (`sightline-ptu`) on simulated time, instead of the ideal plant.
+//!
+//! What changes against the ideal plant is what the unit really does: positions are whole
+//! counts of the unit (a D46 position is 185.1428 arc-s), speeds are bounded by the unit
+//! (`PU`), and speed changes ramp at the unit's acceleration (`PA`). The loop is told that
+//! acceleration ([`crate::DriveOptions::max_acceleration`]) so that each command stays within
+//! what the unit can reach within one sample.
+//!
+//! A run:
+//! 1. opens the emulated unit (a fresh one, as powered up) and maps its joints onto the PTU
+//!    chain (`sightline_ptu::mount::Mounted::on_ptu_chain`: pan as is, `θ₂ = π/2 + tilt`);
+//! 2. moves it to `θ₀` in position mode and waits (a unit starts where it is, not at `θ₀`);
+//! 3. runs the loop from there for `steps` samples.
+//!
+//! Keys that only a simulated plant has are refused with a head: a disturbance (a unit has its
+//! own), `plant = "paper-literal"`, `position_limits`/`velocity_limits = false` (the unit's
+//! limits always apply), a URDF chain (the mount is the PTU's).
+
+use sightline_ptu::mount::Mounted;
+use sightline_ptu::open::{OpenOptions, PtuHead, open};
+
+use crate::clock::SimulatedClock;
+use crate::closed_loop::ClosedLoop;
+use crate::spec::{ChainSpec, ControllerSpec, DisturbanceSpec, PlantKind, build_controller};
+use crate::{Scenario, ScenarioSpec, SimError, Trace};
+
+/// The heads a scenario can name (emulated units on simulated time).
+pub const SCENARIO_HEADS: [&str; 2] = ["emu:flir", "emu:dynamixel"];
+
+/// An emulated unit on the PTU chain.
+pub type ScenarioHead = Mounted<Box<dyn PtuHead>>;
+
+fn bad(message: String) -> SimError {
+    SimError::Scenario {
+        key: "head".into(),
+        message,
+    }
+}
+
+/// Check that `spec` can run on `head` (see the [module docs](self)). Errors name the key.
+///
+/// ```
+/// use sightline_sim::{on_head::check_head, DisturbanceSpec, Scenario};
+/// let mut spec = Scenario::paper().spec;
+/// let e = check_head("tcp://10.0.0.2:4000", &spec).unwrap_err().to_string();
+/// assert!(e.starts_with("scenario key `head`: `tcp://10.0.0.2:4000`: a scenario runs on \
+///     simulated time"), "{e}");
+/// // The paper's experiment has the paper's γ_k and no joint limits: a unit has neither.
+/// assert!(check_head("emu:flir", &spec).unwrap_err().to_string().contains("disturbance"));
+/// spec.disturbance = DisturbanceSpec::None;
+/// spec.position_limits = true;
+/// spec.velocity_limits = true;
+/// assert!(check_head("emu:flir", &spec).is_ok());
+/// ```
+pub fn check_head(head: &str, spec: &ScenarioSpec) -> Result<(), SimError> {
+    if !SCENARIO_HEADS.contains(&head) {
+        return Err(bad(format!(
+            "`{head}`: a scenario runs on simulated time, so its head is an emulated unit \
+             (emu:flir, emu:dynamixel); a real unit is driven live"
+        )));
+    }
+    let refuse = |what: &str| {
+        Err(bad(format!(
+            "`{head}` cannot honour {what} (the unit's own limits, noise-free motion and \
+             kinematics apply)"
+        )))
+    };
+    if spec.disturbance != DisturbanceSpec::None {
+        return refuse("a simulated disturbance; set disturbance = \"none\"");
+    }
+    if spec.plant != PlantKind::Physical {
+        return refuse("plant = \"paper-literal\"");
+    }
+    if !(spec.position_limits && spec.velocity_limits) {
+        return refuse("position_limits or velocity_limits = false");
+    }
+    if spec.chain != ChainSpec::Ptu {
+        return refuse("a URDF chain; use chain = \"ptu\"");
+    }
+    Ok(())
+}
+
+/// Open `device` (one of [`SCENARIO_HEADS`]) on the PTU chain, move it to `theta0` (chain
+/// angles) and wait; returns the head and its per-joint acceleration (rad/s²) for
+/// [`crate::DriveOptions::max_acceleration`]. Errors name the device (`θ₀` outside the unit's
+/// limits, e.g.).
+pub fn open_head(device: &str, theta0: &[f64]) -> Result<(ScenarioHead, Vec<f64>), SimError> {
+    let unit = open(device, &OpenOptions::default()).map_err(|e| match e {
+        sightline_ptu::PtuError::Head(h) => SimError::Head(h),
+        other => bad(other.to_string()),
+    })?;
+    let mut head = Mounted::on_ptu_chain(unit)?;
+    head.goto(theta0, None, true)?;
+    let accel = head
+        .unit_info()?
+        .joints
+        .iter()
+        .map(|j| j.max_acceleration)
+        .collect();
+    Ok((head, accel))
+}
+
+/// The loop of controller `c` of `scenario` on a freshly opened `device`, at `θ₀`.
+pub fn closed_loop_on_head(
+    scenario: &Scenario,
+    c: &ControllerSpec,
+    device: &str,
+) -> Result<ClosedLoop<ScenarioHead>, SimError> {
+    let controller = build_controller(c, scenario.spec.sample_time)?;
+    let (head, accel) = open_head(device, &scenario.spec.theta0)?;
+    let lo = scenario.loop_options(&c.label());
+    let mut drive = lo.drive();
+    drive.max_velocity = c.max_velocity();
+    drive.max_acceleration = Some(accel);
+    ClosedLoop::with_head(head, scenario.chain().clone(), controller, drive)
+}
+
+/// Run controller `c` of `scenario` on `device` (what [`Scenario::run_controller`] does when
+/// the scenario names a head).
+pub fn run_on_head(
+    scenario: &Scenario,
+    c: &ControllerSpec,
+    device: &str,
+) -> Result<Trace, SimError> {
+    let lp = closed_loop_on_head(scenario, c, device)?;
+    let out = lp.run(
+        &mut scenario.reference_source(),
+        scenario.spec.steps,
+        &mut SimulatedClock,
+        None,
+    )?;
+    Ok(out.trace)
+}
