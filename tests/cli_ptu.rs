@@ -176,7 +176,8 @@ fn tcp_info_goto_jog_watch_halt_against_ptu_emu() {
     assert!((f(&g["state"]["pan_rad"]) - (0.5 / RES).round() * RES).abs() < 1e-12);
     assert!((f(&g["state"]["tilt_rad"]) - (-0.2 / RES).round() * RES).abs() < 1e-12);
 
-    // 0.5 s at 20 Hz: 10 samples; 0.2 rad/s after a 2000 pos/s² ramp stays below 0.1 rad.
+    // 0.5 s at 20 Hz: 10 samples; 0.2 rad/s after a 2000 pos/s² ramp moves less than 0.1 rad,
+    // from where the goto left the unit (it keeps its state between connections).
     let j = json(&ptu(
         &dev,
         &[
@@ -193,9 +194,9 @@ fn tcp_info_goto_jog_watch_halt_against_ptu_emu() {
     assert_eq!(j["samples"].as_array().unwrap().len(), 10);
     assert_eq!(j["interrupted"], false);
     let last = f(&j["samples"][9]["pan_rad"]);
-    assert!(last > 0.0 && last < 0.1, "{last}");
+    assert!(last > 0.5 && last < 0.6, "{last}");
 
-    // Each connection is a unit that just powered up: it holds still at 0.
+    // The unit kept its state between connections: halted after the jog, beyond the goto.
     let w = ptu(&dev, &["watch", "--rate", "20", "--for", "0.25"]);
     assert!(w.status.success(), "{}", stderr(&w));
     let text = stdout(&w);
@@ -205,10 +206,13 @@ fn tcp_info_goto_jog_watch_halt_against_ptu_emu() {
         "t_s,pan_rad,tilt_rad,pan_rate_rad_s,tilt_rate_rad_s"
     );
     assert_eq!(lines.len(), 1 + 5, "{text}");
+    let first: Vec<&str> = lines[1].split(',').collect();
+    let pan: f64 = first[1].parse().unwrap();
+    assert!(pan > 0.5 && pan < 0.6, "{pan}");
     for row in &lines[1..] {
         let fields: Vec<&str> = row.split(',').collect();
         assert_eq!(fields.len(), 5, "{row}");
-        assert_eq!((fields[1], fields[2]), ("0", "0"), "{row}");
+        assert_eq!((fields[1], fields[2]), (first[1], first[2]), "{row}");
     }
 
     let h = json(&ptu(&dev, &["halt", "--json"]));

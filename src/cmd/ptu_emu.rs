@@ -14,7 +14,9 @@ use sightline_ptu::PtuError;
 use sightline_ptu::fault::FaultSpec;
 use sightline_ptu::flir::Framing;
 use sightline_ptu::open::Protocol;
-use sightline_ptu::server::{EmulatorSpec, PtyServer, ServeOptions, ServeStats, TcpServer};
+use sightline_ptu::server::{
+    EmulatorSpec, PtyServer, ServeOptions, ServeStats, ServerControl, SharedUnit, TcpServer,
+};
 
 use super::ptu::named;
 
@@ -43,7 +45,8 @@ pub struct Args {
     #[arg(long, value_enum)]
     protocol: ProtocolArg,
     /// Listen on this TCP address (e.g. 127.0.0.1:4000; port 0 picks a free one). One
-    /// connection at a time; each gets a unit that just powered up (banner included).
+    /// connection at a time; the unit keeps its state between connections, and each host gets
+    /// its banner on connect.
     #[arg(
         long,
         value_name = "ADDR",
@@ -129,7 +132,17 @@ pub fn run(a: Args) -> Result<()> {
                 spec.describe(),
                 server.local_addr()
             ))?;
-            server.run(|| spec.make(), &stop, &opts)
+            // One unit for the whole session: its state survives reconnects, as a real one's.
+            let unit = SharedUnit::new(spec.make());
+            let control = Arc::new(ServerControl::default());
+            let c = control.clone();
+            std::thread::spawn(move || {
+                while !stop.load(Ordering::SeqCst) {
+                    std::thread::sleep(Duration::from_millis(20));
+                }
+                c.stop();
+            });
+            server.run_persistent(&unit, &control, &opts)
         }
         At::Pty(link) => {
             let server = PtyServer::create(link).map_err(|e| named(&endpoint, e))?;

@@ -6,40 +6,50 @@
 //!
 //! The scenario differs from the embedded paper experiment in what a unit cannot do: no
 //! simulated disturbance γ_k (its −3 rad/s component alone exceeds a D46's 2.6 rad/s bound)
-//! and the joint limits on (a unit always has them), on both plants alike.
+//! and the joint limits on (a unit always has them), on both plants alike. The units sit on
+//! the FLIR mount with the tilt zero 10° above level (the path looks up to 33.8°, past a
+//! D46's +31.06° stop on a level mount).
 //!
-//! Expected values: the verdicts of the ideal plant (computed in the test); the differences
-//! are those of docs/hardware.md, "The paper's experiment on an emulated unit", which explains
-//! each: a D46 ramps its speed at 2000 positions/s² (1.8 rad/s², 0.39 rad/s per sample), which
-//! filters the PID's alternating commands; a Dynamixel changes speed at once but its position
-//! is quantised at 2π/4096, so both laws dither at the end and the sign-change counts tie.
-//! Tolerances: one unit count (the quantisation of θ).
+//! Expected values: the verdicts of the ideal plant (computed in the test, all "holds"); the
+//! two claims that count sign changes of Δu differ for the reasons docs/hardware.md ("The
+//! paper's experiment on an emulated unit") gives and the test checks: a D46 ramps its speed at
+//! 2000 positions/s² (1.8 rad/s², 0.39 rad/s per sample), which filters the PID's alternating
+//! commands; a Dynamixel's position (2π/4096) and Goal Velocity (0.024 rad/s) steps make both
+//! laws dither at the end. Final errors agree within two counts of the unit's position.
 //!
 //! Run with `-- --nocapture` to print the metrics side by side (docs/hardware.md quotes it).
 
 use sightline_report::paper::{Run, Verdict, paper_claims};
-use sightline_sim::on_head::run_on_head;
 use sightline_sim::{DisturbanceSpec, Scenario, Trace};
 
-/// The paper's experiment without γ_k and with the joint limits on.
-fn scenario() -> Scenario {
+/// The paper's experiment without γ_k and with the joint limits on, on `head` (none: the
+/// ideal plant), as a scenario file would say it (`head = "emu:flir"`).
+fn scenario(head: Option<&str>) -> Scenario {
     let mut spec = Scenario::paper().spec;
-    spec.disturbance = DisturbanceSpec::None;
-    spec.position_limits = true;
-    spec.velocity_limits = true;
+    spec.run.disturbance = DisturbanceSpec::None;
+    spec.run.position_limits = true;
+    spec.run.velocity_limits = true;
+    spec.run.head = head.map(str::to_owned);
+    if head.is_some() {
+        // The path looks up to 33.8° above level (θ₂ ≥ 0.9815 rad on the ideal plant), past a
+        // D46's +31.06° stop: the unit sits on a bracket tilted 10° up (its zero looks 10°
+        // above level), so the path is at +15.9°..+23.9° on the unit.
+        spec.run.mount = Some(
+            serde_json::from_str(
+                r#"{"axis": [{"sign": 1, "offset_deg": 90}, {"sign": -1, "offset_deg": 80}]}"#,
+            )
+            .unwrap(),
+        );
+    }
     Scenario::from_spec(spec, std::path::Path::new(".")).unwrap()
 }
 
-fn runs(sc: &Scenario, head: Option<&str>) -> Vec<Run> {
-    sc.spec
-        .controller
-        .iter()
-        .map(|c| {
-            Run::new(match head {
-                None => sc.run_controller(c).unwrap(),
-                Some(dev) => run_on_head(sc, c, dev).unwrap(),
-            })
-        })
+fn runs(head: Option<&str>) -> Vec<Run> {
+    scenario(head)
+        .run()
+        .unwrap()
+        .into_iter()
+        .map(Run::new)
         .collect()
 }
 
@@ -81,6 +91,19 @@ fn print_side_by_side(name: &str, ideal: &[Run], unit: &[Run]) {
         );
     }
     for (i, r) in ideal.iter().enumerate() {
+        let range = |j: usize| {
+            let v = r.trace.rows.iter().map(|x| x.theta[j]);
+            (
+                v.clone().fold(f64::INFINITY, f64::min),
+                v.fold(f64::NEG_INFINITY, f64::max),
+            )
+        };
+        println!(
+            "  {}: ideal θ ranges {:?} {:?}",
+            r.trace.label,
+            range(0),
+            range(1)
+        );
         println!(
             "  {}: max |Δθ| ideal vs unit = {:.3e} rad",
             r.trace.label,
@@ -98,10 +121,9 @@ fn verdicts(runs: &[Run]) -> Vec<(&'static str, Verdict)> {
 
 #[test]
 fn paper_verdicts_on_an_emulated_d46_and_dynamixel_head_against_the_ideal_plant() {
-    let sc = scenario();
-    let ideal = runs(&sc, None);
-    let flir = runs(&sc, Some("emu:flir"));
-    let dxl = runs(&sc, Some("emu:dynamixel"));
+    let ideal = runs(None);
+    let flir = runs(Some("emu:flir"));
+    let dxl = runs(Some("emu:dynamixel"));
     print_side_by_side("emu:flir (D46)", &ideal, &flir);
     print_side_by_side("emu:dynamixel (XM430-W350)", &ideal, &dxl);
     let (vi, vf, vd) = (verdicts(&ideal), verdicts(&flir), verdicts(&dxl));
@@ -112,22 +134,49 @@ fn paper_verdicts_on_an_emulated_d46_and_dynamixel_head_against_the_ideal_plant(
 
     // On the ideal plant every claim holds (without γ_k).
     assert!(vi.iter().all(|(_, v)| *v == Verdict::Holds), "{vi:?}");
-    // The same on both units, except where the unit itself decides it (module docs).
-    for (i, (claim, v)) in vi.iter().enumerate() {
-        let f = vf[i].1;
-        let d = vd[i].1;
-        match *claim {
-            // D46: the 1.8 rad/s² ramp smooths the PID (fewer Δu sign changes than DISMC,
-            // whose command dithers by one position); the peak ratios stay equal.
-            "less oscillatory" => assert_eq!(f, Verdict::Mixed, "{claim}"),
-            _ => assert_eq!(f, *v, "D46: {claim}"),
-        }
-        match *claim {
-            // Dynamixel: quantisation dither at the end for both laws.
-            "no chattering" => assert_eq!(d, Verdict::DoesNotHold, "{claim}"),
-            _ => assert_eq!(d, *v, "Dynamixel: {claim}"),
-        }
+    let verdict = |v: &[(&str, Verdict)], claim: &str| v.iter().find(|c| c.0 == claim).unwrap().1;
+    // The claims on error, settling, overshoot and command size: the same on both units.
+    for claim in [
+        "smoother convergence",
+        "lower overshoot",
+        "shorter settling time",
+        "lower control magnitude",
+    ] {
+        assert_eq!(verdict(&vf, claim), Verdict::Holds, "D46: {claim}");
+        assert_eq!(verdict(&vd, claim), Verdict::Holds, "Dynamixel: {claim}");
     }
+    // The two claims that count sign changes of Δu are decided by the unit:
+    // - D46: "no chattering" holds; "less oscillatory" is mixed because the 1.8 rad/s² ramp
+    //   filters the PID's alternating commands (fewer sign changes than on the ideal plant),
+    //   while DISMC dithers by a position at the end; the peak ratios stay 1 for both.
+    assert_eq!(verdict(&vf, "no chattering"), Verdict::Holds);
+    assert_eq!(verdict(&vf, "less oscillatory"), Verdict::Mixed);
+    let sc = |r: &Run| r.metrics.du_sign_changes;
+    assert!(
+        sc(&flir[1]) < sc(&ideal[1]),
+        "{} vs {}",
+        sc(&flir[1]),
+        sc(&ideal[1])
+    );
+    assert!(sc(&flir[0]) > sc(&ideal[0]));
+    assert_eq!(
+        (flir[0].metrics.peak_ratio, flir[1].metrics.peak_ratio),
+        (1.0, 1.0)
+    );
+    // - Dynamixel: speed changes are instant but the position is 2π/4096 and Goal Velocity
+    //   0.229 rpm (0.024 rad/s) steps: both laws dither at the end, with at least twice the
+    //   ideal plant's sign changes, and the counts of the two laws come within 20 %.
+    for (u, i) in dxl.iter().zip(&ideal) {
+        assert!(
+            sc(u) >= 2 * sc(i),
+            "{}: {} vs {}",
+            u.trace.label,
+            sc(u),
+            sc(i)
+        );
+    }
+    let (a, b) = (sc(&dxl[0]) as f64, sc(&dxl[1]) as f64);
+    assert!((a - b).abs() <= 0.2 * a.max(b), "{a} vs {b}");
 
     // Every run converges on the unit too, to the ideal plant's final error within a few
     // counts of the unit's position (8.98e-4 rad D46, 1.53e-3 rad Dynamixel ≈ 0.05°, 0.09°).
