@@ -523,6 +523,10 @@ impl<H: Head> Head for Mounted<H> {
     fn halt(&mut self) -> Result<(), HeadError> {
         self.head.halt()
     }
+    /// The unit's ramp, per joint: a sign flip or an offset does not change its magnitude.
+    fn max_acceleration(&self) -> Option<Vec<f64>> {
+        self.head.max_acceleration()
+    }
 }
 
 #[cfg(test)]

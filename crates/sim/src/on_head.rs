@@ -5,8 +5,8 @@
 //! What changes against the ideal plant is what the unit really does: positions are whole
 //! counts of the unit (a D46 position is 185.1428 arc-s), speeds are bounded by the unit
 //! (`PU`), and speed changes ramp at the unit's acceleration (`PA`). The loop is told that
-//! acceleration ([`crate::DriveOptions::max_acceleration`]) so that each command stays within
-//! what the unit can reach within one sample.
+//! acceleration (`Head::max_acceleration`, which the loop's per-step bounds use) so that each
+//! command stays within what the unit can reach within one sample.
 //!
 //! A run:
 //! 1. opens the emulated unit (a fresh one, as powered up) and sees it through the default
@@ -98,14 +98,8 @@ pub fn check_head(head: &str, spec: &LoopSpec) -> Result<(), SimError> {
 }
 
 /// Open `device` (one of [`SCENARIO_HEADS`]), see it through `mount`, move it to `theta0`
-/// (chain angles) and wait; returns the head and its per-joint acceleration (rad/s²) for
-/// [`crate::DriveOptions::max_acceleration`]. Errors name the device (`θ₀` outside the unit's
-/// limits, e.g.).
-pub fn open_head(
-    device: &str,
-    mount: Mount,
-    theta0: &[f64],
-) -> Result<(ScenarioHead, Vec<f64>), SimError> {
+/// (chain angles) and wait. Errors name the device (`θ₀` outside the unit's limits, e.g.).
+pub fn open_head(device: &str, mount: Mount, theta0: &[f64]) -> Result<ScenarioHead, SimError> {
     let mut unit = open(device, &OpenOptions::default()).map_err(|e| match e {
         sightline_ptu::PtuError::Head(h) => SimError::Head(h),
         other => bad(other.to_string()),
@@ -114,17 +108,12 @@ pub fn open_head(
         .to_unit(theta0)
         .map_err(|e| bad(format!("theta0: {e}")))?;
     unit.goto(&start, None, true)?;
-    let accel = unit
-        .unit_info()?
-        .joints
-        .iter()
-        .map(|j| j.max_acceleration)
-        .collect();
-    Ok((Mounted::new(unit, mount)?, accel))
+    Ok(Mounted::new(unit, mount)?)
 }
 
 /// The loop of controller `c` on a freshly opened `device` at `resolved.theta0`, with the
-/// loop fields of `spec` (noise, delay, the controller's speed cap) and the unit's acceleration.
+/// loop fields of `spec` (noise, delay, the controller's speed cap); the loop bounds each
+/// command by the unit's acceleration.
 /// What a scenario or a scene file naming a `head` runs.
 pub fn closed_loop_on_head(
     spec: &LoopSpec,
@@ -135,9 +124,8 @@ pub fn closed_loop_on_head(
 ) -> Result<ClosedLoop<ScenarioHead>, SimError> {
     let controller = build_controller(c, spec.sample_time)?;
     let mount = spec.mount.clone().unwrap_or_else(Mount::flir_ptu);
-    let (head, accel) = open_head(device, mount, &resolved.theta0)?;
-    let mut drive = spec.loop_options(resolved, c).drive();
-    drive.max_acceleration = Some(accel);
+    let head = open_head(device, mount, &resolved.theta0)?;
+    let drive = spec.loop_options(resolved, c).drive();
     ClosedLoop::with_head(head, chain.clone(), controller, drive)
 }
 

@@ -1,5 +1,9 @@
 //! Per-step velocity bounds: the speed limit intersected with what keeps θ inside its position
-//! limits over one sample, so the controller's anti-windup sees both kinds of limit.
+//! limits over one sample and, for a head that ramps its speed ([`Head::max_acceleration`]),
+//! with what the unit can reach within one sample, so the controller's anti-windup sees every
+//! kind of limit.
+//!
+//! [`Head::max_acceleration`]: sightline_head::Head::max_acceleration
 
 use sightline_control::VelocityBound;
 use sightline_head::JointLimits;
@@ -9,14 +13,28 @@ use sightline_head::JointLimits;
 pub(crate) struct RateBounds {
     /// Per joint: position lower, upper (rad), speed bound (rad/s, with the extra cap).
     limits: Vec<JointLimits>,
-    /// Per joint: the largest speed change over one sample is `accel · T` (none: instant).
-    accel: Option<Vec<f64>>,
+    /// Per joint acceleration (rad/s², > 0; infinite = instant speed changes).
+    accel: Vec<f64>,
     bounds: Vec<VelocityBound>,
 }
 
 impl RateBounds {
-    /// From the head's limits (±∞ = none) and an extra symmetric cap on every joint.
-    pub(crate) fn new(limits: &[JointLimits], cap: Option<f64>) -> RateBounds {
+    /// From the head's limits (±∞ = none), an extra symmetric cap on every joint and the
+    /// head's accelerations (`None`, or a non-positive or non-finite entry: instant).
+    pub(crate) fn new(
+        limits: &[JointLimits],
+        cap: Option<f64>,
+        accel: Option<Vec<f64>>,
+    ) -> RateBounds {
+        let accel = (0..limits.len())
+            .map(|j| {
+                accel
+                    .as_ref()
+                    .and_then(|a| a.get(j).copied())
+                    .filter(|a| a.is_finite() && *a > 0.0)
+                    .unwrap_or(f64::INFINITY)
+            })
+            .collect();
         RateBounds {
             limits: limits
                 .iter()
@@ -25,22 +43,20 @@ impl RateBounds {
                     ..*l
                 })
                 .collect(),
-            accel: None,
+            accel,
             bounds: vec![VelocityBound::UNBOUNDED; limits.len()],
         }
     }
 
-    /// Also keep each command within `u_prev ± accel·T` (rad/s², per joint).
-    pub(crate) fn with_acceleration(mut self, accel: Option<&[f64]>) -> RateBounds {
-        self.accel = accel.map(<[f64]>::to_vec);
-        self
-    }
-
-    /// The bounds for a step from `theta` with `inv_t = 1/T` after the command `u_prev`:
-    /// `[max(−v_max, (lower−θ)/T), min(v_max, (upper−θ)/T)]`, with an acceleration also
-    /// intersected with `[u_prev − a·T, u_prev + a·T]` (lower ≤ upper).
+    /// The bounds for a step from `theta` with `inv_t = 1/T`, the previous command being
+    /// `u_prev`: the window `[max(−v_max, (lower−θ)/T, −b⁻), min(v_max, (upper−θ)/T, b⁺)]`
+    /// (`b±`: [`braking_speed`] towards each limit at the unit's acceleration `a`),
+    /// intersected with `[u_prev − aT, u_prev + aT]` (what the unit reaches within one
+    /// sample). When the two do not meet (the unit cannot brake in time) the bound is the
+    /// reachable command nearest to the window: full braking. Always lower ≤ upper. With
+    /// `a = ∞` this is exactly the position/speed window, whatever `u_prev`.
     #[inline]
-    pub(crate) fn at(&mut self, theta: &[f64], inv_t: f64, u_prev: &[f64]) -> &[VelocityBound] {
+    pub(crate) fn at(&mut self, theta: &[f64], u_prev: &[f64], inv_t: f64) -> &[VelocityBound] {
         for (j, ((b, l), th)) in self
             .bounds
             .iter_mut()
@@ -49,15 +65,27 @@ impl RateBounds {
             .enumerate()
         {
             let vmax = l.max_velocity;
-            let (mut hi, mut lo) = ((l.upper - th) * inv_t, (l.lower - th) * inv_t);
-            if let (Some(a), Some(&u)) = (self.accel.as_ref().and_then(|a| a.get(j)), u_prev.get(j))
-                && a.is_finite()
-            {
-                hi = hi.min(u + a / inv_t);
-                lo = lo.max(u - a / inv_t);
+            let a = self.accel[j];
+            let mut hi = vmax.min((l.upper - th) * inv_t);
+            let mut lo = (-vmax).max((l.lower - th) * inv_t);
+            let up = u_prev.get(j).copied().unwrap_or(0.0);
+            if a.is_finite() {
+                let t = 1.0 / inv_t;
+                hi = hi.min(braking_speed(a, t, l.upper - th, up));
+                lo = lo.max(-braking_speed(a, t, th - l.lower, -up));
             }
-            let hi = vmax.min(hi);
-            let lo = (-vmax).max(lo).min(hi);
+            lo = lo.min(hi);
+            if a.is_finite() {
+                let reach = a / inv_t;
+                let (r_lo, r_hi) = (up - reach, up + reach);
+                (lo, hi) = if r_lo > hi {
+                    (r_lo, r_lo)
+                } else if r_hi < lo {
+                    (r_hi, r_hi)
+                } else {
+                    (lo.max(r_lo), hi.min(r_hi))
+                };
+            }
             *b = VelocityBound {
                 lower: lo,
                 upper: hi,
@@ -67,31 +95,59 @@ impl RateBounds {
     }
 }
 
+/// The largest speed `u ≥ 0` towards a limit `d` rad away from which a joint ramping at `a`
+/// still stops before it when every command takes up to one sample `t` to act (a latency
+/// below one sample, the ramp from the previous command `u_prev`): this sample may still run
+/// at `u_prev`, the next one at `u`, then braking takes `u²/(2a)`, so
+/// `t·u_prev⁺ + t·u + u²/(2a) ≤ d`, i.e. `u ≤ √(a²t² + 2a·(d − t·u_prev⁺)) − at` (0 when
+/// there is no room left).
+#[inline]
+fn braking_speed(a: f64, t: f64, d: f64, u_prev: f64) -> f64 {
+    let room = d - t * u_prev.max(0.0);
+    if room <= 0.0 {
+        return 0.0;
+    }
+    ((a * t).powi(2) + 2.0 * a * room).sqrt() - a * t
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    #[test]
-    fn an_acceleration_keeps_the_command_within_one_sample_of_ramp() {
-        // Expected values: the closed form of `at` — [max(−v, (lo−θ)/T, u−aT), min(v, (hi−θ)/T,
-        // u+aT)] — with v = 2.6, a = 1.8 rad/s² (a D46 at PA 2000), T = 0.2 s.
-        let l = JointLimits {
+    fn limits() -> Vec<JointLimits> {
+        vec![JointLimits {
             lower: -1.0,
             upper: 1.0,
-            max_velocity: 2.6,
-        };
-        let mut b = RateBounds::new(&[l, l], None).with_acceleration(Some(&[1.8, f64::INFINITY]));
-        let got = b.at(&[0.0, 0.0], 5.0, &[0.5, 0.5]).to_vec();
-        assert!((got[0].lower - (0.5 - 0.36)).abs() < 1e-15);
-        assert!((got[0].upper - (0.5 + 0.36)).abs() < 1e-15);
-        // An infinite acceleration (an instant change) leaves the speed and position bounds.
-        assert_eq!((got[1].lower, got[1].upper), (-2.6, 2.6));
-        // Near the upper limit the position bound wins; lower ≤ upper always.
-        let got = b.at(&[0.95, 0.0], 5.0, &[2.0, 0.0]).to_vec();
-        assert!((got[0].upper - 0.25).abs() < 1e-12, "{:?}", got[0]);
-        assert!(got[0].lower <= got[0].upper);
-        // Without an acceleration the previous command plays no part.
-        let mut plain = RateBounds::new(&[l], None);
-        assert_eq!(plain.at(&[0.0], 5.0, &[2.0])[0].lower, -2.6);
+            max_velocity: 2.0,
+        }]
+    }
+
+    // Expected values: the closed forms of `RateBounds::at` (position window (limit − θ)/T,
+    // braking speed √(2·a·d), reach u_prev ± a·T), evaluated by hand.
+    #[test]
+    fn acceleration_limits_the_reachable_commands() {
+        let mut b = RateBounds::new(&limits(), None, Some(vec![1.8]));
+        // Far from the limits: only the ramp bounds, 0.5 ± 0.18.
+        let v = b.at(&[0.0], &[0.5], 10.0)[0];
+        assert!((v.lower - 0.32).abs() < 1e-12 && (v.upper - 0.68).abs() < 1e-12);
+        // 0.05 rad before the upper limit at 0.3 rad/s: room 0.05 − 0.1·0.3 = 0.02 rad, braking
+        // speed √(0.18² + 2·1.8·0.02) − 0.18 = 0.1262.
+        let v = b.at(&[0.95], &[0.3], 10.0)[0];
+        let expect = (0.18f64.powi(2) + 2.0 * 1.8 * 0.02).sqrt() - 0.18;
+        assert!((v.upper - expect).abs() < 1e-12, "{v:?}");
+        assert!((v.lower - 0.12).abs() < 1e-12, "{v:?}");
+        // Too fast to brake in time: full braking, lower = upper = u_prev − a·T.
+        let v = b.at(&[0.99], &[1.5], 10.0)[0];
+        assert!((v.lower - 1.32).abs() < 1e-12 && v.lower == v.upper);
+    }
+
+    #[test]
+    fn without_acceleration_the_window_is_unchanged() {
+        // Expected: [max(−2, (−1−0.9)·10), min(2, (1−0.9)·10)] = [−2, 1], whatever u_prev.
+        for accel in [None, Some(vec![f64::INFINITY]), Some(vec![0.0])] {
+            let mut b = RateBounds::new(&limits(), None, accel);
+            let v = b.at(&[0.9], &[-1.7], 10.0)[0];
+            assert_eq!((v.lower, v.upper), (-2.0, (1.0 - 0.9) * 10.0));
+        }
     }
 }

@@ -3,7 +3,8 @@
 //! Per step `k` ([`ClosedLoop::step`]) the pieces run in this order:
 //! 1. **measure** ([`Sensor`]): `y_k` (the head's [`Head::measured_axis`], else `A(θ_k)` from
 //!    the chain) with noise, then the delay line;
-//! 2. **bound** ([`RateBounds`]): per-joint velocity bounds from the head's limits and θ_k;
+//! 2. **bound** ([`RateBounds`]): per-joint velocity bounds from the head's limits and θ_k (and,
+//!    for a head that ramps its speed, from its acceleration and the previous command);
 //! 3. **control**: the controller's step on `e = ŷ − A_{d,k}`, `J_k`, `J_k⁺`
 //!    ([`Kinematics`], the PTU closed-form fast path where it applies);
 //! 4. **record** ([`Recorder`]): trace row `k` (true output and true error);
@@ -69,17 +70,10 @@ pub struct DriveOptions {
     /// Keep every row (default true). With `false` only the current row is kept (no allocation
     /// per step) and [`ClosedLoop::finish`] returns a trace with just the final row.
     pub record: bool,
-    /// Per joint, the acceleration the head ramps its speed with (rad/s², e.g. a FLIR PTU's
-    /// `PA`; `sightline_ptu::open::JointInfo::max_acceleration`). With it each step's bounds
-    /// also keep the command within `u_{k−1} ± a·T`: what the unit can reach within the
-    /// sample, so the controller's anti-windup sees the ramp instead of winding up against it.
-    /// `None` (default): speed changes are instant.
-    pub max_acceleration: Option<Vec<f64>>,
 }
 
 impl DriveOptions {
-    /// Defaults: no noise, no delay, no extra cap, no acceleration bound, recording on, label
-    /// `"run"`.
+    /// Defaults: no noise, no delay, no extra cap, recording on, label `"run"`.
     pub fn new(sample_time: f64) -> DriveOptions {
         DriveOptions {
             sample_time,
@@ -88,7 +82,6 @@ impl DriveOptions {
             label: "run".into(),
             max_velocity: None,
             record: true,
-            max_acceleration: None,
         }
     }
 }
@@ -152,7 +145,6 @@ impl LoopOptions {
             label: self.label.clone(),
             max_velocity: self.max_velocity,
             record: self.record,
-            max_acceleration: None,
         }
     }
 
@@ -271,7 +263,9 @@ impl LoopState {
 ///
 /// Joint positions stay inside the head's limits (a simulated head clamps, and the controller is
 /// told, via per-step velocity bounds, how far each joint can still move, so its anti-windup
-/// sees position limits as well as velocity limits).
+/// sees position limits as well as velocity limits). For a head that ramps its speed
+/// ([`Head::max_acceleration`]) the bounds also hold each command within `±a·T` of the previous
+/// one and below the speed from which the joint can still brake before its limit.
 ///
 /// ```
 /// use sightline_sim::{build_controller, ClosedLoop, ControllerSpec, LoopOptions, PlantKind,
@@ -373,15 +367,6 @@ fn check_drive_options(opts: &DriveOptions) -> Result<(), SimError> {
     if let Some(v) = opts.max_velocity {
         check_positive("max_velocity", v, "> 0")?;
     }
-    for &a in opts.max_acceleration.iter().flatten() {
-        // Infinite is allowed: an instant speed change (a Dynamixel in velocity mode).
-        if !(a > 0.0) {
-            return Err(SimError::Scenario {
-                key: "max_acceleration".into(),
-                message: format!("{a} must be > 0"),
-            });
-        }
-    }
     Ok(())
 }
 
@@ -419,21 +404,15 @@ impl<H: Head + 'static> ClosedLoop<H> {
         controller: Box<dyn Controller>,
         opts: DriveOptions,
     ) -> Result<ClosedLoop<H>, SimError> {
+        // (Infallible today; a Result so that head checks can join without an API change.)
         let n = kin.chain().dof();
-        if let Some(a) = opts.max_acceleration.as_ref().filter(|a| a.len() != n) {
-            return Err(SimError::Scenario {
-                key: "max_acceleration".into(),
-                message: format!("has {} values, the chain has {n} joints", a.len()),
-            });
-        }
         let measured = head.measured_axis();
         let y = measured.map_or(kin.a(), Vector3::from);
         let wall = matches!(head.time_base(), TimeBase::Wall { .. });
         // Filled by the first read through the trait (a simulated head is read in place).
         let next = JointState::default();
         Ok(ClosedLoop {
-            bounds: RateBounds::new(head.limits(), opts.max_velocity)
-                .with_acceleration(opts.max_acceleration.as_deref()),
+            bounds: RateBounds::new(head.limits(), opts.max_velocity, head.max_acceleration()),
             sensor: Sensor::new(opts.noise, opts.delay),
             recorder: Recorder::new(opts.record, kin.theta(), kin.a()),
             u: vec![0.0; n],
@@ -588,7 +567,7 @@ impl<H: Head + 'static> ClosedLoop<H> {
             pinv: self.state.kin.pinv(),
             sample_time: t,
             hold: mode != StepMode::Track,
-            bounds: self.bounds.at(self.state.kin.theta(), 1.0 / t, &self.u),
+            bounds: self.bounds.at(self.state.kin.theta(), &self.u, 1.0 / t),
         };
         if let Err(source) = self.controller.step(&input, &mut self.u) {
             return Err(self.control_error(source));
