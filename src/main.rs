@@ -47,6 +47,10 @@ enum Command {
     Demo(cmd::track::DemoArgs),
     /// The digital twin: an emulated FLIR PTU and two cameras rendered from its pose.
     Twin(cmd::twin::TwinArgs),
+    /// Drive a pan-tilt unit: FLIR PTU (serial, TCP), Dynamixel head, or an emulated one.
+    Ptu(cmd::ptu::Args),
+    /// Serve an emulated pan-tilt unit on loopback TCP or a pseudo-terminal.
+    PtuEmu(cmd::ptu_emu::Args),
 }
 
 /// Die quietly on a closed pipe (`sightline ... | head`), like other Unix tools, instead of
@@ -78,6 +82,8 @@ fn main() -> std::process::ExitCode {
         Some(Command::Track(a)) => cmd::track::track(a),
         Some(Command::Demo(a)) => cmd::track::demo(a),
         Some(Command::Twin(a)) => cmd::twin::run(a),
+        Some(Command::Ptu(a)) => cmd::ptu::run(a),
+        Some(Command::PtuEmu(a)) => cmd::ptu_emu::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

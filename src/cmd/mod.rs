@@ -4,6 +4,8 @@ pub mod control;
 pub mod kinematics;
 pub mod live;
 pub mod locate;
+pub mod ptu;
+pub mod ptu_emu;
 pub mod track;
 pub mod twin;
 pub mod vision;

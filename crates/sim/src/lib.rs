@@ -93,6 +93,7 @@ mod csvio;
 mod error;
 mod kinematics;
 pub mod metrics;
+pub mod on_head;
 mod paper;
 mod path;
 mod plant;

@@ -83,6 +83,8 @@ impl ScenarioSpec {
                 velocity_limits: false,
                 position_limits: false,
                 noise: None,
+                head: None,
+                mount: None,
                 controller: vec![ControllerSpec::paper_dismc(), ControllerSpec::paper_pid()],
             },
             reference: ReferenceSpec::Preset("default".into()),
@@ -177,6 +179,11 @@ impl Scenario {
         &self.chain
     }
 
+    /// The loop fields as resolved (chain, `θ0`, disturbance).
+    pub fn resolved(&self) -> &ResolvedLoop {
+        &self.resolved
+    }
+
     /// The resolved disturbance.
     pub fn disturbance(&self) -> &Disturbance {
         &self.resolved.disturbance
@@ -199,7 +206,8 @@ impl Scenario {
     }
 
     /// The closed loop of one controller spec on this scenario (it need not be one of
-    /// `spec.run.controller`), at `θ_0`, recording every row.
+    /// `spec.run.controller`), at `θ_0`, recording every row, on the simulated plant (the
+    /// scenario's `head`, if any, is [`crate::on_head::closed_loop_on_head`]).
     pub fn closed_loop(&self, c: &ControllerSpec) -> Result<ClosedLoop, SimError> {
         let controller = build_controller(c, self.spec.run.sample_time)?;
         let opts = self.spec.run.loop_options(&self.resolved, c);
@@ -212,8 +220,12 @@ impl Scenario {
         ScenarioReference { scenario: self }
     }
 
-    /// Run one controller spec on this scenario (it need not be one of `spec.run.controller`).
+    /// Run one controller spec on this scenario (it need not be one of `spec.run.controller`);
+    /// on the scenario's `head` when it names one ([`crate::on_head`]).
     pub fn run_controller(&self, c: &ControllerSpec) -> Result<Trace, SimError> {
+        if let Some(head) = &self.spec.run.head {
+            return crate::on_head::run_on_head(self, c, head);
+        }
         let lp = self.closed_loop(c)?;
         let out = lp.run(
             &mut self.reference_source(),

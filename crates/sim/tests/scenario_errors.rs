@@ -324,7 +324,8 @@ fn unknown_top_level_key_lists_the_loop_keys_and_reference() {
         m,
         "<scenario>: line 6, column 3: unknown field `colour`, expected one of `name`, \
          `sample_time`, `steps`, `theta0`, `chain`, `plant`, `disturbance`, `delay`, \
-         `latency`, `velocity_limits`, `position_limits`, `noise`, `controller`, `reference`"
+         `latency`, `velocity_limits`, `position_limits`, `noise`, `head`, `mount`, \
+         `controller`, `reference`"
     );
     // theta0 is required in a scenario (scene files default to the paper's).
     let s = format!("sample_time = 0.22\nsteps = 4\n[reference]\npreset = \"default\"\n{CTRL}");
@@ -332,4 +333,42 @@ fn unknown_top_level_key_lists_the_loop_keys_and_reference() {
         err(&s, Path::new(".")),
         "key `theta0`: is required (rad, one per joint)"
     );
+}
+
+/// `head = "emu:flir"` runs the scenario on an emulated unit; what a unit cannot honour is an
+/// error naming the key (issue 10, "the closed loop on an emulated head"). Expected texts: the
+/// messages of `sightline_sim::on_head::check_head`; the run's start: θ₀ reached by a goto,
+/// to within one D46 position (185.1428 arc-s = 8.98e-4 rad).
+#[test]
+fn a_scenario_names_an_emulated_head() {
+    let reference = "[reference]\npreset = \"default\"\n";
+    let s = format!("{HEAD}head = \"tcp://10.0.0.2:4000\"\n{reference}{CTRL}");
+    assert_eq!(
+        err(&s, Path::new(".")),
+        "key `head`: `tcp://10.0.0.2:4000`: a scenario runs on simulated time, so its \
+         head is an emulated unit (emu:flir, emu:dynamixel); a real unit is driven live"
+    );
+    let s = format!("{HEAD}head = \"emu:flir\"\ndisturbance = \"paper\"\n{reference}{CTRL}");
+    assert_eq!(
+        err(&s, Path::new(".")),
+        "key `head`: `emu:flir` cannot honour a simulated disturbance; set disturbance \
+         = \"none\": a unit has its own limits and dynamics"
+    );
+    let s = format!("{HEAD}[[mount.axis]]\nsign = 1\n[[mount.axis]]\nsign = -1\n{reference}{CTRL}");
+    assert!(
+        err(&s, Path::new(".")).starts_with("key `mount`: applies to a head only"),
+        "{}",
+        err(&s, Path::new("."))
+    );
+    let s = format!("{HEAD}head = \"emu:flir\"\n{reference}{CTRL}");
+    let sc = parse(&s, Path::new(".")).unwrap();
+    let traces = sc.run().unwrap();
+    let row0 = &traces[0].rows[0];
+    for (got, want) in row0.theta.iter().zip(sightline_sim::PAPER.theta0) {
+        assert!(
+            (got - want).abs() <= 185.1428 / 648_000.0 * std::f64::consts::PI,
+            "{got}"
+        );
+    }
+    assert_eq!(traces[0].rows.len(), 5);
 }

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use sightline_camera::StereoRig;
 use sightline_kinematics::Chain;
 use sightline_scene::{PathSpec, SceneSpec, StereoRenderer};
+use sightline_sim::on_head::{ScenarioHead, closed_loop_on_head};
 use sightline_sim::spec::{check_top_level_keys, struct_fields};
 use sightline_sim::{
     ClosedLoop, ControllerSpec, Disturbance, LoopOptions, LoopSpec, PAPER, PlantKind, ResolvedLoop,
@@ -400,7 +401,20 @@ impl TrackScene {
 
     /// The closed loop of controller `i` (the scene's `delay` is the vision measurement's, see
     /// [`TrackScene::options`], so the loop itself has none).
+    ///
+    /// A scene naming a `head` is refused here: its loop is [`TrackScene::closed_loop_on_head`].
     pub fn closed_loop(&self, i: usize) -> Result<ClosedLoop> {
+        if let Some(head) = &self.spec.run.head {
+            return Err(SimError::Scenario {
+                key: "head".into(),
+                message: format!(
+                    "`{head}`: this scene runs on an emulated unit; its loop is \
+                     TrackScene::closed_loop_on_head (the track command drives only the \
+                     simulated plant)"
+                ),
+            }
+            .into());
+        }
         let c = &self.spec.run.controller[i];
         let ctrl = build_controller(c, self.spec.run.sample_time)?;
         let mut opts = self.spec.run.loop_options(&self.resolved, c);
@@ -411,6 +425,30 @@ impl TrackScene {
             self.spec.run.plant,
             ctrl,
             opts,
+        )?)
+    }
+
+    /// The closed loop of controller `i` on the scene's `head`, an emulated unit driven
+    /// through its protocol bytes on simulated time ([`sightline_sim::on_head`]), at `θ0`.
+    /// Error when the scene names no head.
+    pub fn closed_loop_on_head(&self, i: usize) -> Result<ClosedLoop<ScenarioHead>> {
+        let Some(head) = self.spec.run.head.as_deref() else {
+            return Err(SimError::Scenario {
+                key: "head".into(),
+                message: "the scene names no head (head = \"emu:flir\")".into(),
+            }
+            .into());
+        };
+        // As in `closed_loop`: the scene's delay is the vision measurement's.
+        let mut run = self.spec.run.clone();
+        run.delay = 0;
+        let c = &run.controller[i];
+        Ok(closed_loop_on_head(
+            &run,
+            &self.resolved,
+            &self.chain,
+            c,
+            head,
         )?)
     }
 

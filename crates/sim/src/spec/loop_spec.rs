@@ -36,6 +36,13 @@ pub struct NoiseSpec {
 /// latency = 0.0             # or: measurement latency (samples, fractional, e.g. 0.66)
 /// velocity_limits = true    # clamp commands to the chain's joint velocity limits
 /// position_limits = true    # clamp θ into the chain's joint position limits
+/// # head = "emu:flir"      # run on an emulated unit instead of the plant (crate::on_head)
+/// # [[mount.axis]]         # how the unit sits on the chain (default: the FLIR mount)
+/// # sign = 1
+/// # offset_deg = 90
+/// # [[mount.axis]]
+/// # sign = -1
+/// # offset_deg = 80
 /// # [noise]
 /// # sigma = 0.001
 /// # seed = 7
@@ -86,6 +93,14 @@ pub struct LoopSpec {
     /// Measurement noise on `y` (default none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise: Option<NoiseSpec>,
+    /// Run on this emulated unit (`emu:flir`, `emu:dynamixel`) through its driver and protocol
+    /// bytes instead of the simulated plant (default none: the plant). See [`crate::on_head`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub head: Option<String>,
+    /// How the `head` sits on the chain (default [`sightline_head::Mount::flir_ptu`]: its zero
+    /// looks level along +e₁, tilt positive up); only with a `head`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mount: Option<sightline_head::Mount>,
     /// One or more controllers, each run on the same setup.
     pub controller: Vec<ControllerSpec>,
 }
@@ -173,6 +188,16 @@ impl LoopSpec {
                 "noise.sigma",
                 format!("{} must be finite and >= 0", n.sigma),
             ));
+        }
+        match (&self.head, &self.mount) {
+            (Some(head), _) => crate::on_head::check_head(head, self)?,
+            (None, Some(_)) => {
+                return Err(bad(
+                    "mount",
+                    "applies to a head only (add head = \"emu:flir\" or \"emu:dynamixel\")".into(),
+                ));
+            }
+            (None, None) => {}
         }
         let chain = self.chain.build(base_dir)?;
         let theta0 = match (&self.theta0, default_theta0) {
