@@ -203,3 +203,134 @@ fn a_frame_period_of_two_sample_times_or_more_is_refused() {
     );
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// `/left.mjpg` and `/right.mjpg` cycling through the OpenCV sample's chessboard pairs (their
+/// JPEG bytes unchanged, both parts of a pair stamped with one capture instant) at `fps`.
+fn chessboard_streams(fps: f64) -> (MjpegServer, JoinHandle<()>, Arc<AtomicBool>) {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/opencv-stereo-chessboard");
+    let mut pairs = Vec::new();
+    for i in 1..=14 {
+        let (l, r) = (
+            data.join(format!("left{i:02}.jpg")),
+            data.join(format!("right{i:02}.jpg")),
+        );
+        if let (Ok(l), Ok(r)) = (std::fs::read(l), std::fs::read(r)) {
+            pairs.push((Arc::<[u8]>::from(l), Arc::<[u8]>::from(r)));
+        }
+    }
+    assert_eq!(pairs.len(), 13);
+    let server = MjpegServer::bind("127.0.0.1:0").unwrap();
+    let (lp, rp) = (server.stream("/left.mjpg"), server.stream("/right.mjpg"));
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    let thread = std::thread::spawn(move || {
+        let start = std::time::Instant::now();
+        let period = std::time::Duration::from_secs_f64(1.0 / fps);
+        // Bounded: at most 600 frames (a few minutes at the test's rate).
+        for n in 0..600u32 {
+            if s.load(Ordering::Relaxed) {
+                break;
+            }
+            let due = start + period * n;
+            if let Some(d) = due.checked_duration_since(std::time::Instant::now()) {
+                std::thread::sleep(d);
+            }
+            let (l, r) = &pairs[n as usize % pairs.len()];
+            lp.publish_jpeg(l.clone(), due);
+            rp.publish_jpeg(r.clone(), due);
+        }
+    });
+    (server, thread, stop)
+}
+
+#[test]
+fn calibrate_live_keeps_moved_boards_and_calibrates_exactly_as_from_the_saved_files() {
+    let (server, thread, stop) = chessboard_streams(4.0);
+    let dir = tempdir("calib");
+    std::fs::create_dir_all(&dir).unwrap();
+    let url = |p: &str| format!("http://{}{p}#timeout_ms=2000", server.local_addr());
+    let out = dir.join("stereo.yml");
+    let o = Command::new(BIN)
+        .args([
+            "calibrate",
+            "--live",
+            "--left",
+            &url("/left.mjpg"),
+            "--right",
+        ])
+        .arg(url("/right.mjpg"))
+        .args([
+            "--board",
+            "9x6",
+            "--square",
+            "0.025",
+            "--pairs",
+            "6",
+            "--timeout",
+            "60",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    stop.store(true, Ordering::Relaxed);
+    thread.join().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    // Progress: six "kept pair n/6" lines, in order.
+    let kept: Vec<&str> = err
+        .lines()
+        .filter(|l| l.starts_with("kept pair "))
+        .collect();
+    assert_eq!(kept.len(), 6, "{err}");
+    assert!(kept[5].starts_with("kept pair 6/6"), "{err}");
+    // The kept images are the camera's JPEG bytes unchanged: each is one of the sample's files.
+    let pairs = dir.join("stereo_pairs");
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/opencv-stereo-chessboard");
+    let originals: Vec<Vec<u8>> = std::fs::read_dir(&data)
+        .unwrap()
+        .filter_map(|e| {
+            let p = e.unwrap().path();
+            (p.extension().is_some_and(|x| x == "jpg")).then(|| std::fs::read(p).unwrap())
+        })
+        .collect();
+    for n in 1..=6 {
+        for side in ["left", "right"] {
+            let b = std::fs::read(pairs.join(format!("{side}_{n:02}.jpg"))).unwrap();
+            assert!(
+                originals.contains(&b),
+                "{side}_{n:02}.jpg is not a sample file"
+            );
+        }
+    }
+    // Calibrating the saved files with the file mode gives the same file, byte for byte.
+    let again = dir.join("files.yml");
+    let o = Command::new(BIN)
+        .args(["calibrate", "--board", "9x6", "--square", "0.025", "--left"])
+        .arg(pairs.join("left_*.jpg"))
+        .arg("--right")
+        .arg(pairs.join("right_*.jpg"))
+        .arg("--out")
+        .arg(&again)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        std::fs::read_to_string(&out).unwrap(),
+        std::fs::read_to_string(&again).unwrap()
+    );
+    // A second collection into the same place is refused: nothing is overwritten.
+    let folder = format!("dir:{}", data.display());
+    let o = Command::new(BIN)
+        .args(["calibrate", "--live", "--left", &folder, "--right", &folder])
+        .args(["--board", "9x6", "--square", "0.025", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let e = one_line_error(&o);
+    assert!(
+        e.contains("stereo_pairs") && e.contains("is not empty"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

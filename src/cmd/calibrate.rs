@@ -22,10 +22,12 @@ pub struct Args {
     /// Side of one square, metres (T comes out in this unit).
     #[arg(long, allow_negative_numbers = true)]
     pub square: f64,
-    /// Glob of the left images (quote it), sorted by name; pairs with --right by position.
+    /// Glob of the left images (quote it), sorted by name; pairs with --right by position
+    /// (with --live: the left camera source).
     #[arg(long)]
     pub left: String,
-    /// Glob of the right images (quote it), sorted by name.
+    /// Glob of the right images (quote it), sorted by name (with --live: the right camera
+    /// source).
     #[arg(long)]
     pub right: String,
     /// Output stereo calibration file (.yml, .yaml or .xml).
@@ -63,6 +65,8 @@ pub struct Args {
     /// Detect on one thread only (default: all cores).
     #[arg(long)]
     pub single_thread: bool,
+    #[command(flatten)]
+    pub live: super::calibrate_live::LiveCalibArgs,
 }
 
 fn parse_board(s: &str) -> Result<BoardSize, String> {
@@ -143,8 +147,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if a.rectify && a.alpha != -1.0 && !(0.0..=1.0).contains(&a.alpha) {
         bail!("--alpha {}: must be -1 or in [0, 1]", a.alpha);
     }
-    let left = expand("--left", &a.left)?;
-    let right = expand("--right", &a.right)?;
+    let (left, right) = if a.live.live {
+        super::calibrate_live::collect(&a)?
+    } else {
+        (expand("--left", &a.left)?, expand("--right", &a.right)?)
+    };
     if left.len() != right.len() {
         bail!(
             "--left matches {} files but --right matches {} (they pair up by sorted name)",

@@ -1,5 +1,6 @@
 //! One module per command family; each owns its clap `Args` and its `run` functions.
 pub mod calibrate;
+pub mod calibrate_live;
 pub mod control;
 pub mod kinematics;
 pub mod live;

@@ -66,6 +66,7 @@
 //! ```
 
 mod calib_source;
+mod collect;
 mod error;
 mod guard;
 pub mod latency;
@@ -77,6 +78,7 @@ mod reference;
 mod session;
 
 pub use calib_source::{MAX_CALIBRATION_BYTES, load_calibration};
+pub use collect::{CollectEvent, CollectOptions, Collected, collect_pairs};
 pub use error::RigError;
 pub use guard::WatchdogTrip;
 pub use latency::{LatencyCheckReport, LatencySummary, SampleTiming, Verdict};
