@@ -33,8 +33,9 @@
 //! - **Building blocks** for other TOML files: [`ChainSpec`], [`PlantKind`], [`DisturbanceSpec`],
 //!   [`ControllerSpec`] (internally tagged by `kind`), [`ReferenceSpec`], [`NoiseSpec`];
 //!   [`build_controller`]`(spec, T)`; resolved [`Disturbance`] and [`Reference`].
-//! - **Target paths**: [`TargetPath`] / [`preset_path`]`(name)`; `"default"` is
-//!   [`TargetPath::Lissajous2m`], shared with the vision demo.
+//! - **Target paths**: one [`TargetPath`] (a [`PresetPath`], a fixed point or a CSV of
+//!   points), [`TargetPath::from_name`]; `"default"` is [`PresetPath::Lissajous2m`], shared
+//!   with the vision demo and the track scenes.
 //! - **Sweeps**: [`sweep`]`(&`[`SweepGrid`]`, &progress)` → [`SweepPoint`]s (rayon), and
 //!   [`write_sweep_csv`]. Use [`SweepGrid::paper_default`] (the undisturbed regulation problem
 //!   behind Theorem 1) as the default grid: on the disturbed [`Scenario::paper`] no gain gets
@@ -90,10 +91,11 @@ mod csvio;
 mod error;
 mod kinematics;
 pub mod metrics;
+mod paper;
 mod path;
 mod plant;
 mod scenario;
-mod spec;
+pub mod spec;
 mod sweep;
 mod trace;
 
@@ -105,12 +107,14 @@ pub use closed_loop::{
 pub use error::SimError;
 pub use kinematics::Kinematics;
 pub use metrics::{Metrics, metrics};
-pub use path::{PRESET_NAMES, TargetPath, preset_path};
-pub use plant::SimHead;
-pub use scenario::{NoiseSpec, PAPER_TOML, Scenario, ScenarioReference, ScenarioSpec};
+pub use paper::{PAPER, PaperPreset, PidGains};
+pub use path::{PRESET_NAMES, PresetPath, TargetPath};
+pub use plant::{PlantKind, SimHead};
+pub use scenario::{PAPER_TOML, Scenario, ScenarioReference, ScenarioSpec};
 pub use spec::{
-    ChainSpec, ControllerSpec, DismcSpec, Disturbance, DisturbanceSpec, PidSpec, PlantKind,
-    Reference, ReferenceSpec, SmcSpec, UrdfChainSpec, build_controller,
+    CONTROLLER_KINDS, ChainSpec, ControllerSpec, DismcSpec, Disturbance, DisturbanceSpec, LoopSpec,
+    MAX_STEPS, NoiseSpec, PidSpec, Reference, ReferenceSpec, ResolvedLoop, SmcSpec, UrdfChainSpec,
+    build_controller,
 };
 pub use sweep::{SweepGrid, SweepPoint, sweep, write_sweep_csv};
 pub use trace::{Trace, TraceRow, angle_error_deg};
