@@ -11,7 +11,8 @@ use sightline_head::{Head, HeadError};
 use sightline_live::{PairingOptions, SourceUri};
 use sightline_ptu::open::{OpenOptions, Protocol, open};
 use sightline_rig::{LatencyCheck, LiveEvent, LiveOptions, LiveSession, PoseMode, Recording};
-use sightline_track::{Capture, TrackOptions, controller_from_name};
+use sightline_sim::ControllerSpec;
+use sightline_track::{Capture, TrackOptions};
 use sightline_vision::ColorSpec;
 
 use super::one_line;
@@ -93,7 +94,10 @@ fn options(a: &TrackArgs) -> anyhow::Result<LiveOptions> {
     o.duration = l.duration;
     match a.controllers.as_slice() {
         [] => {}
-        [one] => o.controller = controller_from_name(one).map_err(|e| anyhow!("{e}"))?,
+        [one] => {
+            o.controller = ControllerSpec::from_kind_name(one)
+                .map_err(|e| anyhow!("--controller {one}: {e}"))?
+        }
         many => bail!(
             "--live runs one controller, got {} ({})",
             many.len(),

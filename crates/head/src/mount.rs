@@ -523,6 +523,11 @@ impl<H: Head> Head for Mounted<H> {
     fn halt(&mut self) -> Result<(), HeadError> {
         self.head.halt()
     }
+
+    /// The unit's own bounds: a magnitude per joint, unchanged by the axis' sign and offset.
+    fn max_acceleration(&self) -> Option<Vec<f64>> {
+        self.head.max_acceleration()
+    }
 }
 
 #[cfg(test)]

@@ -138,9 +138,9 @@ pub enum RigError {
     /// The loop driver failed.
     #[error(transparent)]
     Sim(#[from] SimError),
-    /// Vision or tracking set-up failed (colour ranges, kinematics).
+    /// Vision or tracking set-up failed (colour ranges, kinematics). Boxed: it is large.
     #[error(transparent)]
-    Track(#[from] TrackError),
+    Track(Box<TrackError>),
     /// The stereo calibration could not be read.
     #[error("calibration {path}: {source}")]
     Calibration {
@@ -170,9 +170,15 @@ pub enum RigError {
     Report(#[from] sightline_report::ReportError),
 }
 
+impl From<TrackError> for RigError {
+    fn from(e: TrackError) -> RigError {
+        RigError::Track(Box::new(e))
+    }
+}
+
 impl From<sightline_kinematics::KinematicsError> for RigError {
     fn from(e: sightline_kinematics::KinematicsError) -> RigError {
-        RigError::Track(TrackError::Kinematics(Box::new(e)))
+        RigError::Track(Box::new(TrackError::Kinematics(Box::new(e))))
     }
 }
 

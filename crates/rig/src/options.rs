@@ -97,7 +97,7 @@ pub struct LiveOptions {
     /// samples.
     pub duration: Option<f64>,
     /// The controller and its parameters (`sightline_sim::ControllerSpec`, e.g.
-    /// `sightline_track::controller_from_name("dismc")`).
+    /// `ControllerSpec::from_kind_name("dismc")`).
     pub controller: ControllerSpec,
     /// What to do while the target is lost.
     pub lost: LostPolicy,

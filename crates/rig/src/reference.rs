@@ -4,6 +4,7 @@
 //! stops on an error keeps its trace), the latency columns and the latency check.
 
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use nalgebra::Vector3;
@@ -227,6 +228,8 @@ pub(crate) struct LiveReference<'a, H: Head> {
     pub(crate) source_events: Vec<String>,
     measured: Vec<SampleTiming>,
     pending: Option<RigError>,
+    /// The young pair [`LiveReference::sync`] waited for, for sample 0 unless a newer comes.
+    primed: Option<StereoPair>,
     last_event: [Option<String>; 2],
 }
 
@@ -276,12 +279,22 @@ impl<'a, H: Head> LiveReference<'a, H> {
             source_events: Vec::new(),
             measured: Vec::new(),
             pending: None,
+            primed: None,
             last_event: [None, None],
         }
     }
 
     fn head_t(&self, at: Instant) -> f64 {
         sightline_live::head_time(self.time_base, at).unwrap_or(f64::NAN)
+    }
+
+    /// States read before the loop started, with the head halted (oldest first): the pose
+    /// history then covers the frames of the warm-up, so the first samples interpolate their
+    /// pose instead of clamping it to the first reading.
+    pub(crate) fn seed(&mut self, states: &[JointState]) {
+        for s in states {
+            self.push_state(s, "read");
+        }
     }
 
     fn push_state(&mut self, s: &JointState, source: &'static str) {
@@ -343,11 +356,47 @@ impl<'a, H: Head> LiveReference<'a, H> {
         })
     }
 
+    /// Before the first sample (the head still, no deadline running yet): wait, at most
+    /// `first_frame_timeout`, for a pair at most T old, so that sample 0 does not start on the
+    /// backlog of the set-up (a slow start of the cameras is not a stale frame of the loop).
+    /// `Ok(false)`: `stop` was set meanwhile.
+    pub(crate) fn sync(&mut self, stop: Option<&AtomicBool>) -> Result<bool, RigError> {
+        let t = self.opts.sample_time;
+        let until = Instant::now() + Duration::from_secs_f64(self.opts.first_frame_timeout);
+        let mut newest_age = None;
+        loop {
+            if stop.is_some_and(|s| s.load(Ordering::SeqCst)) {
+                return Ok(false);
+            }
+            let now = Instant::now();
+            if now >= until {
+                self.k = 0;
+                return Err(self.stale(newest_age.unwrap_or(self.opts.first_frame_timeout)));
+            }
+            if let Some(p) = self
+                .stream
+                .latest_pair((until - now).min(Duration::from_millis(100)))?
+            {
+                p.check_size(self.size)?;
+                let age = p.age(Instant::now());
+                if age <= t {
+                    self.primed = Some(p);
+                    return Ok(true);
+                }
+                newest_age = Some(age);
+            }
+        }
+    }
+
     /// The newest pair, or the previous one while it is not stale; `Ok(true)` = a new pair.
     fn take_pair(&mut self) -> Result<bool, RigError> {
         let t = self.opts.sample_time;
         let limit = 2.0 * t;
         let mut got = self.stream.latest_pair(Duration::ZERO)?;
+        match got {
+            None => got = self.primed.take(),
+            Some(_) => self.primed = None,
+        }
         if got.is_none() {
             got = self.stream.latest_pair(Duration::from_secs_f64(0.5 * t))?;
         }

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 use sightline_camera::StereoRig;
-use sightline_head::{Head, HeadError, TimeBase};
+use sightline_head::{Head, HeadError, JointState, TimeBase};
 use sightline_live::{
     PairingOptions, PairingReport, SourceStats, SourceUri, StereoPair, StereoStream,
 };
@@ -250,7 +250,7 @@ fn halt_report<H: Head>(
 /// What a run accumulates besides the trace rows.
 struct RunContext {
     label: String,
-    kind: String,
+    kind: sightline_control::ControllerKind,
     joint_names: Vec<String>,
     device: String,
     protocol: String,
@@ -284,7 +284,7 @@ impl RunContext {
         let (l, r) = stream.uris();
         RunContext {
             label: opts.label(),
-            kind: opts.controller.kind().to_owned(),
+            kind: opts.controller.kind(),
             joint_names: opts.chain.joint_names().to_vec(),
             device: info.device,
             protocol: info.protocol,
@@ -329,8 +329,8 @@ impl RunContext {
     ) -> LiveRun {
         let trace = Trace {
             label: self.label.clone(),
-            kind: self.kind.clone(),
-            plant: "physical".into(),
+            kind: self.kind,
+            plant: sightline_sim::PlantKind::Physical,
             sample_time: opts.sample_time,
             joint_names: self.joint_names.clone(),
             rows: self.rows,
@@ -352,7 +352,7 @@ impl RunContext {
         };
         let summary = LiveSummary {
             label: self.label,
-            controller: self.kind,
+            controller: self.kind.to_string(),
             head: HeadSummary {
                 device: self.device,
                 protocol: self.protocol,
@@ -476,9 +476,11 @@ fn drive<H: Head + Send + 'static>(
 ) -> Result<(), RigError> {
     let t = opts.sample_time;
     // The head first: still, and on the wall clock.
+    let mut seeds = vec![JointState::default(), JointState::default()];
     let time_base = {
         let mut h = lock(&shared.head);
         h.halt()?;
+        h.read_state(&mut seeds[0])?;
         h.time_base()
     };
     let size =
@@ -498,7 +500,8 @@ fn drive<H: Head + Send + 'static>(
                 min_sample_time: 0.5 * p,
             });
         }
-        if p > t {
+        // 5 % of slack: a camera at 1/T frames per second measures a period of T ± jitter.
+        if p > 1.05 * t {
             ctx.warn(
                 observer,
                 format!(
@@ -582,7 +585,15 @@ fn drive<H: Head + Send + 'static>(
             recorder.as_ref(),
             observer,
         );
-        let out = lp.run(&mut reference, steps, &mut clock, stop);
+        // The halted head's state now as well: with the one read before the warm-up it
+        // brackets every frame the first samples can use.
+        lock(&shared.head).read_state(&mut seeds[1])?;
+        reference.seed(&seeds);
+        // On a stop flag set while waiting, the loop returns at once, interrupted.
+        let out = match reference.sync(stop) {
+            Ok(_) => lp.run(&mut reference, steps, &mut clock, stop),
+            Err(e) => Err(e),
+        };
         ctx.rows = std::mem::take(&mut reference.rows);
         ctx.latency = reference.stats.summary();
         ctx.check = Some(reference.check_report.clone());

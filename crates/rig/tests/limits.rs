@@ -14,7 +14,8 @@ mod common;
 use common::*;
 use sightline_live::PairingOptions;
 use sightline_rig::{LatencyCheck, LiveOptions, LiveSession, Recording, live_columns, replay};
-use sightline_track::{Localizer, controller_from_name};
+use sightline_sim::ControllerSpec;
+use sightline_track::Localizer;
 use sightline_vision::SelectPolicy;
 
 const RAD: f64 = 185.1428 * std::f64::consts::PI / 648_000.0;
@@ -34,7 +35,7 @@ fn a_chasing_head_stays_inside_its_limits_its_speed_and_its_ramp_and_replays() {
     let t = 0.1;
     let mut o = LiveOptions::new(t, color());
     o.chain = horizontal_chain();
-    o.controller = controller_from_name("pid").unwrap();
+    o.controller = ControllerSpec::from_kind_name("pid").unwrap();
     o.duration = Some(6.0);
     o.select = SelectPolicy::Ball;
     o.min_area = 4;

@@ -3,13 +3,13 @@
 //! simulator's path presets), so that a change of the scene crate's API stays local.
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 use image::RgbImage;
 use nalgebra::Vector3;
 use sightline_camera::{FileStorage, StereoRig};
 use sightline_kinematics::Forward;
-use sightline_scene::{CameraPose, PathSpec, SceneSpec, Side, Sphere, StereoRenderer, TargetPath};
+use sightline_scene::{CameraPose, PathSpec, SceneSpec, Side, Sphere, StereoRenderer};
+use sightline_sim::TargetPath;
 
 use crate::error::TwinError;
 
@@ -144,17 +144,11 @@ impl TwinScene {
             }
         };
         let path = match &spec.target.path {
-            PathSpec::Preset(preset) => {
-                let f = sightline_sim::preset_path(preset)
-                    .map_err(|e| err(format!("`scene.target.path.preset`: {e}")))?;
-                TargetPath::Function {
-                    name: preset.clone(),
-                    f: Arc::from(f),
-                }
-            }
-            _ => spec
-                .path(base_dir)?
-                .unwrap_or(TargetPath::Fixed(Vector3::z())),
+            PathSpec::Preset(preset) => TargetPath::from_name(preset)
+                .map_err(|e| err(format!("`scene.target.path.preset`: {e}")))?,
+            PathSpec::Fixed(p) => TargetPath::Fixed(Vector3::from(*p)),
+            PathSpec::Points(f) => TargetPath::from_csv(&SceneSpec::resolve_path(base_dir, f))
+                .map_err(|e| err(format!("`scene.target.path.points`: {e}")))?,
         };
         let mut renderer = StereoRenderer::from_rig(&rig)?;
         renderer.background = spec.background(base_dir)?;
@@ -169,7 +163,7 @@ impl TwinScene {
         };
         let steps = (horizon / 0.01).ceil() as usize;
         let far = (0..=steps)
-            .map(|k| path.at(k as f64 * 0.01).norm() + radius)
+            .map(|k| path.point(k as f64 * 0.01).norm() + radius)
             .fold(0.0f64, f64::max);
         let backdrop = renderer.background.distance_m;
         if far.is_nan() || far >= backdrop {
@@ -221,7 +215,7 @@ impl TwinScene {
 
     /// The target's centre at `t` s after the twin started (base frame, m).
     pub fn target_at(&self, t: f64) -> Vector3<f64> {
-        self.path.at(t)
+        self.path.point(t)
     }
 
     /// The target's radius (m).
