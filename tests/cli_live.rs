@@ -334,3 +334,125 @@ fn calibrate_live_keeps_moved_boards_and_calibrates_exactly_as_from_the_saved_fi
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The data rows of a trace CSV as maps from column name to cell.
+fn csv_rows(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    lines
+        .map(|l| {
+            header
+                .iter()
+                .cloned()
+                .zip(l.split(',').map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn track_live_on_the_twin_tracks_writes_everything_and_replays_to_the_same_detections() {
+    use sightline_twin::{Twin, TwinOptions, TwinScene};
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/rig/tests/data/twin_slow.toml");
+    let twin = Twin::start(TwinOptions::new(TwinScene::from_file(&scene).unwrap()).on_free_ports())
+        .unwrap();
+    let dir = tempdir("twin");
+    let out = dir.join("live");
+    let src = |u: String| format!("{u}#timeout_ms=1000&reconnect=3");
+    let o = Command::new(BIN)
+        .args(["track", "--live", "--head", &twin.ptu_device()])
+        .args([
+            "--left",
+            &src(twin.left_url()),
+            "--right",
+            &src(twin.right_url()),
+        ])
+        .args([
+            "--calib",
+            &twin.calib_url(),
+            "--range",
+            RANGE,
+            "--sample-time",
+            "0.1",
+        ])
+        .args([
+            "--duration",
+            "9",
+            "--controller",
+            "pid",
+            "--select",
+            "largest",
+            "--record",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{err}");
+    // The summary table on stdout, the files in --out (docs/live-loop.md, "Outputs").
+    assert!(
+        stdout.contains("outcome") && stdout.contains("completed"),
+        "{stdout}"
+    );
+    for f in [
+        "trace_pid.csv",
+        "live.json",
+        "metrics.json",
+        "report.html",
+        "fig_latency.svg",
+        "fig_pointing_error.png",
+        "recording/recording.json",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing; stderr: {err}");
+    }
+    let live: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("live.json")).unwrap()).unwrap();
+    let final_deg = live["pointing"]["final_deg"].as_f64().unwrap();
+    assert!(final_deg < 1.0, "{}", live["pointing"]);
+    assert_eq!(live["halt"]["halted"], true);
+    assert_eq!(twin.unit().unit_rates, [0.0, 0.0], "the unit is still");
+
+    // Replay the recording offline through the sequence mode.
+    let rec = out.join("recording");
+    let replay = dir.join("replay");
+    let o = Command::new(BIN)
+        .args(["track", "--left-dir"])
+        .arg(rec.join("left"))
+        .arg("--right-dir")
+        .arg(rec.join("right"))
+        .arg("--calib")
+        .arg(rec.join("calib.yml"))
+        .args([
+            "--range",
+            RANGE,
+            "--sample-time",
+            "0.1",
+            "--controller",
+            "pid",
+        ])
+        .args(["--select", "largest", "--out"])
+        .arg(&replay)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let used: Vec<_> = csv_rows(&out.join("trace_pid.csv"))
+        .into_iter()
+        .filter(|r| r["fresh"] == "1.0")
+        .collect();
+    let again = csv_rows(&replay.join("trace_pid.csv"));
+    assert!(used.len() >= 80, "{} pairs used", used.len());
+    assert_eq!(again.len(), used.len());
+    // The same blobs and the same base-frame directions (the recorded pose), digit for digit.
+    for (live, re) in used.iter().zip(&again) {
+        for c in [
+            "cx_left", "cy_left", "cx_right", "cy_right", "meas_x", "meas_y", "meas_z",
+        ] {
+            assert_eq!(live[c], re[c], "column {c}, live k {}", live["k"]);
+        }
+    }
+    drop(twin.stop());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, anyhow, bail};
-use sightline_head::{Head, HeadError};
+use sightline_head::{Head, HeadError, Mount, Mounted};
 use sightline_live::{PairingOptions, SourceUri};
 use sightline_ptu::open::{OpenOptions, Protocol, open};
 use sightline_rig::{LatencyCheck, LiveEvent, LiveOptions, LiveSession, PoseMode, Recording};
@@ -171,7 +171,10 @@ pub fn execute(a: &TrackArgs) -> anyhow::Result<()> {
         baud: l.baud,
         ..OpenOptions::default()
     };
-    let head = open(dev, &open_opts).map_err(|e| anyhow!(one_line(&e.to_string())))?;
+    // The unit's angles on the paper's PTU chain: its zero looks horizontally along +e1, pan
+    // counter-clockwise seen from above, tilt up (docs/twin.md, `Mount::flir_ptu`).
+    let unit = open(dev, &open_opts).map_err(|e| anyhow!(one_line(&e.to_string())))?;
+    let head = Mounted::new(unit, Mount::flir_ptu()).map_err(|e| anyhow!("{dev}: {e}"))?;
     let session = LiveSession::open_rig(
         head,
         &left,
