@@ -67,6 +67,7 @@
 
 mod calib_source;
 mod collect;
+mod controls;
 mod error;
 mod guard;
 pub mod latency;
@@ -79,6 +80,7 @@ mod session;
 
 pub use calib_source::{MAX_CALIBRATION_BYTES, load_calibration};
 pub use collect::{CollectEvent, CollectOptions, Collected, collect_pairs};
+pub use controls::LiveControls;
 pub use error::RigError;
 pub use guard::WatchdogTrip;
 pub use latency::{LatencyCheckReport, LatencySummary, SampleTiming, Verdict};

@@ -230,6 +230,8 @@ pub(crate) struct LiveReference<'a, H: Head> {
     pending: Option<RigError>,
     /// The young pair [`LiveReference::sync`] waited for, for sample 0 unless a newer comes.
     primed: Option<StereoPair>,
+    /// Changes taken between samples.
+    pub(crate) controls: Option<Arc<crate::LiveControls>>,
     last_event: [Option<String>; 2],
 }
 
@@ -280,6 +282,7 @@ impl<'a, H: Head> LiveReference<'a, H> {
             measured: Vec::new(),
             pending: None,
             primed: None,
+            controls: None,
             last_event: [None, None],
         }
     }
@@ -467,6 +470,12 @@ impl<'a, H: Head> LiveReference<'a, H> {
         self.k = state.k();
         if let Some(e) = self.pending.take() {
             return Err(e);
+        }
+        if let Some((localizer, range)) = self.controls.as_ref().and_then(|c| c.take()) {
+            self.localizer = localizer;
+            let shown: Vec<String> = range.ranges.iter().map(|r| r.to_string()).collect();
+            let line = format!("sample {}: colour range set to {}", self.k, shown.join(" "));
+            (self.observer)(&LiveEvent::Info(&line));
         }
         if let Some(e) = self.stalled() {
             return Err(e);

@@ -35,6 +35,7 @@ pub struct LiveSession<H: Head + Send + 'static> {
     rig: StereoRig,
     opts: LiveOptions,
     reconnect: Option<Reconnect>,
+    controls: Option<Arc<crate::LiveControls>>,
 }
 
 impl<H: Head + Send + 'static> std::fmt::Debug for LiveSession<H> {
@@ -86,6 +87,7 @@ impl<H: Head + Send + 'static> LiveSession<H> {
             rig,
             opts,
             reconnect: None,
+            controls: None,
         })
     }
 
@@ -137,6 +139,12 @@ impl<H: Head + Send + 'static> LiveSession<H> {
         LiveSession::new(head, stream, rig, opts)
     }
 
+    /// Take changes from `controls` between samples (a console's colour range).
+    pub fn with_controls(mut self, controls: Arc<crate::LiveControls>) -> LiveSession<H> {
+        self.controls = Some(controls);
+        self
+    }
+
     /// Halt through a new connection when the run's own is lost (see [`Reconnect`]).
     pub fn with_reconnect(mut self, reconnect: Reconnect) -> LiveSession<H> {
         self.reconnect = Some(reconnect);
@@ -158,9 +166,11 @@ impl<H: Head + Send + 'static> LiveSession<H> {
             rig,
             opts,
             mut reconnect,
+            controls,
         } = self;
         let started = Instant::now();
         let mut ctx = RunContext::new(&shared, &stream, &opts);
+        ctx.controls = controls;
         let result = drive(&shared, &mut stream, &rig, &opts, stop, observer, &mut ctx);
         // Halt now (the loop driver has halted already; halting is idempotent).
         let halt = lock(&shared.head).halt();
@@ -274,6 +284,7 @@ struct RunContext {
     halt: HaltReport,
     recorder: Option<RecordWriter>,
     recorded: Option<usize>,
+    controls: Option<Arc<crate::LiveControls>>,
 }
 
 impl RunContext {
@@ -312,6 +323,7 @@ impl RunContext {
             },
             recorder: None,
             recorded: None,
+            controls: None,
         }
     }
 
@@ -542,6 +554,9 @@ fn drive<H: Head + Send + 'static>(
     drive.record = false;
     let lp = ClosedLoop::with_head(guarded, opts.chain.clone(), controller, drive)?;
     let localizer = Localizer::new(*rig, opts.color.clone(), opts.select, opts.min_area)?;
+    if let Some(c) = &ctx.controls {
+        c.configure(*rig, opts.select, opts.min_area)?;
+    }
     if let Some(dir) = &opts.record {
         let (l, r) = stream.uris();
         let header = RecordingHeader {
@@ -589,6 +604,7 @@ fn drive<H: Head + Send + 'static>(
         // brackets every frame the first samples can use.
         lock(&shared.head).read_state(&mut seeds[1])?;
         reference.seed(&seeds);
+        reference.controls = ctx.controls.clone();
         // On a stop flag set while waiting, the loop returns at once, interrupted.
         let out = match reference.sync(stop) {
             Ok(_) => lp.run(&mut reference, steps, &mut clock, stop),
