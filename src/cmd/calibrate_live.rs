@@ -7,10 +7,11 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, anyhow, bail};
-use sightline_live::{PairingOptions, SourceUri, StereoStream};
+use sightline_live::{PairingOptions, StereoStream};
 use sightline_rig::{CollectEvent, CollectOptions, collect_pairs};
 
 use super::calibrate::Args;
+use super::live::source;
 use super::one_line;
 
 /// The options of `calibrate --live` (flattened into `sightline calibrate`'s arguments).
@@ -40,10 +41,6 @@ pub struct LiveCalibArgs {
         requires = "live"
     )]
     pub timeout: f64,
-}
-
-fn source(flag: &str, text: &str) -> anyhow::Result<SourceUri> {
-    SourceUri::parse(text).map_err(|e| anyhow!("--{flag} {text:?}: {}", one_line(&e.to_string())))
 }
 
 /// Where the kept images go: `STEM_pairs/` beside the output file.

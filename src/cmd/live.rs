@@ -78,7 +78,8 @@ fn protocol(name: &str) -> anyhow::Result<Protocol> {
     }
 }
 
-fn source(flag: &str, text: &str) -> anyhow::Result<SourceUri> {
+/// A camera source given as `--FLAG TEXT`, its parse error in one line naming both.
+pub(super) fn source(flag: &str, text: &str) -> anyhow::Result<SourceUri> {
     SourceUri::parse(text).map_err(|e| anyhow!("--{flag} {text:?}: {}", one_line(&e.to_string())))
 }
 
