@@ -138,7 +138,8 @@ pub enum RigError {
     /// The loop driver failed.
     #[error(transparent)]
     Sim(#[from] SimError),
-    /// Vision or tracking set-up failed (colour ranges, kinematics). Boxed: it is large.
+    /// Vision or tracking set-up failed (colour ranges, kinematics).
+    /// Boxed: `TrackError` is large and every `Result<_, RigError>` would pay for it.
     #[error(transparent)]
     Track(Box<TrackError>),
     /// The stereo calibration could not be read.

@@ -543,7 +543,7 @@ fn drive<H: Head + Send + 'static>(
                 .map(|x| format!("{x:.4}"))
                 .collect::<Vec<_>>()
                 .join(", "),
-            ctx.kind
+            ctx.kind.as_str()
         );
         observer(&LiveEvent::Info(&line));
     }

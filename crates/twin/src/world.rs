@@ -143,6 +143,7 @@ impl TwinScene {
                 })?
             }
         };
+        // The one target path of the workspace (sightline-sim's), as the track crate builds it.
         let path = match &spec.target.path {
             PathSpec::Preset(preset) => TargetPath::from_name(preset)
                 .map_err(|e| err(format!("`scene.target.path.preset`: {e}")))?,
