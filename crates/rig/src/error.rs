@@ -171,6 +171,12 @@ pub enum RigError {
     Report(#[from] sightline_report::ReportError),
 }
 
+impl From<TrackError> for RigError {
+    fn from(e: TrackError) -> RigError {
+        RigError::Track(Box::new(e))
+    }
+}
+
 impl From<sightline_kinematics::KinematicsError> for RigError {
     fn from(e: sightline_kinematics::KinematicsError) -> RigError {
         RigError::Track(Box::new(TrackError::Kinematics(Box::new(e))))
@@ -189,11 +195,5 @@ impl RigError {
             head,
             Some(HeadError::Disconnected { .. } | HeadError::Timeout { .. })
         )
-    }
-}
-
-impl From<TrackError> for RigError {
-    fn from(e: TrackError) -> Self {
-        RigError::Track(Box::new(e))
     }
 }

@@ -66,6 +66,8 @@
 //! ```
 
 mod calib_source;
+mod collect;
+mod controls;
 mod error;
 mod guard;
 pub mod latency;
@@ -77,6 +79,8 @@ mod reference;
 mod session;
 
 pub use calib_source::{MAX_CALIBRATION_BYTES, load_calibration};
+pub use collect::{CollectEvent, CollectOptions, Collected, collect_pairs};
+pub use controls::LiveControls;
 pub use error::RigError;
 pub use guard::WatchdogTrip;
 pub use latency::{LatencyCheckReport, LatencySummary, SampleTiming, Verdict};
