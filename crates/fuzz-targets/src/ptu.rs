@@ -368,7 +368,7 @@ fn respond(unit: serial2::SerialPort, script: &[u8]) {
     }
 }
 
-/// The Dynamixel driver ([`DynamixelHead::new`]: start-up, then a state read, a rate command
+/// The Dynamixel driver (`DynamixelHead::new`: start-up, then a state read, a rate command
 /// with a state read and a halt) against a bus answering from the fuzz input (see
 /// `respond`). The first byte chooses the head file: bit 0 set gives pan the extra limits
 /// `0.5..1.0` rad, bit 1 reverses tilt.

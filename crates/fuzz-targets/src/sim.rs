@@ -113,7 +113,7 @@ pub fn scene_toml(data: &[u8]) {
 /// The points CSV of target paths ([`TargetPath::parse_csv`], the reader behind the
 /// scenario's `reference.points` and the scene's `path = { csv = … }`).
 ///
-/// Properties: errors are one line naming the file; see [`check_points`].
+/// Properties: errors are one line naming the file; see `check_points`.
 pub fn points_csv(data: &[u8]) {
     const FILE: &str = "path.csv";
     let Some(t) = text(data) else { return };

@@ -65,7 +65,7 @@ pub(crate) struct LatencyStats {
     lateness: Distribution,
 }
 
-/// [`LatencyStats`] summarised (ms), for `live.json`.
+/// `LatencyStats` summarised (ms), for `live.json`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct LatencySummary {
     /// Frame age at use.

@@ -70,7 +70,7 @@ impl LiveRun {
         Figure::new("Latency per sample").size(900, 480).panel(p)
     }
 
-    /// Every output in memory (see the [module docs](self)).
+    /// Every output in memory (see the module docs).
     pub fn outputs(&self) -> Result<Staged, RigError> {
         let mut staged = Staged::new();
         let label = &self.trace.label;
