@@ -181,10 +181,18 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         );
         b
     };
-    // Fail before the work (and before any output is written) if the overlay directory is unusable.
+    // Every output (the calibration, its ROS files and summary, the corner overlays) is planned
+    // and checked before the work, and committed as one set: all of them or none.
+    let mut set = sightline_io::OutputSet::new();
+    for p in StereoResult::output_paths(&a.out) {
+        set.plan(&p).map_err(|e| anyhow::anyhow!("--out {e}"))?;
+    }
     if let Some(dir) = &a.corners_out {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("--corners-out {}: cannot create directory", dir.display()))?;
+        let stems = |v: &[PathBuf]| v.iter().map(|p| stem_of(p)).collect::<Vec<_>>();
+        for n in overlay_names(&stems(&left), &stems(&right)) {
+            set.plan_in(dir, &n)
+                .map_err(|e| anyhow::anyhow!("--corners-out {e}"))?;
+        }
     }
     let progress = |p: &Path| {
         bar.set_message(
@@ -198,10 +206,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let res = res?;
 
-    let written = res.write_files(&a.out)?;
+    let written = res.stage_files(&mut set, &a.out)?;
     if let Some(dir) = &a.corners_out {
-        write_overlays(&res, dir)?;
+        stage_overlays(&res, dir, &mut set)?;
     }
+    super::commit_outputs(set, "writing the calibration")?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&res.summary())?);
     } else {
@@ -281,9 +290,11 @@ fn print_table(r: &StereoResult) {
 }
 
 /// OpenCV drawChessboardCorners-like overlay: each row in its own colour, corners joined in order.
-fn write_overlays(r: &StereoResult, dir: &Path) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("--corners-out {}: cannot create directory", dir.display()))?;
+fn stage_overlays(
+    r: &StereoResult,
+    dir: &Path,
+    set: &mut sightline_io::OutputSet,
+) -> anyhow::Result<()> {
     const COLOURS: [[u8; 3]; 7] = [
         [255, 0, 0],
         [255, 128, 0],
@@ -293,11 +304,6 @@ fn write_overlays(r: &StereoResult, dir: &Path) -> anyhow::Result<()> {
         [0, 0, 255],
         [255, 0, 255],
     ];
-    let stem_of = |p: &Path| {
-        p.file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "image".into())
-    };
     let names = overlay_names(
         &r.left_detections
             .iter()
@@ -362,9 +368,16 @@ fn write_overlays(r: &StereoResult, dir: &Path) -> anyhow::Result<()> {
             image::ImageFormat::Png,
         )
         .with_context(|| format!("{}: cannot encode PNG", out.display()))?;
-        sightline_camera::write_atomic(&out, &bytes)?;
+        set.put_path(&out, &bytes)?;
     }
     Ok(())
+}
+
+/// The stem an overlay is named after (`left01.jpg` → `left01`).
+fn stem_of(p: &Path) -> String {
+    p.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "image".into())
 }
 
 /// Overlay file names, left images first then right: `STEM_corners.png` when all stems are

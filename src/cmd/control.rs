@@ -4,12 +4,13 @@
 //! All files of a command are rendered in memory first and written atomically at the end, so a
 //! failing run never leaves half-written output.
 
-use super::one_line;
+use super::{commit_outputs, one_line, plan_outputs};
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, bail};
+use anyhow::bail;
+use sightline_io::OutputSet;
 use sightline_report::paper::{
-    OutputOptions, Run, build_outputs, metrics_table, paper_claims, pick_claim_runs,
+    OutputOptions, Run, build_outputs, metrics_table, output_names, paper_claims, pick_claim_runs,
 };
 use sightline_report::{Staged, SweepCell, SweepOutcome, Table, sweep_figure};
 use sightline_sim::{PlantKind, Scenario, SweepGrid, write_sweep_csv};
@@ -78,6 +79,13 @@ pub struct SweepArgs {
     pub quiet: bool,
 }
 
+/// Largest `--g-steps`: a figure column per G value stays visible (about one pixel each).
+const MAX_G_STEPS: usize = 2000;
+
+/// Largest grid (G values × sample times): the sweep stays proportionate (the default grid has
+/// 639 points; at this limit sweep.svg is a few MB and the run takes seconds).
+const MAX_SWEEP_POINTS: usize = 20_000;
+
 fn parse_plant(s: &str) -> anyhow::Result<PlantKind> {
     s.parse::<PlantKind>()
         .map_err(|e| anyhow::anyhow!("--plant {s:?}: {e}"))
@@ -107,7 +115,7 @@ fn check_out(out: &Path) -> anyhow::Result<()> {
 
 /// Loads a scenario; the error is one line that names the file (and the key, from sim).
 fn load_scenario(path: &Path) -> anyhow::Result<Scenario> {
-    Scenario::from_file(path).map_err(|e| {
+    let scenario = Scenario::from_file(path).map_err(|e| {
         let msg = one_line(&e.to_string());
         let shown = path.display().to_string();
         if msg.contains(&shown) {
@@ -115,13 +123,17 @@ fn load_scenario(path: &Path) -> anyhow::Result<Scenario> {
         } else {
             anyhow::anyhow!("{shown}: {msg}")
         }
-    })
+    })?;
+    // Once per command (a sweep runs the chain at every grid point).
+    for w in scenario.warnings() {
+        eprintln!("warning: {w}");
+    }
+    Ok(scenario)
 }
 
-fn commit(staged: &Staged, out: &Path) -> anyhow::Result<()> {
-    let written = staged
-        .commit(out)
-        .with_context(|| format!("writing outputs to {}", out.display()))?;
+fn commit(staged: &Staged, mut set: OutputSet, out: &Path) -> anyhow::Result<()> {
+    staged.stage_into(&mut set, out)?;
+    let written = commit_outputs(set, format_args!("writing outputs to {}", out.display()))?;
     emitln!("wrote {} files to {}", written.len(), out.display());
     Ok(())
 }
@@ -132,6 +144,15 @@ fn run_and_write(
     subtitle: String,
     out: &Path,
 ) -> anyhow::Result<()> {
+    // Every output path (and every label) is checked before the run.
+    let labels: Vec<String> = scenario
+        .spec
+        .run
+        .controller
+        .iter()
+        .map(|c| c.label())
+        .collect();
+    let mut set = plan_outputs(out, &output_names(&labels)?)?;
     let traces = scenario.run()?;
     if traces.is_empty() {
         bail!("the scenario has no [[controller]]");
@@ -143,9 +164,8 @@ fn run_and_write(
         scenario_toml: scenario.to_toml_string(),
     };
     let staged = build_outputs(&runs, &opts)?;
-    let written = staged
-        .commit(out)
-        .with_context(|| format!("writing outputs to {}", out.display()))?;
+    staged.stage_into(&mut set, out)?;
+    let written = commit_outputs(set, format_args!("writing outputs to {}", out.display()))?;
     let refs: Vec<&Run> = runs.iter().collect();
     emit(&metrics_table(&refs).to_text());
     for r in &runs {
@@ -221,8 +241,11 @@ pub fn sweep_cmd(a: SweepArgs) -> anyhow::Result<()> {
             a.g_max
         );
     }
-    if a.g_steps == 0 || a.g_steps > 1_000_000 {
-        bail!("--g-steps {}: need 1..=1000000", a.g_steps);
+    if a.g_steps == 0 || a.g_steps > MAX_G_STEPS {
+        bail!(
+            "--g-steps {}: need 1..={MAX_G_STEPS} (each G is a column of sweep.svg)",
+            a.g_steps
+        );
     }
     if let Some(t) = a.t_values.iter().find(|t| !(t.is_finite() && **t > 0.0)) {
         bail!("--t-values: {t} is not a positive sample time");
@@ -249,12 +272,25 @@ pub fn sweep_cmd(a: SweepArgs) -> anyhow::Result<()> {
     } else {
         a.t_values.clone()
     };
+    let points = a.g_steps.saturating_mul(sample_times.len());
+    if points > MAX_SWEEP_POINTS {
+        bail!(
+            "--g-steps {} × {} sample times = {points} grid points: at most {MAX_SWEEP_POINTS} \
+             (each point is a closed-loop run and a cell of sweep.svg)",
+            a.g_steps,
+            sample_times.len()
+        );
+    }
     let grid = SweepGrid {
         scenario,
         g: SweepGrid::linspace(a.g_min, a.g_max, a.g_steps),
         sample_times,
         tolerance,
     };
+    let set = plan_outputs(
+        &a.out,
+        &["sweep.csv", "sweep.svg", "sweep.png"].map(String::from),
+    )?;
     let total = grid.len();
     let bar = if a.quiet {
         indicatif::ProgressBar::hidden()
@@ -322,7 +358,7 @@ pub fn sweep_cmd(a: SweepArgs) -> anyhow::Result<()> {
              Theorem 1 is about regulation (`sightline sweep` without `--scenario` runs the regulation problem)"
         );
     }
-    commit(&staged, &a.out)
+    commit(&staged, set, &a.out)
 }
 
 /// Entry point used by `main.rs` for `sightline sweep`.

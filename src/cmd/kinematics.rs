@@ -99,7 +99,12 @@ fn load(a: &Args) -> anyhow::Result<(Chain, String)> {
             nalgebra::Vector3::new(v[0], v[1], v[2])
         }
     };
-    let chain = Chain::from_urdf_file(path, base, tip, axis)?;
+    let loaded = sightline_kinematics::urdf::Robot::read(path)?.chain(base, tip, axis)?;
+    // Said once: joints without a usable velocity limit, mimic tags.
+    for w in &loaded.warnings {
+        eprintln!("warning: {w}");
+    }
+    let chain = loaded.chain;
     Ok((chain, format!("{} ({base} -> {tip})", path.display())))
 }
 

@@ -6,6 +6,31 @@ pub mod locate;
 pub mod track;
 pub mod vision;
 
+/// Plans the files `names` inside the directory `out` as one all-or-nothing output set, before
+/// the run: every path is checked now (a directory in the way, a name too long, a label used
+/// twice, an unwritable directory), so a run never works for nothing (see `sightline-io`).
+pub(crate) fn plan_outputs(
+    out: &std::path::Path,
+    names: &[String],
+) -> anyhow::Result<sightline_io::OutputSet> {
+    let mut set = sightline_io::OutputSet::new();
+    for n in names {
+        set.plan_in(out, n)
+            .map_err(|e| anyhow::anyhow!("--out {}: {e}", out.display()))?;
+    }
+    Ok(set)
+}
+
+/// Commits an output set; the error names the file that failed and says that the old files
+/// are kept (`what` says which outputs, e.g. "writing outputs to out/").
+pub(crate) fn commit_outputs(
+    set: sightline_io::OutputSet,
+    what: impl std::fmt::Display,
+) -> anyhow::Result<Vec<std::path::PathBuf>> {
+    set.commit()
+        .map_err(|e| anyhow::anyhow!("{what}: {e} (the old files are kept)"))
+}
+
 /// Collapses a multi-line message (e.g. a TOML parser's snippet) into one line.
 pub(crate) fn one_line(s: &str) -> String {
     let is_snippet = |l: &str| {

@@ -106,6 +106,8 @@ pub struct DemoArgs {
 
 /// One controller's job: everything a run needs, built before anything runs.
 struct Job {
+    /// The trace label (names `trace_<label>.csv`; checked with the outputs before the run).
+    label: String,
     cl: sightline_sim::ClosedLoop,
     source: Box<dyn FrameSource + Send>,
     localizer: Localizer,
@@ -162,8 +164,8 @@ fn scene_setup(
     let mut scene = scene;
     if let Some(a) = a {
         if let Some(n) = a.steps {
-            if n == 0 {
-                bail!("--steps 0: need at least 1 step");
+            if n == 0 || n > sightline_sim::MAX_STEPS {
+                bail!("--steps {n}: need 1..={}", sightline_sim::MAX_STEPS);
             }
             scene.spec.run.steps = n;
         }
@@ -188,9 +190,13 @@ fn scene_setup(
         // re-validate the overridden spec (limits, gains, ranges)
         scene = scene.rebuild().map_err(err1)?;
     }
+    for w in &scene.resolved.warnings {
+        eprintln!("warning: {w}");
+    }
     let mut jobs = Vec::new();
     for i in 0..scene.spec.run.controller.len() {
         jobs.push(Job {
+            label: scene.spec.run.controller[i].label(),
             cl: scene.closed_loop(i).map_err(err1)?,
             source: Box::new(scene.source()),
             localizer: scene.localizer().map_err(err1)?,
@@ -282,6 +288,7 @@ fn sequence_setup(a: &TrackArgs, subtitle: String) -> anyhow::Result<Setup> {
     let mut jobs = Vec::new();
     for i in 0..seq.controllers.len() {
         jobs.push(Job {
+            label: seq.controllers[i].label(),
             cl: seq.closed_loop(i).map_err(err1)?,
             source: Box::new(seq.source().map_err(err1)?),
             localizer: seq.localizer().map_err(err1)?,
@@ -337,14 +344,18 @@ fn run_job(
     mut job: Job,
     opts: &TrackOptions,
     realtime: Option<f64>,
-    stop: Option<&AtomicBool>,
+    stop: Option<&Arc<AtomicBool>>,
     keep: Option<&mut MontageFrames>,
 ) -> anyhow::Result<TrackRun> {
     let mut sim = SimulatedClock;
     let mut wall;
     let clock: &mut dyn Clock = match realtime {
         Some(t) => {
-            wall = WallClock::new(t);
+            // Interruptible: Ctrl-C ends even a long sleep between samples.
+            wall = match stop {
+                Some(s) => WallClock::new(t).with_stop(s.clone()),
+                None => WallClock::new(t),
+            };
             &mut wall
         }
         None => &mut sim,
@@ -385,7 +396,7 @@ fn run_job(
         &mut job.localizer,
         opts,
         clock,
-        stop,
+        stop.map(|s| &**s),
         &mut observer,
     )
     .map_err(err1)
@@ -582,6 +593,10 @@ fn execute(
         plant,
         synthetic,
     } = setup;
+    // Every output path and label is checked before the run (`--out` blocked, a name too long,
+    // two controllers with one label); the files are committed as one set at the end.
+    let labels: Vec<String> = jobs.iter().map(|j| j.label.clone()).collect();
+    let mut set = super::plan_outputs(out, &track_output_names(&labels, synthetic)?)?;
     let every = (opts.steps / 9).max(1);
     let mut frames = MontageFrames {
         every,
@@ -590,6 +605,12 @@ fn execute(
         save_error: None,
         saved: 0,
     };
+    if realtime && sample_time > sightline_sim::MAX_WALL_PERIOD_S {
+        bail!(
+            "sample time T = {sample_time} s: a real-time run (--realtime) needs T ≤ {} s",
+            sightline_sim::MAX_WALL_PERIOD_S
+        );
+    }
     let started = std::time::Instant::now();
     let results: Vec<TrackRun> = if realtime {
         let stop = Arc::new(AtomicBool::new(false));
@@ -761,9 +782,8 @@ fn execute(
     names.push("report.html".into());
     report.push(Section::new("Files").list(names));
     staged.add("report.html", report.to_html().into_bytes())?;
-    let written = staged
-        .commit(out)
-        .with_context(|| format!("writing outputs to {}", out.display()))?;
+    staged.stage_into(&mut set, out)?;
+    let written = super::commit_outputs(set, format_args!("writing outputs to {}", out.display()))?;
 
     if json {
         print!("{summary_json}");
@@ -823,6 +843,38 @@ fn execute(
         out.display()
     );
     Ok(())
+}
+
+/// Every file `execute` may write for these labels (the montage only when frames were kept).
+fn track_output_names(labels: &[String], synthetic: bool) -> anyhow::Result<Vec<String>> {
+    for (i, l) in labels.iter().enumerate() {
+        if labels[..i].contains(l) {
+            bail!("two controllers share the label `{l}`: give them distinct `name`s");
+        }
+    }
+    let mut names: Vec<String> = labels.iter().map(|l| format!("trace_{l}.csv")).collect();
+    names.extend(
+        [
+            "metrics.json",
+            "tracking.json",
+            "montage.png",
+            "report.html",
+        ]
+        .map(String::from),
+    );
+    let mut stems = vec![
+        "fig3_orientation",
+        "fig4_errors_controls",
+        "fig_pointing_error",
+    ];
+    if synthetic {
+        stems.push("fig_localisation");
+    }
+    for stem in stems {
+        names.push(format!("{stem}.png"));
+        names.push(format!("{stem}.svg"));
+    }
+    Ok(names)
 }
 
 fn command_line() -> String {

@@ -158,13 +158,10 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
 
 /// Reads an image file as 8-bit RGB; errors name the file. Zero-size images are rejected.
 pub fn read_rgb_image(path: &Path) -> anyhow::Result<image::RgbImage> {
-    let reader = image::ImageReader::open(path)
-        .with_context(|| format!("cannot open image {}", path.display()))?
-        .with_guessed_format()
-        .with_context(|| format!("cannot read image {}", path.display()))?;
-    let img = reader
-        .decode()
-        .with_context(|| format!("cannot decode image {}", path.display()))?;
+    // The project's loader: a truncated PNG or JPEG is an error naming the file (the `image`
+    // crate alone decodes a cut JPEG with grey filler), and the pixel budget is checked from
+    // the header before decoding.
+    let img = sightline_vision::image_io::load_rgb(path).map_err(|e| anyhow::anyhow!("{e}"))?;
     if img.width() == 0 || img.height() == 0 {
         bail!(
             "image {} has zero size ({}x{})",
@@ -173,7 +170,7 @@ pub fn read_rgb_image(path: &Path) -> anyhow::Result<image::RgbImage> {
             img.height()
         );
     }
-    Ok(img.to_rgb8())
+    Ok(img)
 }
 
 fn encode_png(
@@ -265,6 +262,17 @@ pub fn hsv(mut a: HsvArgs) -> anyhow::Result<()> {
     if a.learn.is_none() {
         a.range.spec()?; // report a bad or missing --range before reading the image
     }
+    // Every output path is checked before the work; the outputs are committed as one set.
+    let mut set = sightline_io::OutputSet::new();
+    for (flag, p) in [
+        ("--mask-out", &a.mask_out),
+        ("--hsv-out", &a.hsv_out),
+        ("--overlay", &a.overlay),
+    ] {
+        if let Some(p) = p {
+            set.plan(p).map_err(|e| anyhow::anyhow!("{flag} {e}"))?;
+        }
+    }
     let img = read_rgb_image(&a.image)?;
     let (w, h) = img.dimensions();
     if let Some(rect) = a.learn {
@@ -307,8 +315,11 @@ pub fn hsv(mut a: HsvArgs) -> anyhow::Result<()> {
         ));
     }
     for (p, bytes) in &outputs {
-        sightline_report::write_atomic(p, bytes)
+        set.put_path(p, bytes)
             .with_context(|| format!("cannot write {}", p.display()))?;
+    }
+    if !set.is_empty() {
+        super::commit_outputs(set, "writing the images")?;
     }
     if a.json {
         outln!(

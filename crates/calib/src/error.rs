@@ -147,4 +147,7 @@ pub enum CalibError {
     /// Writing an output failed.
     #[error(transparent)]
     Camera(#[from] sightline_camera::CameraError),
+    /// An output could not be planned, staged or committed (see `sightline-io`).
+    #[error(transparent)]
+    Output(#[from] sightline_io::OutputError),
 }

@@ -888,10 +888,23 @@ impl StereoResult {
         ]
     }
 
-    /// Writes all outputs (each atomically: temp file + rename, so an existing file is only
-    /// replaced by a complete one). Format of `out` by extension (`.yml`/`.yaml`/`.xml`).
-    /// Returns the paths written.
+    /// Writes all outputs as one set, all or nothing (see [`sightline_io::OutputSet`]: an
+    /// existing file is only replaced by a complete one, and a failure restores every file).
+    /// Format of `out` by extension (`.yml`/`.yaml`/`.xml`). Returns the paths written.
     pub fn write_files(&self, out: &Path) -> Result<Vec<PathBuf>, CalibError> {
+        let mut set = sightline_io::OutputSet::new();
+        self.stage_files(&mut set, out)?;
+        Ok(set.commit()?)
+    }
+
+    /// Stages the outputs of [`write_files`](Self::write_files) in `set` (planning the paths
+    /// not planned yet), so that a caller can plan them before the calibration and commit them
+    /// together with other files (e.g. corner overlays). Returns the paths staged.
+    pub fn stage_files(
+        &self,
+        set: &mut sightline_io::OutputSet,
+        out: &Path,
+    ) -> Result<Vec<PathBuf>, CalibError> {
         let paths = Self::output_paths(out);
         let fs = self.storage();
         let text = match out
@@ -915,10 +928,15 @@ impl StereoResult {
             serde_json::to_string_pretty(&self.summary()).map_err(|e| CalibError::Numerical {
                 what: e.to_string(),
             })?;
-        sightline_camera::write_atomic(&paths[0], text.as_bytes())?;
-        l.write(&paths[1])?;
-        r.write(&paths[2])?;
-        sightline_camera::write_atomic(&paths[3], json.as_bytes())?;
+        let contents = [
+            text.into_bytes(),
+            l.to_yaml_string().into_bytes(),
+            r.to_yaml_string().into_bytes(),
+            json.into_bytes(),
+        ];
+        for (p, bytes) in paths.iter().zip(&contents) {
+            set.put_path(p, bytes)?;
+        }
         Ok(paths.to_vec())
     }
 }

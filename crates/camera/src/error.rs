@@ -20,6 +20,9 @@ pub enum CameraError {
         /// The underlying I/O error.
         error: std::io::Error,
     },
+    /// An output could not be planned, staged or committed (see `sightline-io`).
+    #[error(transparent)]
+    Output(#[from] sightline_io::OutputError),
     /// The file is not syntactically valid YAML / XML / text of the expected format.
     #[error("{file}: cannot parse {format}: {message}")]
     Parse {

@@ -78,7 +78,7 @@ pub enum KinematicsError {
         max_velocity: f64,
     },
     /// A joint position is outside its limits (from [`crate::Chain::check_limits`]).
-    #[error("joint `{joint}`: position {value} rad is outside [{lower}, {upper}]")]
+    #[error("joint `{joint}`: position {value:?} rad is outside [{lower}, {upper}]")]
     OutOfLimits {
         /// Joint name.
         joint: String,

@@ -43,6 +43,9 @@ pub enum ReportError {
         /// The operating-system error (shown in the message, so it is not also a `source`).
         error: std::io::Error,
     },
+    /// An output could not be planned, staged or committed (see `sightline-io`).
+    #[error(transparent)]
+    Output(#[from] sightline_io::OutputError),
     /// A file name given to an output directory is not a plain file name.
     #[error("output file name `{name}` must be a plain file name (no directories, not empty)")]
     BadFileName {

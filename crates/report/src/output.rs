@@ -1,17 +1,15 @@
-//! Writing output files atomically.
+//! Writing output files atomically, through `sightline-io`.
 //!
-//! Every file is written to a temporary sibling (`.<name>.tmp-<pid>-<n>`) and renamed over the
-//! final name only once it is complete, so an error (or a crash) never leaves a half-written
-//! file under the final name. A [`Staged`] set goes one step further: all files are rendered in
-//! memory first and only written when everything succeeded, so a failing run writes nothing.
+//! Every file is staged in a temporary sibling (`.sightline-<pid>-<n>.tmp`) and renamed over the
+//! final name only once complete. A [`Staged`] set goes further: all files are rendered in
+//! memory first and committed as one [`sightline_io::OutputSet`], so a failing run writes
+//! nothing and a failing commit restores the old set.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+
+use sightline_io::OutputSet;
 
 use crate::error::{ReportError, Result};
-
-static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {
     move |error| ReportError::Io {
@@ -20,7 +18,8 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {
     }
 }
 
-/// Writes `bytes` to `path` atomically: temp file in the same directory, flush, rename.
+/// Writes `bytes` to `path` atomically: temp file in the same directory, flush, rename (a
+/// device, FIFO or symlink is written through, never replaced; see `sightline-io`).
 ///
 /// On any error the temporary file is removed and `path` is untouched (its previous content, if
 /// any, survives).
@@ -36,31 +35,7 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {
 /// std::fs::remove_dir_all(&dir).unwrap();
 /// ```
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let file_name = path
-        .file_name()
-        .ok_or_else(|| ReportError::BadFileName {
-            name: path.display().to_string(),
-        })?
-        .to_string_lossy()
-        .into_owned();
-    let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
-    let tmp = dir.join(format!(".{file_name}.tmp-{}-{n}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp).map_err(io_err(&tmp))?;
-        f.write_all(bytes).map_err(io_err(&tmp))?;
-        f.flush().map_err(io_err(&tmp))?;
-        f.sync_all().map_err(io_err(&tmp))?;
-        drop(f);
-        std::fs::rename(&tmp, path).map_err(io_err(path))
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    Ok(sightline_io::write_atomic(path, bytes)?)
 }
 
 /// An output directory: created on demand, files written into it atomically.
@@ -97,25 +72,16 @@ impl OutputDir {
 }
 
 fn check_name(name: &str) -> Result<()> {
-    let ok = !name.is_empty()
-        && name != "."
-        && name != ".."
-        && !name.contains('/')
-        && !name.contains('\\')
-        && !name.contains('\0');
-    if ok {
-        Ok(())
-    } else {
-        Err(ReportError::BadFileName {
-            name: name.to_string(),
-        })
-    }
+    sightline_io::check_plain_name(name).map_err(|_| ReportError::BadFileName {
+        name: name.to_string(),
+    })
 }
 
 /// A set of output files held in memory until [`Staged::commit`].
 ///
 /// Build every output first (figures, CSV, JSON, HTML); if anything fails nothing has been
-/// written. `commit` then writes each file atomically, in insertion order.
+/// written. `commit` then writes the files as one [`OutputSet`]: all of them, or (on an error)
+/// none, the old files kept exactly as they were.
 ///
 /// ```
 /// use sightline_report::Staged;
@@ -174,17 +140,23 @@ impl Staged {
         self.files.is_empty()
     }
 
-    /// Creates `dir` if missing and writes every file atomically. Returns the written paths.
+    /// Creates `dir` if missing and writes every file, all or nothing. Returns the written paths.
     ///
-    /// Each file is either its complete new content or untouched; if the disk fails midway,
-    /// the files written before the failure keep their new content (each complete) and the
+    /// On an error no file under a final name has changed (see [`OutputSet::commit`]); the
     /// error names the file that failed.
     pub fn commit(&self, dir: impl AsRef<Path>) -> Result<Vec<PathBuf>> {
-        let out = OutputDir::create(dir)?;
-        self.files
-            .iter()
-            .map(|(name, bytes)| out.write(name, bytes))
-            .collect()
+        let mut set = OutputSet::new();
+        self.stage_into(&mut set, dir.as_ref())?;
+        Ok(set.commit()?)
+    }
+
+    /// Stages every file as `dir/<name>` in `set` (planning the ones not planned yet, e.g. by a
+    /// check before the run), so that other outputs can join the same commit.
+    pub fn stage_into(&self, set: &mut OutputSet, dir: &Path) -> Result<()> {
+        for (name, bytes) in &self.files {
+            set.put_path(dir.join(name), bytes)?;
+        }
+        Ok(())
     }
 }
 
@@ -193,9 +165,8 @@ mod tests {
     use super::*;
 
     fn tmpdir(tag: &str) -> PathBuf {
-        let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
         let d = std::env::temp_dir().join(format!(
-            "sightline-report-test-{tag}-{}-{n}",
+            "sightline-report-test-{tag}-{}",
             std::process::id()
         ));
         let _ = std::fs::remove_dir_all(&d);
@@ -219,7 +190,7 @@ mod tests {
     }
 
     // Expected: a failing write (target is an existing directory) keeps the directory intact
-    // and removes its temporary file.
+    // and leaves no temporary file (refused when planned, before anything is written).
     #[test]
     fn failed_rename_cleans_up() {
         let d = tmpdir("fail");
@@ -227,7 +198,13 @@ mod tests {
         std::fs::create_dir(d.join("busy")).unwrap();
         std::fs::write(d.join("busy").join("keep"), b"k").unwrap();
         let err = out.write("busy", b"data").unwrap_err();
-        assert!(matches!(err, ReportError::Io { .. }), "{err}");
+        assert!(
+            matches!(
+                err,
+                ReportError::Output(sightline_io::OutputError::IsDirectory { .. })
+            ),
+            "{err}"
+        );
         assert!(err.to_string().contains("busy"), "{err}");
         let names: Vec<_> = std::fs::read_dir(&d)
             .unwrap()

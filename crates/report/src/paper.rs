@@ -773,6 +773,46 @@ pub const FIGURE_STEMS: [&str; 4] = [
     "fig_angle_error",
 ];
 
+/// The file names [`build_outputs`] can write for runs with these labels (in its order; the
+/// figure of the sliding variable is listed although it is only written when a run has s or
+/// z). Lets a command plan and check every output path before the run.
+///
+/// Errors: [`ReportError::DuplicateLabel`] if two labels are equal (their traces would
+/// collide), checked here before any work.
+///
+/// ```
+/// let names = sightline_report::paper::output_names(&["dismc", "pid"]).unwrap();
+/// assert_eq!(names[..3], ["trace_dismc.csv", "trace_pid.csv", "metrics.json"]);
+/// assert_eq!(names.last().unwrap(), "report.html");
+/// assert!(sightline_report::paper::output_names(&["pid", "pid"]).is_err());
+/// ```
+pub fn output_names<S: AsRef<str>>(labels: &[S]) -> Result<Vec<String>> {
+    check_distinct_labels(labels.iter().map(AsRef::as_ref))?;
+    let mut names: Vec<String> = labels
+        .iter()
+        .map(|l| format!("trace_{}.csv", l.as_ref()))
+        .collect();
+    names.push("metrics.json".into());
+    for stem in FIGURE_STEMS {
+        names.push(format!("{stem}.png"));
+        names.push(format!("{stem}.svg"));
+    }
+    names.push("report.html".into());
+    Ok(names)
+}
+
+fn check_distinct_labels<'a>(labels: impl Iterator<Item = &'a str>) -> Result<()> {
+    let labels: Vec<&str> = labels.collect();
+    for (i, l) in labels.iter().enumerate() {
+        if labels[..i].contains(l) {
+            return Err(ReportError::DuplicateLabel {
+                label: l.to_string(),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Builds every output of a run set in memory: `trace_<label>.csv` per run, `metrics.json`,
 /// each figure as `<stem>.svg` and `<stem>.png` (see [`FIGURE_STEMS`]; `fig_sliding` only if a
 /// run has s or z), and `report.html`. Nothing touches the disk: call [`Staged::commit`].
@@ -780,13 +820,7 @@ pub const FIGURE_STEMS: [&str; 4] = [
 /// Errors: [`ReportError::DuplicateLabel`] if two runs share a label; rendering errors.
 pub fn build_outputs(runs: &[Run], opts: &OutputOptions) -> Result<Staged> {
     let refs: Vec<&Run> = runs.iter().collect();
-    for (i, r) in runs.iter().enumerate() {
-        if runs[..i].iter().any(|q| q.trace.label == r.trace.label) {
-            return Err(ReportError::DuplicateLabel {
-                label: r.trace.label.clone(),
-            });
-        }
-    }
+    check_distinct_labels(runs.iter().map(|r| r.trace.label.as_str()))?;
     let mut staged = Staged::new();
     for r in runs {
         let csv = r.trace.to_csv_string();

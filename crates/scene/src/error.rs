@@ -64,6 +64,29 @@ pub enum SceneError {
         /// Camera height.
         want_h: u32,
     },
+    /// A rig's cameras are too large to render within the memory budget (estimated before
+    /// anything is allocated).
+    #[error(
+        "the rig's cameras ({left_w}×{left_h} and {right_w}×{right_h} px) need about {need_mib} MiB \
+         to render (ray maps, frames and segmentation buffers, {per_px} bytes per pixel), more \
+         than the memory budget of {budget_mib} MiB"
+    )]
+    TooLarge {
+        /// Left camera width (px).
+        left_w: u32,
+        /// Left camera height (px).
+        left_h: u32,
+        /// Right camera width (px).
+        right_w: u32,
+        /// Right camera height (px).
+        right_h: u32,
+        /// Estimated need (MiB).
+        need_mib: u64,
+        /// Bytes per pixel of the estimate.
+        per_px: u64,
+        /// The budget (MiB).
+        budget_mib: u64,
+    },
     /// A ray map was built with a zero or inconsistent size.
     #[error("ray map of {width}×{height} is invalid: {reason}")]
     RayMap {

@@ -33,7 +33,10 @@ mod spec;
 pub use background::{Backdrop, Background, Lighting};
 pub use error::{Result, SceneError};
 pub use raymap::RayMap;
-pub use render::{CameraPose, Sensor, Side, Sphere, StereoRenderer};
+pub use render::{
+    CameraPose, RENDER_BYTES_PER_PIXEL, RENDER_MEMORY_BUDGET, Sensor, Side, Sphere, StereoRenderer,
+    render_memory_estimate,
+};
 pub use spec::{
     BackgroundSpec, LightingSpec, Occlusion, PathSpec, SceneSpec, SensorSpec, TargetSpec,
 };

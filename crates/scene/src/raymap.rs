@@ -51,6 +51,14 @@ impl RayMap {
                 reason: "needs at least 2×2 pixels".into(),
             });
         }
+        // Pixel indices are `u32` (`v·width + u`).
+        if u64::from(width) * u64::from(height) > u64::from(u32::MAX) {
+            return Err(SceneError::RayMap {
+                width,
+                height,
+                reason: "more than 2^32 pixels".into(),
+            });
+        }
         let n = (width as usize) * (height as usize);
         let mut rays = vec![[0.0f32; 3]; n];
         let mut valid = vec![false; n];

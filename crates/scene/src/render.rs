@@ -89,6 +89,28 @@ pub struct StereoRenderer {
     scratch2: Vec<f32>,
 }
 
+/// Bytes per camera pixel a tracking run keeps: the ray map (12 + 4 + 1), the rendered RGB
+/// frame (3), its HSV copy (3), the mask (1) and the blob labels (4), with room for the
+/// montage and the decoder's copy (12).
+pub const RENDER_BYTES_PER_PIXEL: u64 = 40;
+
+/// Memory budget for rendering a stereo rig: 2 GiB (two 4K cameras need 1.2 GiB).
+pub const RENDER_MEMORY_BUDGET: u64 = 2 << 30;
+
+/// Estimated bytes to render one `width × height` camera ([`RENDER_BYTES_PER_PIXEL`] each).
+///
+/// ```
+/// use sightline_scene::{RENDER_MEMORY_BUDGET, render_memory_estimate};
+/// assert!(2 * render_memory_estimate(3840, 2160) < RENDER_MEMORY_BUDGET);
+/// // The issue's 100000 × 100000 px rig (once a 120 GB allocation) is far over.
+/// assert!(render_memory_estimate(100_000, 100_000) > 100 * RENDER_MEMORY_BUDGET);
+/// ```
+pub fn render_memory_estimate(width: u32, height: u32) -> u64 {
+    u64::from(width)
+        .saturating_mul(u64::from(height))
+        .saturating_mul(RENDER_BYTES_PER_PIXEL)
+}
+
 impl StereoRenderer {
     /// A renderer from both cameras' ray maps and the rig's extrinsics
     /// (`X_right = right_from_left · X_left + left_in_right`, metres).
@@ -114,7 +136,24 @@ impl StereoRenderer {
     /// A renderer for a calibrated rig: each camera's ray map from its intrinsics and
     /// distortion, the extrinsics from the rig (`X_right = R·X_left + T`). `R` is
     /// re-orthonormalised (nearest rotation) to absorb rounding in calibration files.
+    ///
+    /// Errors: [`SceneError::TooLarge`] when the two cameras' [`render_memory_estimate`]
+    /// exceeds [`RENDER_MEMORY_BUDGET`] (checked before anything is allocated).
     pub fn from_rig(rig: &sightline_camera::StereoRig) -> Result<Self> {
+        let (l, r) = (&rig.left, &rig.right);
+        let need = render_memory_estimate(l.width, l.height)
+            .saturating_add(render_memory_estimate(r.width, r.height));
+        if need > RENDER_MEMORY_BUDGET {
+            return Err(SceneError::TooLarge {
+                left_w: l.width,
+                left_h: l.height,
+                right_w: r.width,
+                right_h: r.height,
+                need_mib: need >> 20,
+                per_px: RENDER_BYTES_PER_PIXEL,
+                budget_mib: RENDER_MEMORY_BUDGET >> 20,
+            });
+        }
         let left = RayMap::from_camera(&rig.left)?;
         let right = RayMap::from_camera(&rig.right)?;
         let r = Rotation3::from_matrix_eps(&rig.rotation, 1e-12, 100, Rotation3::identity());

@@ -350,12 +350,12 @@ impl SceneSpec {
                 tile_deg,
             } => {
                 let p = Self::resolve_path(base_dir, image);
-                let img = image::open(&p)
-                    .map_err(|e| SceneError::Image {
+                // The project's loader: a truncated JPEG/PNG is an error, not grey filler.
+                let img =
+                    sightline_vision::image_io::load_rgb(&p).map_err(|e| SceneError::Image {
                         path: p.clone(),
-                        message: e.to_string(),
-                    })?
-                    .to_rgb8();
+                        message: e.kind.to_string(),
+                    })?;
                 if img.width() == 0 || img.height() == 0 {
                     return Err(SceneError::Image {
                         path: p,

@@ -4,8 +4,9 @@ use crate::SimError;
 use std::path::Path;
 
 /// Read `path` and return, for every data row, the values of `columns` (by header name, in that
-/// order). Extra columns are ignored; blank lines are skipped; every listed cell must parse as a
-/// finite `f64`.
+/// order). Extra named columns are ignored; blank lines are skipped; every row must have as many
+/// fields as the header (a row with an extra or a missing cell is an error naming the line and
+/// both counts); every listed cell must parse as a finite `f64`.
 pub(crate) fn read_columns(
     path: &Path,
     columns: &[&str],
@@ -59,6 +60,17 @@ pub(crate) fn parse_columns(
         if rec.iter().all(|c| c.is_empty()) {
             continue;
         }
+        if rec.len() != headers.len() {
+            return Err(SimError::Csv {
+                file: file.to_owned(),
+                message: format!(
+                    "line {line}: {} fields, but the header has {} ({})",
+                    rec.len(),
+                    headers.len(),
+                    headers.iter().collect::<Vec<_>>().join(",")
+                ),
+            });
+        }
         let mut row = Vec::with_capacity(columns.len());
         for (c, &i) in columns.iter().zip(&idx) {
             let cell = rec.get(i).unwrap_or("");
@@ -99,4 +111,29 @@ pub(crate) fn check_k_sequence(rows: &[(u64, Vec<f64>)], file: &str) -> Result<(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_columns;
+
+    // Issue 12 item 9: a row with an extra column was accepted (the reader is flexible so that
+    // blank lines pass); the count is now checked against the header (RFC 4180: "each line
+    // should contain the same number of fields throughout the file").
+    #[test]
+    fn issue12_item9_a_row_with_an_extra_column_is_refused() {
+        let text = "k,ad_x,ad_y,ad_z\n0,1,0,0\n1,1,0,0,7\n";
+        let e = parse_columns(text, "ref.csv", &["k", "ad_x", "ad_y", "ad_z"]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "ref.csv: line 3: 5 fields, but the header has 4 (k,ad_x,ad_y,ad_z)"
+        );
+        let short = "k,ad_x,ad_y,ad_z\n0,1,0\n";
+        let e = parse_columns(short, "ref.csv", &["k", "ad_x", "ad_y", "ad_z"]).unwrap_err();
+        assert!(e.to_string().contains("line 2: 3 fields"), "{e}");
+        // Blank lines and comments still pass; extra named columns are still ignored.
+        let ok = "k,ad_x,ad_y,ad_z,note\n# c\n0,1,0,0,5\n\n1,1,0,0,6\n";
+        let rows = parse_columns(ok, "ref.csv", &["k", "ad_x", "ad_y", "ad_z"]).unwrap();
+        assert_eq!(rows.len(), 2);
+    }
 }

@@ -99,7 +99,7 @@ pub mod spec;
 mod sweep;
 mod trace;
 
-pub use clock::{Clock, RealtimeStats, SimulatedClock, WallClock};
+pub use clock::{Clock, MAX_WALL_PERIOD_S, RealtimeStats, SimulatedClock, WallClock};
 pub use closed_loop::{
     ClosedLoop, DIVERGED_THETA, DIVERGED_U, DIVERGED_X2, DriveOptions, LoopOptions, LoopState,
     NoiseOptions, Outcome, ReferenceSource, Setpoint, StepMode,
@@ -117,7 +117,7 @@ pub use spec::{
     build_controller,
 };
 pub use sweep::{SweepGrid, SweepPoint, sweep, write_sweep_csv};
-pub use trace::{Trace, TraceRow, angle_error_deg};
+pub use trace::{TRACE_MEMORY_BUDGET, Trace, TraceRow, angle_error_deg, trace_memory_estimate};
 
 pub use sightline_control as control;
 pub use sightline_head as head;

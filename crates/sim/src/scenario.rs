@@ -134,8 +134,11 @@ impl Scenario {
             }
             _ => {}
         }
-        let resolved = spec.run.resolve(base_dir, None)?;
-        let reference = Reference::load(&spec.reference, base_dir)?;
+        // The spec's paths are resolved now: load them as they are (resolving against
+        // `base_dir` again gave `sc/sc/ref.csv` for a scenario `sc/s.toml`; issue 12 item 8).
+        let here = Path::new("");
+        let resolved = spec.run.resolve(here, None)?;
+        let reference = Reference::load(&spec.reference, here)?;
         let what = match &spec.reference {
             ReferenceSpec::Directions(p) | ReferenceSpec::Points(p) => p.display().to_string(),
             _ => "reference".into(),
@@ -164,6 +167,12 @@ impl Scenario {
     pub fn with_plant(mut self, plant: PlantKind) -> Scenario {
         self.spec.run.plant = plant;
         self
+    }
+
+    /// What the user should be told about the chain (URDF joints without a usable velocity
+    /// limit, mimic tags), one line each naming the file; empty for the PTU preset.
+    pub fn warnings(&self) -> &[String] {
+        &self.resolved.warnings
     }
 
     /// The chain.

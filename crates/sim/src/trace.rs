@@ -33,6 +33,40 @@ pub struct TraceRow {
     pub extra: Vec<Option<f64>>,
 }
 
+/// Memory budget for the traces of one run (all controllers together): 2 GiB. A run keeps
+/// every row in memory and writes each trace as CSV text at the end; a run whose
+/// [`trace_memory_estimate`] exceeds this is refused when the file is loaded (key `steps`),
+/// instead of aborting when the allocator gives up (issue 12, item 5).
+pub const TRACE_MEMORY_BUDGET: u64 = 2 << 30;
+
+/// Estimated peak bytes one trace of `steps` samples of a `dof`-joint chain needs: the rows
+/// (the struct, its joint vectors, room for the tracker's extra cells, the allocator's
+/// headers), plus the CSV text written from it (about 24 bytes per number). Measured: a
+/// `simulate` of 200 000 steps with DISMC and PID on the PTU peaks at 440 MB RSS, 1100 bytes
+/// per row and controller; this estimate says about 1200.
+///
+/// ```
+/// use sightline_sim::{TRACE_MEMORY_BUDGET, trace_memory_estimate};
+/// // The paper's run (45 steps, 2 joints) is tiny; ten million steps of two controllers
+/// // (the issue's example, once 8 GB and an abort) are over the budget.
+/// assert!(trace_memory_estimate(45, 2) < 100_000);
+/// assert!(2 * trace_memory_estimate(10_000_000, 2) > TRACE_MEMORY_BUDGET);
+/// // Monotonic in steps and joints.
+/// assert!(trace_memory_estimate(1000, 6) > trace_memory_estimate(1000, 2));
+/// ```
+pub fn trace_memory_estimate(steps: usize, dof: usize) -> u64 {
+    const HEAP_HEADER: u64 = 16;
+    const EXTRA_CELLS: u64 = 8; // the tracker's extra columns
+    let dof = dof as u64;
+    let row = std::mem::size_of::<TraceRow>() as u64
+        + 2 * (8 * dof + HEAP_HEADER)
+        + EXTRA_CELLS * std::mem::size_of::<Option<f64>>() as u64
+        + HEAP_HEADER;
+    let numbers = 2 + 2 * dof + 3 * 3 + 3 * 2 + 1 + EXTRA_CELLS;
+    let csv = 24 * numbers;
+    (steps as u64).saturating_add(1).saturating_mul(row + csv)
+}
+
 /// A whole run of one controller: rows `k = 0..=steps` (fewer if it diverged).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Trace {

@@ -302,7 +302,15 @@ impl TrackScene {
                 TargetPath::from_csv(&SceneSpec::resolve_path(base_dir, f)).map_err(in_file)?
             }
         };
-        let mut renderer = StereoRenderer::from_rig(&rig)?;
+        // Refused from an estimate before any allocation, naming the file and key.
+        let mut renderer = StereoRenderer::from_rig(&rig).map_err(|e| match e {
+            e @ sightline_scene::SceneError::TooLarge { .. } => bad(
+                "scene.rig",
+                spec.scene.rig.display().to_string(),
+                &e.to_string(),
+            ),
+            e => TrackError::Scene(e),
+        })?;
         renderer.background = spec.scene.background(base_dir)?;
         // The renderer draws the target over the backdrop sphere (radius `distance` about the
         // base origin). That is exact only while the whole ball lies inside that sphere: then

@@ -210,9 +210,9 @@ impl DirSource {
 }
 
 fn load(path: &Path) -> std::result::Result<RgbImage, String> {
-    let img = image::open(path)
-        .map_err(|e| format!("{}: {e}", path.display()))?
-        .to_rgb8();
+    // The project's loader: a truncated JPEG/PNG is an unreadable frame, not grey filler; its
+    // messages already name the file.
+    let img = sightline_vision::image_io::load_rgb(path).map_err(|e| e.to_string())?;
     if img.width() == 0 || img.height() == 0 {
         return Err(format!("{}: zero-size image", path.display()));
     }

@@ -138,14 +138,19 @@ impl<H: Head + 'static> ClosedLoop<H> {
         // Before the first reference the run ends on the head's own axis.
         let mut a_d_last = None;
         let start = |s: &LoopState| s.forward().a;
+        let stopped = || stop.is_some_and(|s| s.load(Ordering::SeqCst));
         for k in 0..=steps {
-            if stop.is_some_and(|s| s.load(Ordering::SeqCst)) {
+            if !stopped() {
+                clock.wait_for_step(k);
+            }
+            // A stop before or during the wait (Ctrl-C in a long real-time sleep) ends the run
+            // here, without a step.
+            if stopped() {
                 // The final row shows where a wall-clock head is now.
                 self.refresh()?;
                 let a_d = a_d_last.unwrap_or_else(|| start(&self.state));
                 return Ok((a_d, None, true));
             }
-            clock.wait_for_step(k);
             self.refresh()?;
             if self.diverged {
                 break;

@@ -45,16 +45,24 @@ fn default_axis() -> [f64; 3] {
 impl ChainSpec {
     /// Build the chain, resolving a relative URDF path against `base_dir`.
     pub fn build(&self, base_dir: &Path) -> Result<Chain, SimError> {
+        Ok(self.build_with_warnings(base_dir)?.0)
+    }
+
+    /// [`build`](Self::build), with what the user should be told about a URDF chain (joints
+    /// without a usable velocity limit, mimic tags; one line each, naming the file), for the
+    /// command line to print once.
+    pub fn build_with_warnings(&self, base_dir: &Path) -> Result<(Chain, Vec<String>), SimError> {
         match self {
-            ChainSpec::Ptu => Ok(Chain::ptu()),
+            ChainSpec::Ptu => Ok((Chain::ptu(), Vec::new())),
             ChainSpec::Urdf(u) => {
                 let path = resolve(base_dir, &u.urdf);
-                Ok(Chain::from_urdf_file(
-                    &path,
+                let loaded = sightline_kinematics::urdf::Robot::read(&path)?.chain(
                     &u.base,
                     &u.tip,
                     Vector3::from(u.axis),
-                )?)
+                )?;
+                let warnings = loaded.warnings.iter().map(ToString::to_string).collect();
+                Ok((loaded.chain, warnings))
             }
         }
     }

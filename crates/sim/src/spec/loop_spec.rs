@@ -93,6 +93,9 @@ fn yes() -> bool {
 pub struct ResolvedLoop {
     /// The kinematic chain.
     pub chain: sightline_kinematics::Chain,
+    /// What the user should be told about the chain (URDF joints without a usable velocity
+    /// limit, mimic tags), one line each; printed once by the command line.
+    pub warnings: Vec<String>,
     /// `θ0` (rad), one per joint, inside the limits when `position_limits`.
     pub theta0: Vec<f64>,
     /// `γ_k` for every sample the run needs.
@@ -148,7 +151,7 @@ impl LoopSpec {
                 format!("{} must be finite and >= 0", n.sigma),
             ));
         }
-        let chain = self.chain.build(base_dir)?;
+        let (chain, warnings) = self.chain.build_with_warnings(base_dir)?;
         let theta0 = match (&self.theta0, default_theta0) {
             (Some(t), _) => t.clone(),
             (None, Some(t)) => t.to_vec(),
@@ -173,6 +176,23 @@ impl LoopSpec {
         .map_err(|source| SimError::Theta0 {
             source: Box::new(source),
         })?;
+        // Refuse from an estimate, before any work, a run whose traces cannot fit.
+        let need = crate::trace_memory_estimate(self.steps, chain.dof())
+            .saturating_mul(self.controller.len() as u64);
+        if need > crate::TRACE_MEMORY_BUDGET {
+            let gib = |b: u64| b as f64 / f64::from(1u32 << 30);
+            return Err(bad(
+                "steps",
+                format!(
+                    "{} steps of {} controller(s) on {} joints need about {:.1} GiB for the traces, more than the memory budget of {:.0} GiB: lower `steps`",
+                    self.steps,
+                    self.controller.len(),
+                    chain.dof(),
+                    gib(need),
+                    gib(crate::TRACE_MEMORY_BUDGET)
+                ),
+            ));
+        }
         let disturbance = crate::Disturbance::load(&self.disturbance, base_dir)?;
         if let crate::Disturbance::Samples(v) = &disturbance
             && v.len() < self.steps
@@ -210,6 +230,7 @@ impl LoopSpec {
         }
         Ok(ResolvedLoop {
             chain,
+            warnings,
             theta0,
             disturbance,
         })

@@ -82,6 +82,18 @@ impl<'de> Deserialize<'de> for ReferenceSpec {
     }
 }
 
+/// The unit vector along `v`, or `None` when `v` is not finite or shorter than 1e-12.
+///
+/// Scaled first: `‖(1e308, 1e308, 0)‖` overflows to ∞ and `v/∞ = 0` (a silent `[0, 0, 0]`
+/// reference, issue 12 item 9); the direction of `v` is that of `v / max|vᵢ|`.
+fn unit_direction(v: Vector3<f64>) -> Option<Vector3<f64>> {
+    if !v.iter().all(|x| x.is_finite()) || !(v.norm() > 1e-12) {
+        return None;
+    }
+    let w = v / v.amax();
+    Some(w / w.norm())
+}
+
 /// A resolved reference, ready to be sampled.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Reference {
@@ -104,9 +116,7 @@ impl Reference {
                 crate::csvio::check_k_sequence(&rows, &file)?;
                 let mut out = Vec::with_capacity(rows.len());
                 for (line, r) in &rows {
-                    let v = Vector3::new(r[1], r[2], r[3]);
-                    let n = v.norm();
-                    if !(n > 1e-12) {
+                    let Some(u) = unit_direction(Vector3::new(r[1], r[2], r[3])) else {
                         return Err(SimError::CsvCell {
                             file: file.clone(),
                             line: *line,
@@ -114,8 +124,8 @@ impl Reference {
                             value: format!("[{}, {}, {}]", r[1], r[2], r[3]),
                             reason: "the direction has zero length",
                         });
-                    }
-                    out.push(v / n);
+                    };
+                    out.push(u);
                 }
                 Ok(Reference::Directions(out))
             }
@@ -123,9 +133,7 @@ impl Reference {
                 base_dir, p,
             ))?)),
             ReferenceSpec::Constant(c) => {
-                let v = Vector3::from(*c);
-                let n = v.norm();
-                if !(n.is_finite() && n > 1e-12) {
+                let Some(u) = unit_direction(Vector3::from(*c)) else {
                     return Err(SimError::Scenario {
                         key: "reference.constant".into(),
                         message: format!(
@@ -133,8 +141,8 @@ impl Reference {
                             c[0], c[1], c[2]
                         ),
                     });
-                }
-                Ok(Reference::Constant(v / n))
+                };
+                Ok(Reference::Constant(u))
             }
             ReferenceSpec::Preset(name) => Ok(Reference::Target(TargetPath::from_name(name)?)),
         }
@@ -194,5 +202,25 @@ impl Reference {
                 (n > 1e-12 && n.is_finite()).then(|| d / n)
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // Issue 12 item 9: 1e308 components overflowed the norm and became a [0, 0, 0] reference.
+    // Expected: the direction of (1, 1, 0) is (1/√2, 1/√2, 0) (closed form), whatever the scale.
+    #[test]
+    fn issue12_item9_huge_reference_values_keep_their_direction() {
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        for s in [1e308, f64::MAX, 1.0, 1e-100] {
+            let u = unit_direction(Vector3::new(s, s, 0.0)).unwrap();
+            assert!((u - Vector3::new(h, h, 0.0)).norm() < 1e-15, "{s}: {u}");
+        }
+        let r = Reference::load(&ReferenceSpec::Constant([1e308, 1e308, 0.0]), Path::new(""));
+        assert!(matches!(r, Ok(Reference::Constant(u)) if (u.x - h).abs() < 1e-15));
+        assert!(unit_direction(Vector3::new(f64::INFINITY, 0.0, 0.0)).is_none());
+        assert!(unit_direction(Vector3::zeros()).is_none());
     }
 }
