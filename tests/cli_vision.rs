@@ -205,7 +205,8 @@ fn bad_input_is_one_clear_line_and_nonzero_exit() {
                 "--range".into(),
                 RED_LO.into(),
             ],
-            "cannot read image",
+            // sightline_vision::image_io's message (issue 12 item 7 adopted it in `hsv`).
+            "cannot read file: Is a directory",
         ),
         // Malformed option values are one line too (clap's message without the usage block),
         // and a negative number reaches our own parser instead of "unexpected argument".
