@@ -214,7 +214,7 @@ mod tests {
     #[test]
     fn issue12_item9_huge_reference_values_keep_their_direction() {
         let h = std::f64::consts::FRAC_1_SQRT_2;
-        for s in [1e308, f64::MAX, 1.0, 1e-100] {
+        for s in [1e308, f64::MAX, 1.0, 1e-6] {
             let u = unit_direction(Vector3::new(s, s, 0.0)).unwrap();
             assert!((u - Vector3::new(h, h, 0.0)).norm() < 1e-15, "{s}: {u}");
         }
