@@ -207,6 +207,15 @@ struct Run<'a> {
 }
 
 fn execute(session: TrackSession, run: Run<'_>) -> anyhow::Result<()> {
+    for w in &session.warnings {
+        eprintln!("warning: {w}");
+    }
+    // Every output path and label is checked before the run (`--out` blocked, a name too long,
+    // two controllers with one label); the files are committed as one set at the end.
+    let labels: Vec<&str> = session.jobs.iter().map(|j| j.label.as_str()).collect();
+    let names = sightline_report::tracking::output_names(&labels, session.synthetic)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut set = super::plan_outputs(run.out, &names)?;
     let mut frames = MontageFrames::new(session.opts.steps);
     let mut saved = FrameSaver::new(run.save_frames);
     let (title, description) = (session.title.clone(), session.description.clone());
@@ -239,10 +248,11 @@ fn execute(session: TrackSession, run: Run<'_>) -> anyhow::Result<()> {
         },
     )
     .map_err(|e| anyhow::anyhow!(one_line(&e.to_string())))?;
-    let written = outputs
-        .staged
-        .commit(run.out)
-        .with_context(|| format!("writing outputs to {}", run.out.display()))?;
+    outputs.staged.stage_into(&mut set, run.out)?;
+    let written = super::commit_outputs(
+        set,
+        format_args!("writing outputs to {}", run.out.display()),
+    )?;
     if run.json {
         print!("{}", outputs.summary_json);
         return Ok(());

@@ -19,6 +19,7 @@ mod calibrate;
 mod control;
 mod kinematics;
 mod locate;
+mod robust;
 mod track;
 mod vision;
 

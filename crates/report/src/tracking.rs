@@ -27,6 +27,55 @@ use crate::paper::{
 };
 use crate::table::Table;
 
+/// Every file [`tracking_outputs`] may write for runs with these labels (the montage only
+/// when frames were kept, `fig_localisation` only for synthetic scenes), so that a command can
+/// plan and check every output path before the run.
+///
+/// Errors: [`ReportError::DuplicateLabel`] if two labels are equal (their traces would
+/// collide).
+///
+/// ```
+/// let names = sightline_report::tracking::output_names(&["dismc", "pid"], false).unwrap();
+/// assert_eq!(names[..2], ["trace_dismc.csv", "trace_pid.csv"]);
+/// assert!(!names.contains(&"fig_localisation.png".to_string()));
+/// assert!(sightline_report::tracking::output_names(&["pid", "pid"], true).is_err());
+/// ```
+pub fn output_names<S: AsRef<str>>(labels: &[S], synthetic: bool) -> Result<Vec<String>> {
+    for (i, l) in labels.iter().enumerate() {
+        if labels[..i].iter().any(|q| q.as_ref() == l.as_ref()) {
+            return Err(ReportError::DuplicateLabel {
+                label: l.as_ref().to_string(),
+            });
+        }
+    }
+    let mut names: Vec<String> = labels
+        .iter()
+        .map(|l| format!("trace_{}.csv", l.as_ref()))
+        .collect();
+    names.extend(
+        [
+            "metrics.json",
+            "tracking.json",
+            "montage.png",
+            "report.html",
+        ]
+        .map(String::from),
+    );
+    let mut stems = vec![
+        "fig3_orientation",
+        "fig4_errors_controls",
+        "fig_pointing_error",
+    ];
+    if synthetic {
+        stems.push("fig_localisation");
+    }
+    for stem in stems {
+        names.push(format!("{stem}.png"));
+        names.push(format!("{stem}.svg"));
+    }
+    Ok(names)
+}
+
 /// One run's line of `tracking.json` and of the summary table.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RunSummary {

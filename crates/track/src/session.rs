@@ -12,6 +12,7 @@
 //! assert!(out.runs.iter().all(|r| r.trace.rows.len() == 4)); // k = 0..=3
 //! ```
 
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use sightline_sim::{ClosedLoop, ControllerSpec, PlantKind};
@@ -28,6 +29,9 @@ use crate::{SimulatedClock, WallClock};
 
 /// One controller's run, built before anything runs.
 pub struct TrackJob {
+    /// The trace label (names `trace_<label>.csv`; known before the run so that every output
+    /// path can be checked first).
+    pub label: String,
     /// The closed loop (simulated head at θ_0).
     pub cl: ClosedLoop,
     /// A fresh frame source.
@@ -86,6 +90,8 @@ pub struct TrackSession {
     pub plant: PlantKind,
     /// Synthetic scene (the truth is known: pointing errors are true errors).
     pub synthetic: bool,
+    /// Warnings from loading (e.g. URDF elements the reader ignored), for the user to see.
+    pub warnings: Vec<String>,
 }
 
 /// How a session is paced.
@@ -96,8 +102,8 @@ pub enum Pacing<'a> {
     /// The wall clock at period `T`, one controller after the other; `stop` (e.g. set by a
     /// Ctrl-C handler) ends the current run, keeping its rows, and skips the rest.
     Realtime {
-        /// The stop flag.
-        stop: &'a AtomicBool,
+        /// The stop flag (it also ends a sleep between samples, within 50 ms).
+        stop: &'a Arc<AtomicBool>,
     },
 }
 
@@ -114,11 +120,11 @@ impl TrackSession {
     /// again: limits, gains, ranges).
     pub fn from_scene(mut scene: TrackScene, ov: &SceneOverrides) -> Result<TrackSession> {
         if let Some(n) = ov.steps {
-            if n == 0 {
+            if n == 0 || n > sightline_sim::MAX_STEPS {
                 return Err(TrackError::Setting {
                     key: "steps",
-                    value: "0".into(),
-                    reason: "need at least 1 step".into(),
+                    value: n.to_string(),
+                    reason: format!("need 1..={}", sightline_sim::MAX_STEPS),
                 });
             }
             scene.spec.run.steps = n;
@@ -152,6 +158,7 @@ impl TrackSession {
         let mut jobs = Vec::new();
         for i in 0..scene.spec.run.controller.len() {
             jobs.push(TrackJob {
+                label: scene.spec.run.controller[i].label(),
                 cl: scene.closed_loop(i)?,
                 source: Box::new(scene.source()),
                 localizer: scene.localizer()?,
@@ -169,6 +176,7 @@ impl TrackSession {
             sample_time: scene.spec.run.sample_time,
             plant: scene.spec.run.plant,
             synthetic: true,
+            warnings: scene.resolved.warnings.clone(),
             jobs,
         })
     }
@@ -211,6 +219,7 @@ impl TrackSession {
         let mut jobs = Vec::new();
         for i in 0..seq.controllers.len() {
             jobs.push(TrackJob {
+                label: seq.controllers[i].label(),
                 cl: seq.closed_loop(i)?,
                 source: Box::new(seq.source()?),
                 localizer: seq.localizer()?,
@@ -236,6 +245,7 @@ impl TrackSession {
             sample_time: seq.sample_time,
             plant: seq.plant,
             synthetic: false,
+            warnings: Vec::new(),
             jobs,
         })
     }
@@ -257,6 +267,16 @@ impl TrackSession {
         } = self;
         let runs = match pacing {
             Pacing::Realtime { stop } => {
+                if sample_time > sightline_sim::MAX_WALL_PERIOD_S {
+                    return Err(TrackError::Setting {
+                        key: "sample_time",
+                        value: sample_time.to_string(),
+                        reason: format!(
+                            "a real-time run needs T ≤ {} s",
+                            sightline_sim::MAX_WALL_PERIOD_S
+                        ),
+                    });
+                }
                 let mut v = Vec::new();
                 let mut none = |_: &FrameEvent<'_>| {};
                 for (i, job) in jobs.into_iter().enumerate() {
@@ -265,8 +285,9 @@ impl TrackSession {
                     }
                     let obs: &mut dyn FnMut(&FrameEvent<'_>) =
                         if i == 0 { &mut *observer } else { &mut none };
-                    let mut clock = WallClock::new(sample_time);
-                    v.push(run_job(job, &opts, &mut clock, Some(stop), obs)?);
+                    // Interruptible: a stop ends even a long sleep between samples.
+                    let mut clock = WallClock::new(sample_time).with_stop(stop.clone());
+                    v.push(run_job(job, &opts, &mut clock, Some(&**stop), obs)?);
                 }
                 v
             }
