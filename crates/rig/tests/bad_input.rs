@@ -131,14 +131,22 @@ fn a_sample_time_shorter_than_the_frame_period_is_a_warning_twice_that_an_error(
     // 8 fps = 125 ms > T = 0.1 s: runs on, warned; samples without a new pair reuse one.
     let (run, _) = run_folders(demo_pair(), 8.0, 0.1, &flir);
     assert!(run.error.is_none(), "{:?}", run.error);
-    assert_eq!(run.summary.warnings.len(), 1, "{:?}", run.summary.warnings);
+    // Exactly one frame-period warning (a latency warning may join it on a loaded machine:
+    // the options insist, see common::options).
+    let period: Vec<&String> = run
+        .summary
+        .warnings
+        .iter()
+        .filter(|w| !w.contains("UNSTABLE: tracking anyway"))
+        .collect();
+    assert_eq!(period.len(), 1, "{:?}", run.summary.warnings);
     assert!(
-        run.summary.warnings[0].starts_with(
+        period[0].starts_with(
             "sample time 0.1 s is shorter than the frame period 125.0 ms: samples without a \
              new pair reuse the previous one"
         ),
         "{}",
-        run.summary.warnings[0]
+        period[0]
     );
     assert!(run.summary.frames.reused_samples > 0);
     // 4 fps = 250 ms ≥ 2T = 200 ms: every frame would be stale when used.

@@ -318,9 +318,13 @@ pub fn options(t: f64, duration: f64) -> sightline_rig::LiveOptions {
     o.duration = Some(duration);
     o.select = sightline_vision::SelectPolicy::Ball;
     o.min_area = 4;
+    // The check runs (its numbers are reported) but never refuses: on a loaded 2-core machine
+    // the measured latency of these loopback rigs can exceed the gain's delay margin, and the
+    // tests using these options are about something else (crates/rig/tests/latency.rs tests
+    // the refusal itself with its own options).
     o.latency_check = Some(sightline_rig::LatencyCheck {
         samples: 3,
-        insist: false,
+        insist: true,
     });
     o
 }
