@@ -29,26 +29,11 @@
 use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 use std::ops::{Add, Mul, Neg, Sub};
 
+mod error;
+pub use error::GaError;
+
 /// A vector of G(3,0,0): components on `e1, e2, e3`.
 pub type Vector = Vector3<f64>;
-
-/// Errors of the fallible constructors.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum GaError {
-    /// The rotation axis has zero length or a non-finite component.
-    #[error("rotation axis [{}, {}, {}] has zero length or a non-finite component", .axis[0], .axis[1], .axis[2])]
-    BadAxis {
-        /// The axis as given.
-        axis: [f64; 3],
-    },
-    /// The rotation angle is not finite.
-    #[error("rotation angle {angle} is not finite")]
-    BadAngle {
-        /// The angle as given (rad).
-        angle: f64,
-    },
-}
 
 /// A bivector `b23 e23 + b31 e31 + b12 e12` of G(3,0,0) (an oriented plane element).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
