@@ -77,7 +77,7 @@ pub use analysis::{
     PerAxisLoop, check_theorem1, jury_stable, stability_bounds, theorem1_bounds, theorem1_default_k,
 };
 pub use dismc::{Dismc, DismcParams, DismcVariant, Reading};
-pub use error::LatencyError;
+pub use error::{ControlError, LatencyError};
 pub use latency::{
     BestGain, CharPoly, DelayMargin, Edge, GainSet, LoopAnalysis, LoopLaw, MisalignmentTolerance,
     Sweep, SweepPoint, Timing, admissible_gains, analyse, best_gain, char_poly, check_timing,
@@ -216,82 +216,6 @@ pub struct Diagnostics {
     pub saturated: bool,
 }
 
-/// Errors of controller construction and stepping. Each carries the offending value.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum ControlError {
-    /// `G` (or `T`) violates Theorem 1: `2/(T−2) < G < 0` with `T < 2`.
-    #[error("{}", theorem1_message(*g, *sample_time, *lower))]
-    GainOutsideTheorem1 {
-        /// The gain given.
-        g: f64,
-        /// The sample time (s).
-        sample_time: f64,
-        /// The lower bound `2/(T−2)` (−inf when `T ≥ 2`).
-        lower: f64,
-    },
-    /// `G` satisfies Theorem 1's inequality but the nominal loop is unstable: for
-    /// `4/3 < T < 2` the printed bound is not sufficient, Jury also needs `G > −1/(T−1)`.
-    #[error(
-        "DISMC gain g = {g} at T = {sample_time} s satisfies Theorem 1's 2/(T-2) < g < 0 but the \
-         nominal loop is unstable: for T > 4/3 Jury's test also needs g > -1/(T-1) = {lower}; \
-         set allow_unproven_gains = true to run it anyway"
-    )]
-    GainUnstable {
-        /// The gain given.
-        g: f64,
-        /// The sample time (s).
-        sample_time: f64,
-        /// `−1/(T−1)`.
-        lower: f64,
-    },
-    /// `K` differs from Theorem 1's `K = (T−1)G`.
-    #[error(
-        "DISMC gain k = {k} differs from Theorem 1's K = (T-1)G = {expected}; \
-         set allow_unproven_gains = true to run it anyway"
-    )]
-    KOutsideTheorem1 {
-        /// The K given.
-        k: f64,
-        /// `(T−1)G`.
-        expected: f64,
-    },
-    /// A parameter is not finite or outside its domain.
-    #[error("controller parameter `{name}` = {value} is invalid: {reason}")]
-    InvalidParameter {
-        /// Parameter name as in scenario files.
-        name: &'static str,
-        /// The value given.
-        value: f64,
-        /// What is required.
-        reason: &'static str,
-    },
-    /// An input of the step is NaN or infinite.
-    #[error("controller input `{what}` is not finite (value {value})")]
-    NonFinite {
-        /// Which input (`e`, `y`, `a_d`, `jacobian`, `pinv`, `sample_time`).
-        what: &'static str,
-        /// The first offending value.
-        value: f64,
-    },
-    /// Sizes of `J`, `J⁺`, `u` or `bounds` do not agree.
-    #[error("controller input sizes disagree: {what} has {got}, expected {expected}")]
-    Shape {
-        /// Which input.
-        what: &'static str,
-        /// Size found.
-        got: usize,
-        /// Size expected.
-        expected: usize,
-    },
-    /// The computed command was not finite (overflow); `u = 0` was written.
-    #[error("controller produced a non-finite command for joint {joint}")]
-    NonFiniteOutput {
-        /// Joint index (0-based).
-        joint: usize,
-    },
-}
-
 /// A discrete-time joint-velocity controller for direction tracking.
 ///
 /// Implementations never allocate in [`Controller::step`] after the first step (buffers are sized
@@ -316,21 +240,6 @@ pub trait Controller: Send {
 
 // ---------------------------------------------------------------------------------------------
 // Shared helpers
-
-fn theorem1_message(g: f64, sample_time: f64, lower: f64) -> String {
-    if sample_time < 2.0 {
-        format!(
-            "DISMC gain g = {g} with sample time T = {sample_time} s is outside Theorem 1's bound \
-             2/(T-2) < g < 0 (here {lower} < g < 0); set allow_unproven_gains = true to run it anyway"
-        )
-    } else {
-        format!(
-            "DISMC sample time T = {sample_time} s is outside Theorem 1, which needs T < 2 s \
-             (then 2/(T-2) < g < 0); no gain, g = {g} included, is proven stable; \
-             set allow_unproven_gains = true to run it anyway"
-        )
-    }
-}
 
 fn first_non_finite(v: impl IntoIterator<Item = f64>) -> Option<f64> {
     v.into_iter().find(|x| !x.is_finite())
