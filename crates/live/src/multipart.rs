@@ -37,66 +37,12 @@
 
 use std::fmt;
 
+pub use crate::error::MultipartError;
+
 /// Default largest part body accepted (32 MiB: a 4K JPEG is a few MiB).
 pub const DEFAULT_MAX_PART: usize = 32 << 20;
 /// Default largest header block (of the response or of one part).
 pub const DEFAULT_MAX_HEADER: usize = 64 << 10;
-
-/// An error of the stream's framing that cannot be recovered from on this connection.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[non_exhaustive]
-pub enum MultipartError {
-    /// A part's body exceeds the size limit (without `Content-Length`: no delimiter within it).
-    #[error("multipart part {part} exceeds {limit} bytes{detail}")]
-    PartTooLarge {
-        /// 0-based index of the part.
-        part: u64,
-        /// The limit (bytes).
-        limit: usize,
-        /// ` (Content-Length N)` when the header announced it.
-        detail: String,
-    },
-    /// A header line longer than the limit (no line end).
-    #[error("multipart part {part}: header line longer than {limit} bytes")]
-    HeaderTooLong {
-        /// 0-based index of the part.
-        part: u64,
-        /// The limit (bytes).
-        limit: usize,
-    },
-    /// A `Content-Length` that is not a decimal number.
-    #[error("multipart part {part}: Content-Length `{value}` is not a byte count")]
-    BadContentLength {
-        /// 0-based index of the part.
-        part: u64,
-        /// The header's value.
-        value: String,
-    },
-    /// No boundary delimiter within the limit (a stream that is not multipart).
-    #[error("no multipart boundary{which} in the first {limit} bytes of the body")]
-    NoBoundary {
-        /// ` \`--B\`` when the boundary is known.
-        which: String,
-        /// Bytes searched.
-        limit: usize,
-    },
-    /// The stream ended in the middle of a part.
-    #[error("stream truncated in part {part} ({state}, {buffered} bytes buffered)")]
-    Truncated {
-        /// 0-based index of the cut part.
-        part: u64,
-        /// Where: `headers` or `body`.
-        state: &'static str,
-        /// Bytes of the unfinished part received.
-        buffered: usize,
-    },
-    /// Chunked transfer coding broke its rules.
-    #[error("chunked transfer coding: {message}")]
-    Chunked {
-        /// What is wrong, with the offending bytes.
-        message: String,
-    },
-}
 
 /// One part of the multipart body.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
