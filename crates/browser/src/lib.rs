@@ -26,7 +26,10 @@
 //! std::fs::write(dir.join("shot.png"), page.screenshot_png().unwrap()).unwrap();
 //! ```
 
+mod error;
 mod ws;
+
+pub use error::BrowserError;
 
 use std::io::{Read, Write};
 use std::net::TcpStream;
@@ -37,70 +40,6 @@ use std::time::{Duration, Instant};
 use serde_json::{Value, json};
 
 use ws::WebSocket;
-
-/// What went wrong driving the browser. One line each, naming the file, URL or method.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum BrowserError {
-    /// The browser could not be started.
-    #[error("cannot start {binary}: {source}")]
-    Spawn {
-        /// The binary.
-        binary: PathBuf,
-        /// The operating system's reason.
-        source: std::io::Error,
-    },
-    /// The browser started but did not open its DevTools endpoint (or exited).
-    #[error("{binary} did not start its DevTools endpoint: {reason} (see {log})")]
-    Startup {
-        /// The binary.
-        binary: PathBuf,
-        /// What happened.
-        reason: String,
-        /// Its log file.
-        log: PathBuf,
-    },
-    /// Reading or writing a socket or file failed.
-    #[error("{what}: {source}")]
-    Io {
-        /// The socket, URL or file.
-        what: String,
-        /// The reason.
-        source: std::io::Error,
-    },
-    /// The browser answered something unexpected.
-    #[error("DevTools protocol: {what}")]
-    Protocol {
-        /// What was unexpected.
-        what: String,
-    },
-    /// A DevTools method returned an error.
-    #[error("DevTools `{method}` failed: {message}")]
-    Cdp {
-        /// The method.
-        method: String,
-        /// The browser's message.
-        message: String,
-    },
-    /// A JavaScript expression threw.
-    #[error("JavaScript `{expr}` threw: {message}")]
-    Js {
-        /// The expression (shortened).
-        expr: String,
-        /// The exception.
-        message: String,
-    },
-    /// A wait ran out.
-    #[error("timed out after {after:?} waiting for {what} (last value: {last})")]
-    Timeout {
-        /// What was awaited.
-        what: String,
-        /// How long.
-        after: Duration,
-        /// The last value seen.
-        last: String,
-    },
-}
 
 /// The Chromium binary to use: `$SIGHTLINE_CHROMIUM`, `/usr/bin/chromium`, or `chromium` /
 /// `chromium-browser` on `PATH`; `None` if there is none.
