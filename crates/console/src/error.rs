@@ -201,3 +201,12 @@ impl ApiError {
         serde_json::json!({ "error": self.to_string() }).to_string()
     }
 }
+
+/// Why a request could not be read.
+#[derive(Debug)]
+pub enum ReadError {
+    /// The peer closed or timed out before a full request head: nothing to answer.
+    Closed,
+    /// A malformed or oversized request: answer with this error.
+    Api(ApiError),
+}

@@ -6,6 +6,7 @@
 use std::io::{self, Read, Write};
 
 use crate::ApiError;
+pub use crate::error::ReadError;
 
 /// The multipart boundary of `/left.mjpg` and `/right.mjpg`.
 pub const MJPEG_BOUNDARY: &str = "sightlineframe";
@@ -31,15 +32,6 @@ impl Request {
             .find(|(n, _)| n == name)
             .map(|(_, v)| v.as_str())
     }
-}
-
-/// Why a request could not be read.
-#[derive(Debug)]
-pub enum ReadError {
-    /// The peer closed or timed out before a full request head: nothing to answer.
-    Closed,
-    /// A malformed or oversized request: answer with this error.
-    Api(ApiError),
 }
 
 /// Read one request: a head of at most `max_head` bytes (request line and headers up to the
