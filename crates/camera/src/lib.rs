@@ -49,7 +49,6 @@
 //! assert!((dir.norm() - 1.0).abs() < 1e-15);
 //! ```
 
-mod atomic;
 mod error;
 mod middlebury;
 mod model;
@@ -58,7 +57,6 @@ mod stereo;
 mod storage;
 mod triangulate;
 
-pub use atomic::write_atomic;
 pub use error::{CameraError, ParseFrameError};
 pub use middlebury::{MiddleburyCalib, Pfm, parse_pfm, read_pfm};
 pub use model::{

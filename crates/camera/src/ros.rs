@@ -6,7 +6,6 @@ use std::path::Path;
 
 use nalgebra::{Matrix3, Matrix3x4};
 
-use crate::atomic::write_atomic;
 use crate::storage::fmt_real;
 use crate::{CameraError, CameraModel, Distortion, FileStorage, Node};
 
@@ -267,9 +266,12 @@ impl RosCameraInfo {
         s
     }
 
-    /// Writes the file atomically.
+    /// Writes the file atomically ([`sightline_io::write_atomic`]).
     pub fn write(&self, path: &Path) -> Result<(), CameraError> {
-        write_atomic(path, self.to_yaml_string().as_bytes())
+        Ok(sightline_io::write_atomic(
+            path,
+            self.to_yaml_string().as_bytes(),
+        )?)
     }
 }
 

@@ -491,6 +491,6 @@ impl FileStorage {
                 });
             }
         };
-        crate::atomic::write_atomic(path, text.as_bytes())
+        Ok(sightline_io::write_atomic(path, text.as_bytes())?)
     }
 }
