@@ -39,6 +39,7 @@ pub mod diversity;
 mod error;
 mod lm;
 pub mod order;
+mod overlay;
 pub mod pipeline;
 pub mod stereo;
 pub mod subpix;
@@ -47,6 +48,7 @@ pub mod zhang;
 pub use detect::{BoardSize, DetectOptions, Pass, find_chessboard};
 pub use error::CalibError;
 pub use lm::Pose;
+pub use overlay::{ROW_COLOURS, corner_overlay, overlay_names, overlay_stem};
 pub use pipeline::{
     DEFAULT_MAX_STEREO_RMS, Detection, StereoCalibOptions, StereoResult, Summary, ViewReport,
     board_points, calibrate_stereo_detections, calibrate_stereo_files, default_memory_budget,

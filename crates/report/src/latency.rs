@@ -1,9 +1,10 @@
 //! Latency and pose/image misalignment in reports: the stable region over (G, τ) or (G, δ)
 //! from `sightline_control::latency::sweep`, and the margins of a run's controllers.
 
+use sightline_sim::ControllerSpec;
 use sightline_sim::control::{
-    Edge, LatencyError, LoopLaw, Sweep, Timing, analyse, delay_margin, latency::MAX_AGE_SAMPLES,
-    misalignment_tolerance, stability_edge,
+    Edge, LatencyError, LoopLaw, PidParams, PidPlacement, Sweep, Timing, analyse, delay_margin,
+    latency::MAX_AGE_SAMPLES, misalignment_tolerance, stability_edge,
 };
 
 use crate::figure::{Color, Figure, LegendPosition, Panel, RefLine, Series};
@@ -407,6 +408,41 @@ pub fn edge_text(e: Edge, sample_time: f64) -> String {
 /// either sign: half a sample, inside the range `0.28 T ≤ τ < T` where the tolerances do not
 /// depend on τ for the paper's DISMC (docs/latency.md).
 pub const MISALIGNMENT_AT_LATENCY: f64 = 0.5;
+
+/// The laws whose latency margins a report states (the `laws` of [`crate::paper::OutputOptions`]):
+/// every controller (named by its label), and each PID also in the other placement with the same
+/// gains (the paper's printed form against the textbook one), named `LABEL, textbook placement`
+/// or `LABEL, paper placement`.
+///
+/// ```
+/// use sightline_report::analysed_laws;
+/// let s = sightline_sim::Scenario::paper();
+/// let laws = analysed_laws(&s.spec.run.controller);
+/// // DISMC and PID, plus the PID in the other placement.
+/// assert_eq!(laws.len(), s.spec.run.controller.len() + 1);
+/// assert!(laws.iter().any(|(n, _)| n.ends_with("placement")));
+/// ```
+pub fn analysed_laws(controllers: &[ControllerSpec]) -> Vec<(String, LoopLaw)> {
+    let mut laws = Vec::new();
+    for c in controllers {
+        let law = c.loop_law();
+        laws.push((c.label(), law));
+        if let LoopLaw::Pid(p) = law {
+            let (other, name) = match p.placement {
+                PidPlacement::Paper => (PidPlacement::Textbook, "textbook"),
+                PidPlacement::Textbook => (PidPlacement::Paper, "paper"),
+            };
+            laws.push((
+                format!("{}, {name} placement", c.label()),
+                LoopLaw::Pid(PidParams {
+                    placement: other,
+                    ..p
+                }),
+            ));
+        }
+    }
+    laws
+}
 
 /// One row per `(name, law)` at sample time `sample_time`: spectral radius without latency,
 /// delay margin (`delay_margin`), the frequency of the mode that goes unstable there, and the

@@ -37,12 +37,12 @@ pub use figure::{
 pub use font::{DEJAVU_SANS, ensure_font};
 pub use html::{Block, Report, Section};
 pub use latency::{
-    GainEdge, MISALIGNMENT_AT_LATENCY, RHO_CLASSES, TimingAxis, edge_text, margins_section,
-    margins_table, rho_class, timing_csv, timing_edges, timing_figure, timing_section,
-    timing_table,
+    GainEdge, MISALIGNMENT_AT_LATENCY, RHO_CLASSES, TimingAxis, analysed_laws, edge_text,
+    margins_section, margins_table, rho_class, timing_csv, timing_edges, timing_figure,
+    timing_section, timing_table,
 };
 pub use output::{OutputDir, Staged, write_atomic};
-pub use sweep::{SweepCell, SweepOutcome, sweep_figure};
+pub use sweep::{SweepCell, SweepOutcome, sweep_figure, sweep_section};
 pub use table::{Table, fmt_num};
 pub use tracking::{
     FrameSaver, RunSummary, TrackingOutputs, TrackingReport, png_bytes, run_notes, summary_table,

@@ -2,6 +2,7 @@
 //! Theorem 1's bounds 2/(T−2) < G < 0.
 
 use crate::figure::{Color, Figure, LegendPosition, Panel, RefLine, Series};
+use crate::html::Section;
 use crate::table::fmt_num;
 
 /// What happened at one grid point.
@@ -27,6 +28,54 @@ pub struct SweepCell {
     /// The residual error measure plotted against G (dimensionless; `sightline sweep` uses the
     /// RMS of ‖e‖ over the last third of the run); drawn as log10, values ≤ 1e-16 at −16.
     pub residual: f64,
+}
+
+impl From<&sightline_sim::SweepPoint> for SweepCell {
+    /// The cell of a simulated sweep point: diverged, else converged, else bounded; the residual
+    /// is the RMS of ‖e‖ over the last third of the run.
+    ///
+    /// ```
+    /// use sightline_report::{SweepCell, SweepOutcome};
+    /// let mut grid = sightline_sim::SweepGrid::paper_default();
+    /// grid.g = vec![-0.5];
+    /// grid.sample_times = vec![0.22];
+    /// let p = &sightline_sim::sweep(&grid, &|_| {})[0];
+    /// let c = SweepCell::from(p);
+    /// assert_eq!((c.g, c.outcome, c.residual), (-0.5, SweepOutcome::Converged, p.rms_last_third));
+    /// ```
+    fn from(p: &sightline_sim::SweepPoint) -> SweepCell {
+        SweepCell {
+            g: p.g,
+            sample_time: p.sample_time,
+            outcome: if p.diverged {
+                SweepOutcome::Diverged
+            } else if p.converged {
+                SweepOutcome::Converged
+            } else {
+                SweepOutcome::Bounded
+            },
+            residual: p.rms_last_third,
+        }
+    }
+}
+
+/// The report section of a simulated (G, T) sweep: its counts (`summary`, see
+/// [`sightline_sim::SweepSummary`]) and the figure `svg` (of [`sweep_figure`]).
+///
+/// ```
+/// let s = sightline_sim::SweepSummary { total: 2, converged: 1, diverged: 1, inside: 1, agree: 2 };
+/// let html = sightline_report::Report::new("t")
+///     .section(sightline_report::sweep_section(&s, "<svg/>".into()))
+///     .to_html();
+/// assert!(html.contains("2 points: 1 converged, 1 diverged, 0 bounded"));
+/// ```
+pub fn sweep_section(summary: &sightline_sim::SweepSummary, svg: String) -> Section {
+    Section::new("Simulated sweep over (G, T)")
+        .paragraph(format!("{summary} (sweep.csv)."))
+        .svg(
+            svg,
+            "sweep.svg: outcome over the (G, T) grid against Theorem 1.",
+        )
 }
 
 /// Theorem 1's lower bound 2/(T−2) from the control crate (for 0 < T < 2), else `None`.

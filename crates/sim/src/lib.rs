@@ -119,7 +119,7 @@ pub use spec::{
     MAX_STEPS, NoiseSpec, PidSpec, Reference, ReferenceSpec, ResolvedLoop, SmcSpec, UrdfChainSpec,
     build_controller,
 };
-pub use sweep::{SweepGrid, SweepPoint, sweep, write_sweep_csv};
+pub use sweep::{SweepGrid, SweepPoint, SweepSummary, sweep, write_sweep_csv};
 pub use trace::{TRACE_MEMORY_BUDGET, Trace, TraceRow, angle_error_deg, trace_memory_estimate};
 
 pub use sightline_control as control;

@@ -234,6 +234,73 @@ pub fn sweep(grid: &SweepGrid, progress: &(dyn Fn(usize) + Sync)) -> Vec<SweepPo
         .collect()
 }
 
+/// Counts over a sweep's points: how many converged, diverged or stayed bounded, how many lie
+/// inside Theorem 1, and on how many "converged" and "inside Theorem 1" agree.
+///
+/// Invariant: `converged + diverged + bounded() == total` (a point that diverged never
+/// converged).
+///
+/// ```
+/// use sightline_sim::{SweepGrid, SweepSummary, sweep};
+/// let mut grid = SweepGrid::paper_default();
+/// grid.g = vec![-0.5, -2.0];
+/// grid.sample_times = vec![0.22];
+/// let s = SweepSummary::of(&sweep(&grid, &|_| {}));
+/// assert_eq!((s.total, s.converged, s.inside), (2, 1, 1));
+/// assert_eq!(s.converged + s.diverged + s.bounded(), s.total);
+/// assert!(s.to_string().starts_with("2 points: 1 converged"));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SweepSummary {
+    /// Points in the sweep.
+    pub total: usize,
+    /// Points that converged.
+    pub converged: usize,
+    /// Points that diverged.
+    pub diverged: usize,
+    /// Points inside Theorem 1's bound.
+    pub inside: usize,
+    /// Points where `converged == inside_theorem1`.
+    pub agree: usize,
+}
+
+impl SweepSummary {
+    /// The counts over `points`.
+    pub fn of(points: &[SweepPoint]) -> SweepSummary {
+        let count = |f: &dyn Fn(&SweepPoint) -> bool| points.iter().filter(|p| f(p)).count();
+        SweepSummary {
+            total: points.len(),
+            converged: count(&|p| p.converged),
+            diverged: count(&|p| p.diverged),
+            inside: count(&|p| p.inside_theorem1),
+            agree: count(&|p| p.inside_theorem1 == p.converged),
+        }
+    }
+
+    /// Points that neither converged nor diverged.
+    pub fn bounded(&self) -> usize {
+        self.total - self.converged - self.diverged
+    }
+}
+
+/// `N points: C converged, D diverged, B bounded; I inside Theorem 1; converged ⇔ inside for A
+/// of N`.
+impl std::fmt::Display for SweepSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let total = self.total;
+        write!(
+            f,
+            "{total} points: {} converged, {} diverged, {} bounded; {} inside Theorem 1; \
+             converged ⇔ inside for {} of {total}",
+            self.converged,
+            self.diverged,
+            self.bounded(),
+            self.inside,
+            self.agree
+        )
+    }
+}
+
 /// Write sweep points as CSV (numbers in shortest round-trip form, e.g. `-0.5`, `1e-300`; never
 /// NaN or inf):
 /// `g,sample_time,inside_theorem1,spectral_radius,converged,diverged,final_error,rms_last_third,max_error,inside_stability_bounds`.

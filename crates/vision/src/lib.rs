@@ -56,6 +56,7 @@ pub mod image_io;
 mod learn;
 mod lut;
 mod morphology;
+mod overlay;
 mod range;
 mod segment;
 mod threshold;
@@ -68,6 +69,7 @@ pub use hsv::{ChannelOrder, HueScale, bgr_to_hsv, convert_to_hsv, rgb_to_hsv, rg
 pub use learn::{LearnParams, SampleRegion, learn_range};
 pub use lut::ColorLut;
 pub use morphology::Morphology;
+pub use overlay::blob_overlay;
 pub use range::{ColorSpec, HsvRange, MAX_RANGES};
 pub use segment::{Detection, Segmenter, SegmenterOptions, WindowedDetection};
 pub use window::Window;
