@@ -1,4 +1,14 @@
 //! One module per command family; each owns its clap `Args` and its `run` functions.
+
+/// `println!` that treats a closed stdout (`sightline … | head`) as the end of the output
+/// instead of panicking.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($arg)*);
+    }};
+}
+
 pub mod calibrate;
 pub mod calibrate_live;
 pub mod control;
