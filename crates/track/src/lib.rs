@@ -70,7 +70,7 @@ mod montage;
 pub use montage::{Tile, montage};
 mod session;
 pub use session::{
-    MontageFrames, Pacing, SceneOverrides, SequenceOverrides, SessionOutcome, TrackJob,
+    JobLoop, MontageFrames, Pacing, SceneOverrides, SequenceOverrides, SessionOutcome, TrackJob,
     TrackSession,
 };
 

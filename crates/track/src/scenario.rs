@@ -417,8 +417,7 @@ impl TrackScene {
                 key: "head".into(),
                 message: format!(
                     "`{head}`: this scene runs on an emulated unit; its loop is \
-                     TrackScene::closed_loop_on_head (the track command drives only the \
-                     simulated plant)"
+                     TrackScene::closed_loop_on_head (TrackSession::from_scene picks it)"
                 ),
             }
             .into());

@@ -15,6 +15,7 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use sightline_sim::on_head::ScenarioHead;
 use sightline_sim::{ClosedLoop, ControllerSpec, PlantKind};
 use sightline_vision::{ColorSpec, SelectPolicy};
 
@@ -32,12 +33,44 @@ pub struct TrackJob {
     /// The trace label (names `trace_<label>.csv`; known before the run so that every output
     /// path can be checked first).
     pub label: String,
-    /// The closed loop (simulated head at θ_0).
-    pub cl: ClosedLoop,
+    /// The closed loop at θ_0: on the simulated plant, or on the scene's emulated `head`.
+    pub cl: JobLoop,
     /// A fresh frame source.
     pub source: Box<dyn FrameSource + Send>,
     /// A fresh localiser.
     pub localizer: Localizer,
+}
+
+/// The loop a job drives: the simulated plant, or an emulated unit through its driver and
+/// protocol bytes on simulated time (a scene naming `head = "emu:flir"` or `"emu:dynamixel"`,
+/// [`TrackScene::closed_loop_on_head`]).
+///
+/// ```
+/// use sightline_track::{JobLoop, SceneOverrides, TrackScene, TrackSession};
+/// let mut scene = TrackScene::demo().unwrap();
+/// scene.spec.run.head = Some("emu:flir".into());
+/// let ov = SceneOverrides { steps: Some(2), ..SceneOverrides::default() };
+/// let session = TrackSession::from_scene(scene.rebuild().unwrap(), &ov).unwrap();
+/// assert!(matches!(session.jobs[0].cl, JobLoop::Head(_)));
+/// assert_eq!(session.head.as_deref(), Some("emu:flir"));
+/// ```
+pub enum JobLoop {
+    /// The simulated plant.
+    Plant(ClosedLoop),
+    /// An emulated unit seen through the scene's mount.
+    Head(ClosedLoop<ScenarioHead>),
+}
+
+impl From<ClosedLoop> for JobLoop {
+    fn from(cl: ClosedLoop) -> JobLoop {
+        JobLoop::Plant(cl)
+    }
+}
+
+impl From<ClosedLoop<ScenarioHead>> for JobLoop {
+    fn from(cl: ClosedLoop<ScenarioHead>) -> JobLoop {
+        JobLoop::Head(cl)
+    }
 }
 
 /// Settings that replace a scene file's (e.g. from a command line); `None` keeps the file's.
@@ -88,6 +121,8 @@ pub struct TrackSession {
     pub sample_time: f64,
     /// The simulated plant.
     pub plant: PlantKind,
+    /// The emulated unit the jobs run on instead of the plant (`emu:flir`, `emu:dynamixel`).
+    pub head: Option<String>,
     /// Synthetic scene (the truth is known: pointing errors are true errors).
     pub synthetic: bool,
     /// Warnings from loading (e.g. URDF elements the reader ignored), for the user to see.
@@ -159,7 +194,10 @@ impl TrackSession {
         for i in 0..scene.spec.run.controller.len() {
             jobs.push(TrackJob {
                 label: scene.spec.run.controller[i].label(),
-                cl: scene.closed_loop(i)?,
+                cl: match scene.spec.run.head {
+                    Some(_) => scene.closed_loop_on_head(i)?.into(),
+                    None => scene.closed_loop(i)?.into(),
+                },
                 source: Box::new(scene.source()),
                 localizer: scene.localizer()?,
             });
@@ -175,6 +213,7 @@ impl TrackSession {
             opts,
             sample_time: scene.spec.run.sample_time,
             plant: scene.spec.run.plant,
+            head: scene.spec.run.head.clone(),
             synthetic: true,
             warnings: scene.resolved.warnings.clone(),
             jobs,
@@ -220,7 +259,7 @@ impl TrackSession {
         for i in 0..seq.controllers.len() {
             jobs.push(TrackJob {
                 label: seq.controllers[i].label(),
-                cl: seq.closed_loop(i)?,
+                cl: seq.closed_loop(i)?.into(),
                 source: Box::new(seq.source()?),
                 localizer: seq.localizer()?,
             });
@@ -244,6 +283,7 @@ impl TrackSession {
             opts: seq.options(),
             sample_time: seq.sample_time,
             plant: seq.plant,
+            head: None,
             synthetic: false,
             warnings: Vec::new(),
             jobs,
@@ -307,15 +347,11 @@ fn run_job(
     stop: Option<&AtomicBool>,
     observer: &mut dyn FnMut(&FrameEvent<'_>),
 ) -> Result<TrackRun> {
-    run_tracking(
-        job.cl,
-        job.source.as_mut(),
-        &mut job.localizer,
-        opts,
-        clock,
-        stop,
-        observer,
-    )
+    let (source, localizer) = (job.source.as_mut(), &mut job.localizer);
+    match job.cl {
+        JobLoop::Plant(cl) => run_tracking(cl, source, localizer, opts, clock, stop, observer),
+        JobLoop::Head(cl) => run_tracking(cl, source, localizer, opts, clock, stop, observer),
+    }
 }
 
 /// One thread per job; each renders its own frames (the renderer itself is parallel over rows).
