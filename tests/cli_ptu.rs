@@ -427,3 +427,109 @@ fn bad_input_is_one_line_naming_the_device_and_a_nonzero_exit() {
          be asked for (--allow-remote)"
     );
 }
+
+/// Run `sightline ptu --device DEV ARGS`, wait for its "begun" line on stderr (the Ctrl-C
+/// handler is in place then), send SIGINT; the output and that line.
+fn interrupted(dev: &str, args: &[&str]) -> (Output, String) {
+    let mut child = Command::new(BIN)
+        .args(["ptu", "--device", dev])
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut err = BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    err.read_line(&mut line).unwrap();
+    interrupt(&child);
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
+    let status = child.wait().unwrap();
+    let mut stdout = String::new();
+    std::io::Read::read_to_string(&mut child.stdout.take().unwrap(), &mut stdout).unwrap();
+    let out = Output {
+        status,
+        stdout: stdout.into_bytes(),
+        stderr: rest.into_bytes(),
+    };
+    (out, line.trim_end().to_owned())
+}
+
+/// The unit is at rest: `watch` over 0.3 s reads one position throughout; that position.
+fn at_rest(dev: &str) -> (f64, f64) {
+    let w = json(&ptu(
+        dev,
+        &["watch", "--rate", "10", "--for", "0.3", "--json"],
+    ));
+    let s = w["samples"].as_array().unwrap();
+    assert_eq!(s.len(), 3);
+    let at = |s: &Value| (f(&s["pan_rad"]), f(&s["tilt_rad"]));
+    assert!(s.iter().all(|x| at(x) == at(&s[0])), "still moving: {s:?}");
+    at(&s[0])
+}
+
+#[test]
+fn ctrl_c_during_a_waited_goto_home_and_watch_halts_the_unit_over_tcp() {
+    // Expected: the issue's "safe stop" (Ctrl-C halts the unit before the command exits), the
+    // one-line error rule (device first, exit 1), and the D46 limits (pan ±3090 positions).
+    let emu = Emu::start(&["--protocol", "flir", "--tcp", "127.0.0.1:0"]);
+    let dev = emu.tcp_device();
+
+    // 1 rad at 0.1 rad/s takes 10 s; SIGINT as soon as the move has begun.
+    let (out, begun) = interrupted(
+        &dev,
+        &[
+            "goto", "--pan", "1", "--tilt", "0", "--speed", "0.1", "--wait",
+        ],
+    );
+    assert_eq!(begun, format!("{dev}: moving; Ctrl-C halts"));
+    let e = one_line_error(&out);
+    let prefix =
+        format!("error: {dev}: interrupted (Ctrl-C) before the target: the unit halted at pan ");
+    assert!(e.starts_with(&prefix), "{e}");
+    let said: f64 = e[prefix.len()..]
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    // The emulator (the unit keeps its state between connections) agrees: at rest, short of
+    // the target, where the command said it halted (printed to 1e-6 rad).
+    let (pan, tilt) = at_rest(&dev);
+    assert!((0.0..1.0 - RES).contains(&pan), "{pan}");
+    assert!((pan - said).abs() <= 1e-6, "{pan} vs {said}");
+    assert_eq!(tilt, 0.0);
+
+    // `home` waits too: interrupted on its way back, halted short of 0.
+    let g = ptu(
+        &dev,
+        &[
+            "goto", "--pan", "2", "--tilt", "0", "--speed", "2.5", "--wait",
+        ],
+    );
+    assert!(g.status.success(), "{}", stderr(&g));
+    let (out, begun) = interrupted(&dev, &["home"]);
+    assert_eq!(begun, format!("{dev}: homing; Ctrl-C halts"));
+    assert!(one_line_error(&out).starts_with(&prefix));
+    let (pan, _) = at_rest(&dev);
+    assert!(pan.abs() >= RES, "reached home before the interrupt: {pan}");
+
+    // A slow goto without --wait, then a watch interrupted by Ctrl-C: the watch halts it.
+    let g = ptu(
+        &dev,
+        &["goto", "--pan", "-1", "--tilt", "0", "--speed", "0.1"],
+    );
+    assert!(g.status.success(), "{}", stderr(&g));
+    let (out, begun) = interrupted(&dev, &["watch", "--rate", "10", "--for", "30", "--json"]);
+    assert_eq!(begun, format!("{dev}: watching; Ctrl-C stops and halts"));
+    let w = json(&out);
+    assert_eq!(w["interrupted"], true);
+    let (pan, _) = at_rest(&dev);
+    assert!(
+        pan > -1.0 + RES,
+        "reached the target before the interrupt: {pan}"
+    );
+
+    let (status, err) = emu.stop();
+    assert!(status.success(), "{err}");
+}

@@ -49,7 +49,8 @@ enum PtuCommand {
     /// What the unit is: protocol, model, firmware; per axis position, limits, resolution and
     /// speed bounds (rad, rad/s).
     Info,
-    /// Move to a position (position mode); refused outside the unit's limits.
+    /// Move to a position (position mode); refused outside the unit's limits. With --wait,
+    /// Ctrl-C halts the unit and exits non-zero.
     #[command(allow_negative_numbers = true)]
     Goto {
         /// Pan target (rad).
@@ -83,10 +84,11 @@ enum PtuCommand {
     },
     /// Stop both axes now.
     Halt,
-    /// Move to 0 rad on both axes and wait.
+    /// Move to 0 rad on both axes and wait (Ctrl-C halts the unit and exits non-zero).
     Home,
     /// Read the joint state at a rate: CSV `t_s,pan_rad,tilt_rad,pan_rate_rad_s,tilt_rate_rad_s`
-    /// on stdout (a rate the unit does not report is empty), or one JSON object; Ctrl-C ends it.
+    /// on stdout (a rate the unit does not report is empty), or one JSON object; Ctrl-C ends it
+    /// and halts the unit (a move started by `goto` without --wait stops too).
     Watch {
         /// Samples per second.
         #[arg(long, value_name = "HZ")]
@@ -116,6 +118,12 @@ pub fn run(a: Args) -> Result<()> {
         PtuCommand::Jog { rate, .. } | PtuCommand::Watch { rate, .. } => Some(rate),
         _ => None,
     };
+    // Every command that waits on the unit handles Ctrl-C: it halts the unit before exiting.
+    let waits = rate.is_some()
+        || matches!(
+            a.command,
+            PtuCommand::Goto { wait: true, .. } | PtuCommand::Home
+        );
     if let Some(hz) = rate.filter(|hz| !(hz.is_finite() && *hz > 0.0)) {
         return Err(anyhow!(
             "{dev}: --rate {hz} Hz is not a positive sample rate"
@@ -131,7 +139,7 @@ pub fn run(a: Args) -> Result<()> {
     };
     let mut head = open::open(dev, &opts).map_err(|e| named(dev, e))?;
     let stop = Arc::new(AtomicBool::new(false));
-    if rate.is_some() {
+    if waits {
         let s = stop.clone();
         ctrlc::set_handler(move || s.store(true, Ordering::SeqCst))
             .map_err(|e| named(dev, format!("cannot install the Ctrl-C handler: {e}")))?;
@@ -164,7 +172,12 @@ fn execute(head: &mut dyn PtuHead, a: &Args, stop: &AtomicBool) -> Result<()> {
             speed,
             wait,
         } => {
-            head.goto(&[pan, tilt], speed, wait)?;
+            if wait {
+                started(head, "moving; Ctrl-C halts");
+                wait_for(head, &[pan, tilt], speed, stop)?;
+            } else {
+                head.goto(&[pan, tilt], speed, false)?;
+            }
             r.target_rad = Some([pan, tilt]);
             r.speed_rad_s = speed;
             r.waited = Some(wait);
@@ -185,9 +198,16 @@ fn execute(head: &mut dyn PtuHead, a: &Args, stop: &AtomicBool) -> Result<()> {
             open::jog_with(head, &rates, seconds, 1.0 / rate, stop, &mut keep)?;
             r.samples = samples;
             r.interrupted = stop.load(Ordering::SeqCst);
+            if r.interrupted {
+                // Halted by the jog; report the state once the unit has come to rest.
+                open::halt_and_settle(head, &mut JointState::default())?;
+            }
         }
         PtuCommand::Halt => head.halt()?,
-        PtuCommand::Home => head.home()?,
+        PtuCommand::Home => {
+            started(head, "homing; Ctrl-C halts");
+            wait_for(head, &[0.0, 0.0], None, stop)?;
+        }
         PtuCommand::Watch { rate, seconds } => {
             r.rate_hz = Some(rate);
             r.seconds = Some(seconds);
@@ -200,6 +220,29 @@ fn execute(head: &mut dyn PtuHead, a: &Args, stop: &AtomicBool) -> Result<()> {
     print(a.json, &r, r.to_string())
 }
 
+/// A waited move that Ctrl-C interrupts: the unit halted and at rest, then an error (one line,
+/// non-zero exit) saying where it stopped.
+fn wait_for(
+    head: &mut dyn PtuHead,
+    target: &[f64],
+    speed: Option<f64>,
+    stop: &AtomicBool,
+) -> Result<()> {
+    match open::goto_until(head, target, speed, stop)? {
+        open::MoveEnd::Reached => Ok(()),
+        open::MoveEnd::Halted => {
+            let mut s = JointState::default();
+            head.read_state(&mut s)?;
+            Err(anyhow!(
+                "interrupted (Ctrl-C) before the target: the unit halted at pan {:.6} rad, \
+                 tilt {:.6} rad",
+                s.theta[0],
+                s.theta[1]
+            ))
+        }
+    }
+}
+
 /// Stream the CSV (text) or collect the samples into one JSON object.
 fn watch(
     head: &mut dyn PtuHead,
@@ -208,13 +251,17 @@ fn watch(
     mut r: CommandReport,
     stop: &AtomicBool,
 ) -> Result<()> {
-    started(head, "watching; Ctrl-C stops");
+    started(head, "watching; Ctrl-C stops and halts");
     let mut csv = (!json).then(|| CsvStream::new(std::io::stdout().lock()));
     let mut samples = Vec::new();
     open::watch_with(head, hz, seconds, stop, &mut |s| match csv.as_mut() {
         Some(csv) => csv.push(s),
         None => samples.push(Sample::from(s)),
     })?;
+    if stop.load(Ordering::SeqCst) {
+        // Ctrl-C: whatever the unit was doing (a goto without --wait) stops too.
+        open::halt_and_settle(head, &mut JointState::default())?;
+    }
     if let Some(csv) = csv {
         csv.finish()
             .map_err(|e| anyhow!("cannot write the CSV to stdout: {e}"))?;

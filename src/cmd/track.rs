@@ -221,6 +221,7 @@ fn execute(session: TrackSession, run: Run<'_>) -> anyhow::Result<()> {
     let (title, description) = (session.title.clone(), session.description.clone());
     let (sample_time, steps) = (session.sample_time, session.opts.steps);
     let (plant, synthetic) = (session.plant, session.synthetic);
+    let on_head = session.head.as_ref().map(|h| format!(" on {h}"));
     let mut observer = |ev: &FrameEvent<'_>| {
         saved.observe(ev);
         frames.observe(ev);
@@ -258,7 +259,8 @@ fn execute(session: TrackSession, run: Run<'_>) -> anyhow::Result<()> {
         return Ok(());
     }
     println!(
-        "{title}: {steps} steps at T = {sample_time} s, {} in {:.2} s",
+        "{title}: {steps} steps at T = {sample_time} s{}, {} in {:.2} s",
+        on_head.as_deref().unwrap_or(""),
         if run.realtime {
             "wall clock"
         } else {

@@ -502,3 +502,114 @@ fn realtime_ctrl_c_writes_the_trace_so_far_with_the_timing_stats() {
         assert!(t["realtime"][key].is_number(), "{key}: {t}");
     }
 }
+
+/// The demo scene (`data/scenes/demo.toml`) on `head`, the unit on a bracket tilted 10° up
+/// (the mount of crates/report/tests/demo_on_emulated_head.rs), as a user would write it.
+fn demo_on_head(dir: &Path, head: &str) -> std::path::PathBuf {
+    let demo = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/data/scenes/demo.toml"
+    ))
+    .unwrap()
+    .replace("../rig/opencv_samples_stereo.yml", RIG)
+    .replace("delay = 0\n", &format!("delay = 0\nhead = \"{head}\"\n"));
+    let scene = format!(
+        "{demo}\n[[mount.axis]]\nsign = 1\noffset_deg = 90\n[[mount.axis]]\nsign = -1\n\
+         offset_deg = 80\n"
+    );
+    let name: String = head
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    let path = dir.join(format!("demo_{name}.toml"));
+    std::fs::write(&path, scene).unwrap();
+    path
+}
+
+#[test]
+fn track_scene_on_an_emulated_head_runs_through_the_unit_and_refuses_what_it_cannot_honour() {
+    // Expected: the issue's "closed loop on an emulated head" (the loop runs through the driver
+    // and the emulator's bytes, so every joint angle is a whole count of the unit: a D46
+    // position is 185.1428 arc-s, an X-series pulse 2π/4096, on the mount θ₁ = π/2 + pan,
+    // θ₂ = 80° − tilt), and the refusals of `sightline_sim::on_head::check_head`.
+    use std::f64::consts::PI;
+    let tmp = TempDir::new("head");
+    for (head, count) in [
+        ("emu:flir", 185.1428 * PI / 648_000.0),
+        ("emu:dynamixel", 2.0 * PI / 4096.0),
+    ] {
+        let scene = demo_on_head(&tmp.0, head);
+        let out = tmp.0.join(head.replace(':', "_"));
+        let o = run(&[
+            "track",
+            "--scene",
+            scene.to_str().unwrap(),
+            "--steps",
+            "12",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{head}: {}", text(&o.stderr));
+        let stdout = text(&o.stdout);
+        assert!(
+            stdout.contains(&format!("12 steps at T = 0.22 s on {head}, simulated")),
+            "{stdout}"
+        );
+        for label in ["dismc", "pid"] {
+            let csv = std::fs::read_to_string(out.join(format!("trace_{label}.csv"))).unwrap();
+            let rows: Vec<Vec<f64>> = csv
+                .lines()
+                .skip(1)
+                .map(|l| l.split(',').take(4).map(|x| x.parse().unwrap()).collect())
+                .collect();
+            assert_eq!(rows.len(), 13);
+            let mut moved = false;
+            for r in &rows {
+                let pan = (r[2] - PI / 2.0) / count;
+                let tilt = (80f64.to_radians() - r[3]) / count;
+                for c in [pan, tilt] {
+                    assert!((c - c.round()).abs() < 1e-6, "{head} {label}: {c} counts");
+                }
+                moved |= r[2] != rows[0][2];
+            }
+            assert!(moved, "{head} {label}: the head never moved");
+        }
+    }
+
+    // A real unit, and a key a unit cannot honour: one line naming the key, nothing written.
+    let scene = demo_on_head(&tmp.0, "tcp://127.0.0.1:4000");
+    let out = tmp.0.join("refused");
+    let o = run(&[
+        "track",
+        "--scene",
+        scene.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = text(&o.stderr);
+    assert!(!o.status.success());
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("head") && err.contains("a real unit is driven live"),
+        "{err}"
+    );
+    let s = std::fs::read_to_string(demo_on_head(&tmp.0, "emu:flir"))
+        .unwrap()
+        .replace("disturbance = \"none\"", "disturbance = \"paper\"");
+    std::fs::write(&scene, s).unwrap();
+    let o = run(&[
+        "track",
+        "--scene",
+        scene.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = text(&o.stderr);
+    assert!(!o.status.success());
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("cannot honour a simulated disturbance"),
+        "{err}"
+    );
+    assert!(!out.exists());
+}

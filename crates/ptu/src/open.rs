@@ -405,6 +405,134 @@ fn open_emulated(
     }
 }
 
+/// How an interruptible move ([`goto_until`]) ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MoveEnd {
+    /// Both joints reached the target (the whole count of the unit nearest to it).
+    Reached,
+    /// `stop` was set: the unit was halted and has come to rest where it was.
+    Halted,
+}
+
+/// How long [`goto_until`] waits for a move: 60 s (the FLIR driver's `A` timeout), or twice
+/// the time the longest joint needs at `speed` plus 10 s when that is longer.
+fn move_timeout(from: &[f64], to: &[f64], speed: Option<f64>) -> Duration {
+    let d = from
+        .iter()
+        .zip(to)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    let at_speed = speed.map_or(0.0, |v| 2.0 * d / v + 10.0);
+    Duration::from_secs_f64(at_speed.clamp(60.0, 3600.0))
+}
+
+/// Sleep until `due` in slices of at most 20 ms; `true` as soon as `stop` is set.
+fn sleep_until(due: Instant, stop: &AtomicBool) -> bool {
+    while let Some(wait) = due.checked_duration_since(Instant::now()) {
+        if stop.load(Ordering::SeqCst) {
+            return true;
+        }
+        std::thread::sleep(wait.min(Duration::from_millis(20)));
+    }
+    stop.load(Ordering::SeqCst)
+}
+
+/// Halt `head` and wait (at most 3 s, polling every 20 ms) until two readings in a row give
+/// the same position, so that the unit has come to rest when this returns; `out` is the
+/// last state read. A unit decelerates when halted (a D46 from its 2.6 rad/s top speed at
+/// 1.8 rad/s² takes 1.45 s).
+pub fn halt_and_settle(head: &mut dyn Head, out: &mut JointState) -> Result<(), HeadError> {
+    head.halt()?;
+    head.read_state(out)?;
+    if head.time_base() == TimeBase::Simulated {
+        return Ok(());
+    }
+    let never = AtomicBool::new(false);
+    let mut before = out.theta.clone();
+    for _ in 0..150 {
+        sleep_until(Instant::now() + Duration::from_millis(20), &never);
+        head.read_state(out)?;
+        if out.theta == before {
+            return Ok(());
+        }
+        before.clone_from(&out.theta);
+    }
+    Err(HeadError::Device {
+        head: head.info().device.clone(),
+        message: "still moving 3 s after the halt".into(),
+        source: None,
+    })
+}
+
+/// A waited goto that `stop` (e.g. set by a Ctrl-C handler) interrupts: the move is sent
+/// without waiting, then the position is polled every 50 ms until both joints are within
+/// half a count of `positions` (the count the driver sent), or `stop` is set (then the unit
+/// is halted and settles, [`halt_and_settle`]), or the move takes too long (60 s, or twice
+/// the time at `speed` plus 10 s; then the unit is halted and the error is a timeout). On a
+/// simulated time base no wall time passes: the move is the driver's own waited goto.
+///
+/// ```
+/// use std::sync::atomic::AtomicBool;
+/// use sightline_head::Head;
+/// use sightline_ptu::open::{goto_until, open, MoveEnd, OpenOptions};
+/// let mut head = open("emu:flir", &OpenOptions::default()).unwrap();
+/// let end = goto_until(&mut *head, &[0.5, -0.2], Some(1.0), &AtomicBool::new(false)).unwrap();
+/// assert_eq!(end, MoveEnd::Reached);
+/// let mut s = sightline_head::JointState::default();
+/// head.read_state(&mut s).unwrap();
+/// let count = 185.1428_f64.to_radians() / 3600.0; // one D46 position
+/// assert!((s.theta[0] - 0.5).abs() <= count / 2.0);
+/// ```
+pub fn goto_until(
+    head: &mut dyn PtuHead,
+    positions: &[f64],
+    speed: Option<f64>,
+    stop: &AtomicBool,
+) -> Result<MoveEnd, HeadError> {
+    if head.time_base() == TimeBase::Simulated {
+        head.goto(positions, speed, true)?;
+        return Ok(MoveEnd::Reached);
+    }
+    let info = head.unit_info()?;
+    let from: Vec<f64> = info.joints.iter().map(|j| j.position).collect();
+    let tolerance: Vec<f64> = info
+        .joints
+        .iter()
+        .map(|j| 0.5 * j.resolution * (1.0 + 1e-9))
+        .collect();
+    let timeout = move_timeout(&from, positions, speed);
+    head.goto(positions, speed, false)?;
+    let start = Instant::now();
+    let mut s = JointState::default();
+    let mut k = 0u32;
+    loop {
+        k += 1;
+        let due = start + Duration::from_millis(50) * k;
+        if sleep_until(due, stop) {
+            halt_and_settle(&mut *head, &mut s)?;
+            return Ok(MoveEnd::Halted);
+        }
+        head.read_state(&mut s)?;
+        let at = s
+            .theta
+            .iter()
+            .zip(positions)
+            .zip(&tolerance)
+            .all(|((a, b), tol)| (a - b).abs() <= *tol);
+        if at {
+            return Ok(MoveEnd::Reached);
+        }
+        if start.elapsed() >= timeout {
+            head.halt()?;
+            return Err(HeadError::Timeout {
+                head: head.info().device.clone(),
+                command: "goto (waiting for the target)".into(),
+                timeout_ms: timeout.as_millis() as u64,
+            });
+        }
+    }
+}
+
 /// Run `rates` (rad/s) for `seconds` in steps of `period`, recording the state each step, then
 /// halt (also on error). On a simulated head no wall time passes; on a real one the calls are
 /// paced to the wall clock.
