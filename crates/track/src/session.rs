@@ -54,6 +54,10 @@ pub struct TrackJob {
 /// assert!(matches!(session.jobs[0].cl, JobLoop::Head(_)));
 /// assert_eq!(session.head.as_deref(), Some("emu:flir"));
 /// ```
+#[allow(
+    clippy::large_enum_variant,
+    reason = "one per job, built once and moved into its run"
+)]
 pub enum JobLoop {
     /// The simulated plant.
     Plant(ClosedLoop),
