@@ -86,10 +86,16 @@ struct Streams {
 
 impl Streams {
     fn serve(w: u32, h: u32, fps: f64) -> Streams {
+        Streams::serve_sizes([(w, h), (w, h)], fps)
+    }
+
+    /// The left stream `sizes[0]`, the right one `sizes[1]`.
+    fn serve_sizes(sizes: [(u32, u32); 2], fps: f64) -> Streams {
         let server = MjpegServer::bind("127.0.0.1:0").unwrap();
         let producers = ["/left.mjpg", "/right.mjpg"]
             .iter()
-            .map(|p| {
+            .zip(sizes)
+            .map(|(p, (w, h))| {
                 server.stream(p).spawn_producer(fps, 80, move |_, _| {
                     Some(RgbImage::from_pixel(w, h, Rgb([90, 90, 90])))
                 })
@@ -168,6 +174,16 @@ fn bad_sources_are_one_line_errors_with_a_non_zero_exit() {
     let o = live("tcp://127.0.0.1:1", &page, Some(&page), "0.1", &out);
     let e = one_line_error(&o);
     assert!(e.contains("127.0.0.1:1"), "{e}");
+    // An in-process emulator runs on simulated time: refused, naming the device (a unit on
+    // the wall clock is `sightline twin`'s or `sightline ptu-emu`'s).
+    let cams = Streams::serve(64, 48, 10.0);
+    let (l, r) = (cams.url("/left.mjpg"), cams.url("/right.mjpg"));
+    let o = live("emu:flir", &l, Some(&r), "0.1", &out);
+    let e = one_line_error(&o);
+    assert!(
+        e.contains("emu:flir: the head runs on simulated time"),
+        "{e}"
+    );
     assert!(!out.exists(), "nothing written before the run started");
 }
 
@@ -183,6 +199,46 @@ fn frames_of_the_wrong_size_stop_the_run_naming_the_sizes() {
     assert!(e.contains("320") && e.contains("640"), "{e}");
     // The outputs of the (empty) run are still written.
     assert!(out.join("live.json").exists());
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn left_and_right_of_different_sizes_stop_the_run_naming_both() {
+    let flir = Flir::serve();
+    let cams = Streams::serve_sizes([(640, 480), (320, 240)], 20.0);
+    let out = tempdir("lr-size");
+    let (l, r) = (cams.url("/left.mjpg"), cams.url("/right.mjpg"));
+    let o = live(&flir.device(), &l, Some(&r), "0.1", &out);
+    let e = one_line_error(&o);
+    // sightline_live::StereoPair::check_size's message.
+    assert!(
+        e.contains("the left frame is 640x480 but the right is 320x240"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// Issue 11: "a sample time shorter than the frame period: … a stated warning where running on
+/// is safe". 7 fps = 142.9 ms per frame: over T = 100 ms (5 % slack), under 2T.
+#[test]
+fn a_sample_time_shorter_than_the_frame_period_is_a_warning() {
+    let flir = Flir::serve();
+    let cams = Streams::serve(640, 480, 7.0);
+    let out = tempdir("period-warn");
+    let (l, r) = (cams.url("/left.mjpg"), cams.url("/right.mjpg"));
+    let o = live(&flir.device(), &l, Some(&r), "0.1", &out);
+    let err = String::from_utf8_lossy(&o.stderr);
+    let warn: Vec<&str> = err
+        .lines()
+        .filter(|l| l.contains("is shorter than the frame period"))
+        .collect();
+    assert!(
+        !warn.is_empty() && warn[0].starts_with("warning: sample time 0.1 s"),
+        "{err}"
+    );
+    // The run went on past the start-up (the grey frames show no target, so it ends on the
+    // lost-target rule or the duration, whichever first, with its outputs written).
+    assert!(out.join("live.json").is_file(), "{err}");
     let _ = std::fs::remove_dir_all(&out);
 }
 
@@ -351,44 +407,103 @@ fn csv_rows(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
         .collect()
 }
 
-#[test]
-fn track_live_on_the_twin_tracks_writes_everything_and_replays_to_the_same_detections() {
+/// The twin of the live-loop tests (crates/rig/tests/data/twin_slow.toml: 160×120 at 10 fps).
+fn slow_twin() -> sightline_twin::TwinHandle {
     use sightline_twin::{Twin, TwinOptions, TwinScene};
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/rig/tests/data/twin_slow.toml");
-    let twin = Twin::start(TwinOptions::new(TwinScene::from_file(&scene).unwrap()).on_free_ports())
+    let mut o = TwinOptions::new(TwinScene::from_file(&scene).unwrap()).on_free_ports();
+    // The cameras at the priority of the other processes (builds) on a loaded test machine;
+    // at the default nice 10 they get about a tenth of a nice-0 process's CPU share.
+    o.camera_nice = 0;
+    Twin::start(o).unwrap()
+}
+
+/// The sample time of the end-to-end runs through the binary: 0.2 s. At 0.1 s a loaded
+/// 2-core machine once delivered a frame 203.9 ms old (> 2T, a stale frame: the run stopped, as
+/// the product rule says it must); 2T = 400 ms leaves a margin of four frame periods of the
+/// twin's 10 fps cameras. The rule itself is unchanged and tested on its own
+/// (crates/rig/tests/safety.rs, stale frame), and the T = 0.1 s tracking figure is
+/// crates/rig/tests/twin.rs's.
+const T_E2E: &str = "0.2";
+
+/// `sightline track --live` on `twin` with the cameras `cams` (`--left`, `--right` …), the
+/// PID, largest-blob selection, `--record`, for `duration` seconds at [`T_E2E`].
+fn track_twin(
+    twin: &sightline_twin::TwinHandle,
+    head: &[&str],
+    cams: &[&str],
+    duration: &str,
+    out: &Path,
+) -> Output {
+    Command::new(BIN)
+        .args(["track", "--live", "--head"])
+        .args(head)
+        .args(cams)
+        .args(["--calib", &twin.calib_url(), "--range", RANGE])
+        .args(["--sample-time", T_E2E, "--duration", duration])
+        .args(["--controller", "pid", "--select", "largest", "--record"])
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
+/// Replays `out/recording` with `sightline track --left-dir REC/left --right-dir REC/right`
+/// into `replay` and checks that every pair the live run used gives the same blobs and the
+/// same base-frame directions, digit for digit (docs/live-loop.md, "Replay"); returns the
+/// number of pairs compared.
+fn replay_gives_the_same_detections(out: &Path, replay: &Path) -> usize {
+    let rec = out.join("recording");
+    let o = Command::new(BIN)
+        .args(["track", "--left-dir"])
+        .arg(rec.join("left"))
+        .arg("--right-dir")
+        .arg(rec.join("right"))
+        .arg("--calib")
+        .arg(rec.join("calib.yml"))
+        .args(["--range", RANGE, "--sample-time", T_E2E])
+        .args(["--controller", "pid", "--select", "largest", "--out"])
+        .arg(replay)
+        .output()
         .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let used: Vec<_> = csv_rows(&out.join("trace_pid.csv"))
+        .into_iter()
+        .filter(|r| r["fresh"] == "1.0")
+        .collect();
+    let again = csv_rows(&replay.join("trace_pid.csv"));
+    assert_eq!(again.len(), used.len());
+    for (live, re) in used.iter().zip(&again) {
+        for c in [
+            "cx_left", "cy_left", "cx_right", "cy_right", "meas_x", "meas_y", "meas_z",
+        ] {
+            assert_eq!(live[c], re[c], "column {c}, live k {}", live["k"]);
+        }
+    }
+    // Not a vacuous equality: the target was seen in the replayed pairs.
+    let seen = again.iter().filter(|r| r["valid"] == "1.0").count();
+    assert!(
+        seen * 10 >= again.len() * 8,
+        "{seen} of {} seen",
+        again.len()
+    );
+    used.len()
+}
+
+#[test]
+fn track_live_on_the_twin_tracks_writes_everything_and_replays_to_the_same_detections() {
+    let twin = slow_twin();
     let dir = tempdir("twin");
     let out = dir.join("live");
     let src = |u: String| format!("{u}#timeout_ms=1000&reconnect=3");
-    let o = Command::new(BIN)
-        .args(["track", "--live", "--head", &twin.ptu_device()])
-        .args([
-            "--left",
-            &src(twin.left_url()),
-            "--right",
-            &src(twin.right_url()),
-        ])
-        .args([
-            "--calib",
-            &twin.calib_url(),
-            "--range",
-            RANGE,
-            "--sample-time",
-            "0.1",
-        ])
-        .args([
-            "--duration",
-            "9",
-            "--controller",
-            "pid",
-            "--select",
-            "largest",
-            "--record",
-        ])
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let (l, r) = (src(twin.left_url()), src(twin.right_url()));
+    let o = track_twin(
+        &twin,
+        &[&twin.ptu_device()],
+        &["--left", &l, "--right", &r],
+        "9",
+        &out,
+    );
     let err = String::from_utf8_lossy(&o.stderr);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{err}");
@@ -415,44 +530,121 @@ fn track_live_on_the_twin_tracks_writes_everything_and_replays_to_the_same_detec
     assert_eq!(live["halt"]["halted"], true);
     assert_eq!(twin.unit().unit_rates, [0.0, 0.0], "the unit is still");
 
-    // Replay the recording offline through the sequence mode.
+    // Replay the recording offline through the sequence mode: 9 s at 0.2 s = 45 samples,
+    // each with a new pair from the 10 fps cameras but for a few.
+    let n = replay_gives_the_same_detections(&out, &dir.join("replay"));
+    assert!(n >= 35, "{n} pairs used");
+    drop(twin.stop());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Issue 11: "`--right` omitted for an `sbs:` source", and every live run replayable offline:
+/// the twin's side-by-side stream (`/sbs.mjpg`, both images in one JPEG), recorded, replayed by
+/// the same `track --left-dir REC/left --right-dir REC/right` as a two-camera recording.
+#[test]
+fn track_live_on_the_twins_side_by_side_stream_records_and_replays_to_the_same_detections() {
+    let twin = slow_twin();
+    let dir = tempdir("sbs");
+    let out = dir.join("live");
+    let sbs = format!("sbs:{}#timeout_ms=1000&reconnect=3", twin.sbs_url());
+    let o = track_twin(&twin, &[&twin.ptu_device()], &["--left", &sbs], "6", &out);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let live: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("live.json")).unwrap()).unwrap();
+    assert_eq!(live["outcome"], "completed", "{err}");
+    assert_eq!(live["halt"]["halted"], true);
+    assert_eq!(twin.unit().unit_rates, [0.0, 0.0], "the unit is still");
+    // The twin served the pairs through the side-by-side stream.
+    let served = twin.frames().iter().filter(|f| f.sbs_seq.is_some()).count();
+    assert!(served >= 30, "{served} side-by-side parts served");
+    // One JPEG per pair, as the camera sent it (twice the calibrated width): the right file is
+    // the same bytes as the left one, `frames.csv` says which half is which.
     let rec = out.join("recording");
-    let replay = dir.join("replay");
-    let o = Command::new(BIN)
-        .args(["track", "--left-dir"])
-        .arg(rec.join("left"))
-        .arg("--right-dir")
-        .arg(rec.join("right"))
-        .arg("--calib")
-        .arg(rec.join("calib.yml"))
-        .args([
-            "--range",
-            RANGE,
-            "--sample-time",
-            "0.1",
-            "--controller",
-            "pid",
-        ])
-        .args(["--select", "largest", "--out"])
-        .arg(&replay)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let used: Vec<_> = csv_rows(&out.join("trace_pid.csv"))
-        .into_iter()
-        .filter(|r| r["fresh"] == "1.0")
-        .collect();
-    let again = csv_rows(&replay.join("trace_pid.csv"));
-    assert!(used.len() >= 80, "{} pairs used", used.len());
-    assert_eq!(again.len(), used.len());
-    // The same blobs and the same base-frame directions (the recorded pose), digit for digit.
-    for (live, re) in used.iter().zip(&again) {
-        for c in [
-            "cx_left", "cy_left", "cx_right", "cy_right", "meas_x", "meas_y", "meas_z",
-        ] {
-            assert_eq!(live[c], re[c], "column {c}, live k {}", live["k"]);
-        }
-    }
+    let frames = std::fs::read_to_string(rec.join("frames.csv")).unwrap();
+    let first = frames.lines().nth(1).unwrap();
+    assert!(first.contains(",left-half,right-half,"), "{first}");
+    let name = first.split(',').nth(1).unwrap();
+    let left = std::fs::read(rec.join(name)).unwrap();
+    let right = std::fs::read(rec.join(name.replace("left/", "right/"))).unwrap();
+    assert_eq!(left, right);
+    let jpeg = image::load_from_memory(&left).unwrap();
+    assert_eq!((jpeg.width(), jpeg.height()), (320, 120));
+
+    let n = replay_gives_the_same_detections(&out, &dir.join("replay"));
+    assert!(n >= 20, "{n} pairs used");
+    drop(twin.stop());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Issue 11: `--head DEV` "as in `sightline ptu`": a Dynamixel head (two XM430 servos, IDs from
+/// a head file) on a pseudo-terminal, served by this test with `sightline-ptu`'s emulator at
+/// 57600 baud; the cameras are the twin's (they do not see this head move, so the error does
+/// not close; the point is the wiring: the live loop commands the servos within their bounds
+/// and halts them at the end). Expected values: the X-series control table (4096 pulses per
+/// turn), docs/live-loop.md's outputs and halt rule.
+#[test]
+fn track_live_drives_a_dynamixel_head_over_a_pty() {
+    use sightline_ptu::dxl::{DxlBus, DxlModel};
+    use sightline_ptu::server::PtyServer;
+    let twin = slow_twin();
+    let dir = tempdir("dxl");
+    std::fs::create_dir_all(&dir).unwrap();
+    let link = dir.join("dxl");
+    let head_file = dir.join("head.toml");
+    std::fs::write(&head_file, "[pan]\nid = 3\n\n[tilt]\nid = 4\nsign = -1\n").unwrap();
+    let pty = PtyServer::create(&link).unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    let server = std::thread::spawn(move || {
+        let bus = DxlBus::with_faults(DxlModel::xm430_w350(), &[3, 4], &FaultSpec::default());
+        let opts = ServeOptions {
+            baud: 57_600,
+            ..ServeOptions::default()
+        };
+        pty.run(bus, &s, &opts)
+    });
+    let out = dir.join("live");
+    let src = |u: String| format!("{u}#timeout_ms=1000&reconnect=3");
+    let (l, r) = (src(twin.left_url()), src(twin.right_url()));
+    let (link_s, head_s) = (link.to_str().unwrap(), head_file.to_str().unwrap());
+    let head = [link_s, "--protocol", "dynamixel", "--head-file", head_s];
+    let o = track_twin(&twin, &head, &["--left", &l, "--right", &r], "4", &out);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let live: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("live.json")).unwrap()).unwrap();
+    assert_eq!(live["outcome"], "completed", "{err}");
+    assert_eq!(live["halt"]["halted"], true);
+    assert_eq!(live["head"]["protocol"], "dynamixel", "{}", live["head"]);
+    // The loop commanded the servos: the pan moved.
+    let rows = csv_rows(&out.join("trace_pid.csv"));
+    let pans: Vec<f64> = rows.iter().map(|r| r["theta_1"].parse().unwrap()).collect();
+    let moved = pans.iter().fold(0.0f64, |m, p| m.max((p - pans[0]).abs()));
+    assert!(
+        moved > 10.0 * 2.0 * std::f64::consts::PI / 4096.0,
+        "pan moved {moved} rad"
+    );
+    // Halted: the servos report no motion afterwards (read over the same pty).
+    let mut dxl = sightline_ptu::open::open(
+        link_s,
+        &sightline_ptu::open::OpenOptions {
+            protocol: Some(sightline_ptu::open::Protocol::Dynamixel),
+            head_file: Some(head_file.clone()),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let mut state = sightline_head::JointState::default();
+    sightline_head::Head::read_state(&mut *dxl, &mut state).unwrap();
+    assert_eq!(
+        state.theta_dot.as_deref(),
+        Some(&[0.0, 0.0][..]),
+        "{state:?}"
+    );
+    drop(dxl);
+    stop.store(true, Ordering::Relaxed);
+    server.join().unwrap().unwrap();
     drop(twin.stop());
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -116,6 +116,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     } else {
         parse_list("theta", &a.theta)?
     };
+    check_theta_magnitude(&chain, &theta)?;
     let f = chain.forward(&theta)?;
     // The PTU's σ_min is |sin θ2| in closed form (the generic 3×2 formula can be 1 ulp off).
     let sigma = match a.chain {
@@ -142,6 +143,27 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string(&out)?);
     } else {
         print!("{}", table(&chain, &label, &theta, &f, sigma));
+    }
+    Ok(())
+}
+
+/// The largest |θ| (rad) accepted: 2²² rad ≈ 667 000 turns. Beyond it adjacent `f64` values
+/// are more than 1e-9 rad apart (ulp(2²²) = 2⁻³⁰ ≈ 9.3e-10), so the angle modulo a turn, which
+/// is all the pose depends on, is no longer given to the table's nine decimals: `--theta 1e308`
+/// names a pose only up to a step of 2⁹⁷¹ rad, i.e. none. Refused rather than printed.
+const MAX_ABS_THETA: f64 = 4_194_304.0;
+
+fn check_theta_magnitude(chain: &Chain, theta: &[f64]) -> anyhow::Result<()> {
+    for (i, t) in theta.iter().enumerate() {
+        if t.is_finite() && t.abs() > MAX_ABS_THETA {
+            let name = chain.joint_names().get(i).map_or("?", |n| n.as_str());
+            bail!(
+                "--theta: entry {} (joint `{name}`) = {t:e} rad: |theta| must be at most 2^22 = \
+                 {MAX_ABS_THETA} rad (beyond it adjacent floating-point angles are more than \
+                 1e-9 rad apart, so the pose is not defined to the printed precision)",
+                i + 1
+            );
+        }
     }
     Ok(())
 }

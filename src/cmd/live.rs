@@ -32,9 +32,16 @@ pub struct LiveArgs {
                               "realtime", "save_frames"]
     )]
     pub live: bool,
-    /// The head: tcp://HOST:PORT (FLIR over Ethernet) or a serial device (/dev/ttyUSB0).
+    /// The head, as `sightline ptu --device`: tcp://HOST:PORT (FLIR over Ethernet) or a serial
+    /// device (/dev/ttyUSB0, a pty link; FLIR, or Dynamixel with --protocol dynamixel). The
+    /// in-process emu: units run on simulated time and are refused (use `sightline twin` or
+    /// `sightline ptu-emu` for an emulated unit on the wall clock).
     #[arg(long, value_name = "DEV", requires = "live")]
     pub head: Option<String>,
+    /// Dynamixel head file of a --protocol dynamixel head (servo IDs, signs, zero offsets; as
+    /// `sightline ptu --head`) [default: ID 1 pan, ID 2 tilt].
+    #[arg(long, value_name = "HEAD.toml", requires = "live")]
+    pub head_file: Option<std::path::PathBuf>,
     /// Protocol of a serial head: flir or dynamixel [default: flir].
     #[arg(long, value_name = "PROTOCOL", requires = "live")]
     pub protocol: Option<String>,
@@ -170,8 +177,17 @@ pub fn execute(a: &TrackArgs) -> anyhow::Result<()> {
     let open_opts = OpenOptions {
         protocol: l.protocol.as_deref().map(protocol).transpose()?,
         baud: l.baud,
+        head_file: l.head_file.clone(),
         ..OpenOptions::default()
     };
+    if let Some(f) = &l.head_file
+        && open_opts.protocol != Some(Protocol::Dynamixel)
+    {
+        bail!(
+            "--head-file {}: a head file describes a Dynamixel head; give --protocol dynamixel",
+            f.display()
+        );
+    }
     // The unit's angles on the paper's PTU chain: its zero looks horizontally along +e1, pan
     // counter-clockwise seen from above, tilt up (docs/twin.md, `Mount::flir_ptu`).
     let unit = open(dev, &open_opts).map_err(|e| anyhow!(one_line(&e.to_string())))?;

@@ -21,7 +21,8 @@ pub struct TwinArgs {
     /// Where the emulated FLIR PTU listens (TCP, FLIR ASCII protocol; port 0 = any free port).
     #[arg(long, value_name = "ADDR", default_value = DEFAULT_PTU_ADDR)]
     pub ptu_tcp: String,
-    /// Where the cameras are served: /left.mjpg, /right.mjpg and /calib.yml (HTTP).
+    /// Where the cameras are served: /left.mjpg, /right.mjpg, /sbs.mjpg (both side by side) and
+    /// /calib.yml (HTTP).
     #[arg(long, value_name = "ADDR", default_value = DEFAULT_HTTP_ADDR)]
     pub http: String,
     /// The world rendered: a `track --scene` file or a bare scene table (default: the

@@ -179,6 +179,30 @@ fn fails(args: &[&str], needle: &str) {
     assert!(out.stdout.is_empty());
 }
 
+/// Issue 12: `--theta 1e308` was printed as a 309-digit angle with a pose of no meaning (the
+/// doubles next to 1e308 are 2^971 rad apart). 2^22 rad is the largest |θ| whose adjacent
+/// doubles are within 1e-9 rad, the table's resolution (ulp(2^22) = 2^-30): refused above, in
+/// one line naming the entry, the joint and the value; the bound itself still prints.
+#[test]
+fn issue12_item9_kinematics_huge_theta_is_refused() {
+    fails(
+        &["--chain", "ptu", "--theta", "0,1e308"],
+        "--theta: entry 2 (joint `tilt`) = 1e308 rad: |theta| must be at most 2^22 = 4194304 rad",
+    );
+    fails(
+        &["--chain", "ptu", "--theta", "-4194305,0"],
+        "entry 1 (joint `pan`) = -4.194305e6 rad",
+    );
+    let out = run(&["--chain", "ptu", "--theta", "-4194304,0.5"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("-4194304.000000000"), "{text}");
+}
+
 #[test]
 fn bad_input_is_one_clear_line() {
     let tiago = ["--urdf", "data/urdf/tiago.urdf"];

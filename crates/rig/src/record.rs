@@ -9,9 +9,14 @@
 //! DIR/frames.csv       one row per used pair (see below), written as the run goes
 //! DIR/heads.csv        every joint state the loop read: t, source (read | command), θ, θ̇
 //! DIR/left/NNNNNN.jpg  the left image of pair k = NNNNNN: the camera's JPEG bytes unchanged,
-//! DIR/right/NNNNNN.jpg or .png (lossless) when the source gave no JPEG
-//! DIR/sbs/NNNNNN.jpg   a side-by-side source's JPEG, once for both halves
+//! DIR/right/NNNNNN.jpg or .png (lossless) when the source gave no JPEG; for a side-by-side
+//!                      (`sbs:`) source both are the one side-by-side JPEG (the right file a
+//!                      hard link to the left one), `frames.csv` saying which half is which
 //! ```
+//! So every recording, of two cameras or of one side-by-side camera, replays with the same
+//! `sightline track --left-dir DIR/left --right-dir DIR/right` (the recording beside the left
+//! folder is found and read through [`Recording::source`]). Recordings written before this
+//! layout kept a side-by-side JPEG in `DIR/sbs/`; `frames.csv` names it, so they still load.
 //! `frames.csv` columns: `k, left_file, right_file, left_region, right_region` (`whole`,
 //! `left-half`, `right-half`: which part of the file the image is), `left_seq, right_seq`,
 //! `left_stamp, right_stamp` (`driver`, `stream`, `schedule`, `arrival`), `t_left, t_right`
@@ -184,7 +189,7 @@ impl RecordWriter {
                 "already holds a recording (recording.json); choose another folder",
             ));
         }
-        for sub in ["", "left", "right", "sbs"] {
+        for sub in ["", "left", "right"] {
             let p = dir.join(sub);
             std::fs::create_dir_all(&p).map_err(|e| rec_err(&p, e))?;
         }
@@ -329,14 +334,18 @@ fn write_pair(
     let write_one = |side: &str, f: &FrameBytes| -> Result<(String, Region), RigError> {
         match f {
             FrameBytes::Jpeg(bytes, region) => {
-                let rel = if *region == Region::Whole {
-                    format!("{side}/{stem}.jpg")
-                } else {
-                    format!("sbs/{stem}.jpg")
-                };
+                let rel = format!("{side}/{stem}.jpg");
                 let path = dir.join(&rel);
                 if !path.exists() {
-                    std::fs::write(&path, bytes).map_err(|e| rec_err(&path, e))?;
+                    // A side-by-side frame: both halves are the one JPEG, so the right file is
+                    // a hard link to the left one (a copy where the file system has none).
+                    let twin = dir.join(format!("left/{stem}.jpg"));
+                    let linked = *region == Region::RightHalf
+                        && twin.is_file()
+                        && std::fs::hard_link(&twin, &path).is_ok();
+                    if !linked {
+                        std::fs::write(&path, bytes).map_err(|e| rec_err(&path, e))?;
+                    }
                 }
                 Ok((rel, *region))
             }

@@ -39,31 +39,12 @@ pub const REF_MODE_LATENCY_CHECK: u8 = 5;
 ///   (τ), `misalignment_ms` (δ), `output_age_ms` (τ_y), `lateness_ms` (the sample's start
 ///   after its deadline).
 pub fn live_columns(dof: usize) -> Vec<String> {
-    let mut c: Vec<String> = [
-        "found_left",
-        "found_right",
-        "cx_left",
-        "cy_left",
-        "cx_right",
-        "cy_right",
-        "valid",
-        "vs_x",
-        "vs_y",
-        "vs_z",
-        "meas_x",
-        "meas_y",
-        "meas_z",
-        "ref_mode",
-        "lost_frames",
-        "fresh",
-        "seq_left",
-        "seq_right",
-        "skew_ms",
-        "capture_t",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
+    let mut c: Vec<String> = vision_columns().iter().map(|s| s.to_string()).collect();
+    c.extend(
+        ["fresh", "seq_left", "seq_right", "skew_ms", "capture_t"]
+            .iter()
+            .map(|s| s.to_string()),
+    );
     c.extend((1..=dof).map(|i| format!("pose_theta_{i}")));
     c.extend(
         [
@@ -83,9 +64,20 @@ pub fn live_columns(dof: usize) -> Vec<String> {
     c
 }
 
+/// The vision columns a live run shares with the offline tracker: the one list
+/// `sightline_track::EXTRA_COLUMNS`, up to and including `lost_frames` (the rest of that list,
+/// `readable` and the synthetic scene's truth, has no meaning live).
+fn vision_columns() -> &'static [&'static str] {
+    let end = sightline_track::EXTRA_COLUMNS
+        .iter()
+        .position(|c| *c == "lost_frames")
+        .map_or(0, |i| i + 1);
+    &sightline_track::EXTRA_COLUMNS[..end]
+}
+
 /// Index of the first latency column (`frame_age_ms`) for `dof` joints.
 fn latency_col(dof: usize) -> usize {
-    20 + dof + 2
+    vision_columns().len() + 5 + dof + 2
 }
 
 /// Something the session reports while it runs (for a console or a log).
@@ -747,5 +739,28 @@ impl<H: Head> ReferenceSource for LiveReference<'_, H> {
 
     fn observe(&mut self, row: &TraceRow) {
         self.after_command(row);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The live trace's vision columns are the offline tracker's, from its one list (issue 12
+    /// D5: no second copy); expected values: docs/live-loop.md's column table.
+    #[test]
+    fn live_columns_share_the_trackers_vision_columns() {
+        let c = live_columns(2);
+        let n = vision_columns().len();
+        assert_eq!(n, 15);
+        assert_eq!(&c[..n], &sightline_track::EXTRA_COLUMNS[..n]);
+        assert_eq!(
+            (c[0].as_str(), c[n - 1].as_str()),
+            ("found_left", "lost_frames")
+        );
+        assert_eq!(c[n], "fresh");
+        assert_eq!(c[latency_col(2)], "frame_age_ms");
+        assert_eq!(c.last().map(String::as_str), Some("lateness_ms"));
+        assert_eq!(c.len(), n + 5 + 2 + 2 + 7);
     }
 }

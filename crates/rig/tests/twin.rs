@@ -27,7 +27,12 @@ use sightline_twin::{Twin, TwinHandle, TwinOptions, TwinScene};
 fn twin() -> TwinHandle {
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/twin_slow.toml");
     let scene = TwinScene::from_file(&file).unwrap();
-    Twin::start(TwinOptions::new(scene).on_free_ports()).unwrap()
+    let mut o = TwinOptions::new(scene).on_free_ports();
+    // The cameras at the priority of everything else on the machine: at the default nice 10
+    // a load average of 16 on 2 cores (other builds) starved them until frames were over 2T
+    // old (a stale-frame stop at k = 2, 244 ms > 200 ms). The stale rule is unchanged.
+    o.camera_nice = 0;
+    Twin::start(o).unwrap()
 }
 
 fn head(twin: &TwinHandle) -> Mounted<Box<dyn PtuHead>> {

@@ -190,6 +190,34 @@ impl Capture {
         })
     }
 
+    /// The last rendered pair as one side-by-side JPEG (left image, then right image, twice
+    /// the width), what a ZED or an ELP stereo board sends and an `sbs:` source splits at half
+    /// width.
+    ///
+    /// ```
+    /// use sightline_head::Mount;
+    /// use sightline_kinematics::Chain;
+    /// use sightline_twin::{Capture, TwinScene};
+    /// let scene = TwinScene::demo().unwrap();
+    /// let mut cap = Capture::new(&scene, &Chain::ptu(), &Mount::flir_ptu(), 90).unwrap();
+    /// cap.capture([0.0, 0.0], 0.0, 0).unwrap();
+    /// let sbs = image::load_from_memory(&cap.side_by_side_jpeg().unwrap()).unwrap();
+    /// assert_eq!((sbs.width(), sbs.height()), (1280, 480));
+    /// ```
+    pub fn side_by_side_jpeg(&self) -> Result<Vec<u8>, TwinError> {
+        let (w, h) = self.left.dimensions();
+        let mut both = RgbImage::new(2 * w, h);
+        for (x0, img) in [(0, &self.left), (w, &self.right)] {
+            for (x, y, p) in img.enumerate_pixels() {
+                both.put_pixel(x0 + x, y, *p);
+            }
+        }
+        sightline_live::encode_jpeg(&both, self.quality).map_err(|message| TwinError::Encode {
+            side: "side-by-side",
+            message,
+        })
+    }
+
     /// The last rendered pair, before encoding (left, right).
     pub fn images(&self) -> (&RgbImage, &RgbImage) {
         (&self.left, &self.right)

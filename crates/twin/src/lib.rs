@@ -53,7 +53,7 @@ pub use error::TwinError;
 pub use faults::{RigFault, TimedFault, TwinFaults};
 pub use twin::{
     AppliedFault, CALIB_PATH, CAMERA_NICE, DEFAULT_FPS, DEFAULT_HTTP_ADDR, DEFAULT_JPEG_QUALITY,
-    DEFAULT_PTU_ADDR, FRAME_LOG, FrameRecord, LEFT_PATH, RIGHT_PATH, Timing, Twin, TwinHandle,
-    TwinOptions, TwinStats, UnitSnapshot,
+    DEFAULT_PTU_ADDR, FRAME_LOG, FrameRecord, LEFT_PATH, RIGHT_PATH, SBS_PATH, Timing, Twin,
+    TwinHandle, TwinOptions, TwinStats, UnitSnapshot,
 };
 pub use world::{DEMO_RIG_YML, DEMO_TOML, TwinScene, WorldRenderer};

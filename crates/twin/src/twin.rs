@@ -36,6 +36,11 @@ pub const DEFAULT_JPEG_QUALITY: u8 = 90;
 pub const LEFT_PATH: &str = "/left.mjpg";
 /// The right camera's path.
 pub const RIGHT_PATH: &str = "/right.mjpg";
+/// The side-by-side stereo stream's path: each part one JPEG of the left image and the right
+/// image side by side (twice the width), as a ZED or an ELP stereo board sends it, for an
+/// `sbs:` source. Rendered from the same pose and instant as the two single streams, and
+/// encoded only while a client is connected.
+pub const SBS_PATH: &str = "/sbs.mjpg";
 /// The calibration file's path (OpenCV YAML of the rig).
 pub const CALIB_PATH: &str = "/calib.yml";
 /// How long a PTU hook waits for its effect (the server checks its controls every 5 ms).
@@ -77,6 +82,12 @@ pub struct TwinOptions {
     pub unit_start: [f64; 2],
     /// Threads that render and encode (default: the machine's parallelism).
     pub render_threads: usize,
+    /// The nice value of the camera threads (Linux; default [`CAMERA_NICE`]: rendering yields
+    /// to the emulated PTU and to a tracking loop in the same process). A twin sharing a
+    /// loaded machine with other processes at nice 0 (a test beside compilers) may set 0: at
+    /// nice 10 a thread gets about a tenth of a nice-0 thread's share of the CPU, which made
+    /// its frames arrive over 2T old under a load average of 16 on 2 cores.
+    pub camera_nice: i32,
 }
 
 impl TwinOptions {
@@ -95,6 +106,7 @@ impl TwinOptions {
             faults: String::new(),
             unit_start: [0.0, 0.0],
             render_threads: std::thread::available_parallelism().map_or(2, |n| n.get()),
+            camera_nice: CAMERA_NICE,
         }
     }
 
@@ -166,6 +178,9 @@ pub struct FrameRecord {
     pub render_ms: f64,
     /// Encode time of the pair (ms).
     pub encode_ms: f64,
+    /// The `X-Sequence` of the side-by-side part of this pair ([`SBS_PATH`]), when one was
+    /// served (only while a client is connected: its numbers then differ from `seq`).
+    pub sbs_seq: Option<u64>,
 }
 
 /// Mean and maximum of a duration (ms).
@@ -238,6 +253,7 @@ struct Cameras {
     server: MjpegServer,
     left: MjpegPublisher,
     right: MjpegPublisher,
+    sbs: MjpegPublisher,
     session: u64,
 }
 
@@ -248,6 +264,7 @@ impl Cameras {
         Cameras {
             left: server.stream(LEFT_PATH),
             right: server.stream(RIGHT_PATH),
+            sbs: server.stream(SBS_PATH),
             server,
             session,
         }
@@ -515,10 +532,11 @@ impl Twin {
         let mut emu = FlirEmu::with(o.model.clone(), Framing::Tcp, faults.unit());
         emu.place(start);
         let unit = SharedUnit::with_epoch(emu, epoch);
+        let nice = o.camera_nice;
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(o.render_threads)
             .thread_name(|i| format!("twin-render-{i}"))
-            .start_handler(|_| renice(CAMERA_NICE))
+            .start_handler(move |_| renice(nice))
             .build()
             .map_err(|e| TwinError::Option {
                 field: "render_threads",
@@ -563,7 +581,7 @@ impl Twin {
         threads.push(
             std::thread::Builder::new()
                 .name("twin-cameras".into())
-                .spawn(move || camera_loop(&i, capture))
+                .spawn(move || camera_loop(&i, capture, nice))
                 .map_err(|e| thread_error("camera", e))?,
         );
         if !faults.timed().is_empty() {
@@ -663,8 +681,8 @@ fn renice(nice: i32) {
     let _ = nice;
 }
 
-fn camera_loop(inner: &Inner, mut capture: Capture) {
-    renice(CAMERA_NICE);
+fn camera_loop(inner: &Inner, mut capture: Capture, nice: i32) {
+    renice(nice);
     let fps = inner.fps;
     let mut n: u64 = 0; // the next deadline: epoch + n / fps
     let mut index: u64 = 0; // pairs rendered
@@ -698,6 +716,20 @@ fn camera_loop(inner: &Inner, mut capture: Capture) {
                     };
                     *lock(&inner.views) = Some(views);
                 }
+                // The side-by-side part only for a connected client (it doubles the encoding).
+                let sbs_wanted = lock(&inner.cameras)
+                    .as_ref()
+                    .is_some_and(|c| c.sbs.stats().clients > 0);
+                let sbs_jpeg = match sbs_wanted.then(|| capture.side_by_side_jpeg()) {
+                    Some(Ok(j)) => Some(j),
+                    Some(Err(e)) => {
+                        let mut k = lock(&inner.counters);
+                        k.errors += 1;
+                        k.last_error = Some(e.to_string());
+                        None
+                    }
+                    None => None,
+                };
                 let render_ms = pair.render.as_secs_f64() * 1e3;
                 let encode_ms = pair.encode.as_secs_f64() * 1e3;
                 {
@@ -711,10 +743,11 @@ fn camera_loop(inner: &Inner, mut capture: Capture) {
                 let published = lock(&inner.cameras).as_ref().map(|c| {
                     let seq = c.right.publish_jpeg(pair.right_jpeg, captured);
                     c.left.publish_jpeg(pair.left_jpeg, captured);
+                    let sbs_seq = sbs_jpeg.map(|j| c.sbs.publish_jpeg(j, captured));
                     let stamp = captured.saturating_duration_since(c.server.epoch());
-                    (c.session, seq, stamp.as_secs_f64())
+                    (c.session, seq, sbs_seq, stamp.as_secs_f64())
                 });
-                if let Some((session, seq, stamp_s)) = published {
+                if let Some((session, seq, sbs_seq, stamp_s)) = published {
                     if log.len() == FRAME_LOG {
                         log.pop_front();
                     }
@@ -732,6 +765,7 @@ fn camera_loop(inner: &Inner, mut capture: Capture) {
                         visible: pair.visible,
                         render_ms,
                         encode_ms,
+                        sbs_seq,
                     });
                     drop(log);
                     lock(&inner.counters).frames += 1;
@@ -791,6 +825,11 @@ impl TwinHandle {
     /// The right stream's URL.
     pub fn right_url(&self) -> String {
         self.url(RIGHT_PATH)
+    }
+
+    /// The side-by-side stream's URL ([`SBS_PATH`]; `sbs:` + this is one stereo source).
+    pub fn sbs_url(&self) -> String {
+        self.url(SBS_PATH)
     }
 
     /// The calibration file's URL.

@@ -237,6 +237,41 @@ fn both_streams_the_timestamps_and_the_calibration_are_served() {
     assert_eq!(&rig, twin.scene().rig());
 }
 
+/// `/sbs.mjpg` (issue 11's `sbs:` source): each part is one exposure's left and right images
+/// side by side (twice the rig's width), stamped as the record of that exposure, and each half
+/// shows the ball where the rig projects it, as the single streams do (the pinhole +
+/// Brown–Conrady projection, within 1 px: the bound of the single-stream test below).
+#[test]
+fn the_side_by_side_stream_carries_both_images_of_one_exposure() {
+    let twin = twin(|o| o.unit_start = theta0_unit());
+    let parts = support::mjpeg_parts(twin.http_addr(), "/sbs.mjpg", 3);
+    for p in &parts {
+        let seq: u64 = p.header("x-sequence").unwrap().parse().unwrap();
+        let rec = twin
+            .frames()
+            .into_iter()
+            .find(|f| f.sbs_seq == Some(seq))
+            .expect("a frame record of the side-by-side part");
+        assert_eq!(
+            p.header("x-timestamp").unwrap(),
+            format!("{:.6}", rec.stamp_s)
+        );
+        let both = image::load_from_memory(&p.body).unwrap().to_rgb8();
+        assert_eq!(both.dimensions(), (1280, 480));
+        let half = |x0: u32| image::imageops::crop_imm(&both, x0, 0, 640, 480).to_image();
+        let (pl, pr, _) = predicted(&twin, &rec.chain_theta, rec.t);
+        let (bl, br) = (ball(&half(0)), ball(&half(640)));
+        assert!(
+            dist(bl, pl) < 1.0,
+            "left half: seen {bl:?}, predicted {pl:?}"
+        );
+        assert!(
+            dist(br, pr) < 1.0,
+            "right half: seen {br:?}, predicted {pr:?}"
+        );
+    }
+}
+
 #[test]
 fn the_ball_moves_in_the_images_as_the_head_motion_says_and_triangulates_onto_the_target() {
     let twin = twin(|o| o.unit_start = theta0_unit());

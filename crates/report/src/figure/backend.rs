@@ -175,6 +175,17 @@ fn draw_panel<DB: DrawingBackend>(
             f64::NEG_INFINITY,
             f64::INFINITY,
         );
+        // Long traces (issue 12 item 10): a panel shows at most its pixel columns, so a run is
+        // drawn through what each column can show (its first, lowest, highest and last point)
+        // and markers one per pixel; the envelope, and so the picture, stays the same.
+        let plot = chart.plotting_area().dim_in_pixel();
+        let runs: Vec<Vec<(f64, f64)>> = runs
+            .into_iter()
+            .map(|run| match s.kind {
+                SeriesKind::Markers => one_per_pixel(run, (x0, x1), (y0, y1), plot),
+                _ => decimate(run, (x0, x1), plot.0),
+            })
+            .collect();
         let mut labelled = false;
         let mut label_anno = |anno: &mut SeriesAnno<'_, DB>, kind: SeriesKind| {
             if !labelled && !s.name.is_empty() {
@@ -304,6 +315,77 @@ fn auto_corner(p: &Panel, (x0, x1): (f64, f64), (y0, y1): (f64, f64)) -> LegendP
     corners[best].0
 }
 
+/// Above this many points per pixel column a line is decimated ([`decimate`]).
+const POINTS_PER_COLUMN: usize = 4;
+
+/// The column (0..`columns`) of `x` on an axis `x0..x1` drawn `columns` pixels wide.
+fn column(x: f64, (x0, x1): (f64, f64), columns: u32) -> i64 {
+    let u = (x - x0) / (x1 - x0);
+    (u * f64::from(columns))
+        .floor()
+        .clamp(-1.0, f64::from(columns)) as i64
+}
+
+/// A polyline reduced to what `columns` pixel columns can show (min/max per pixel column, the
+/// "M4" reduction): each maximal stretch of consecutive points in one column keeps its first,
+/// lowest, highest and last point, in their order. The drawn line covers the same vertical
+/// extent in every column and joins the stretches at the same points, so the envelope of the
+/// trace is kept exactly while the points drawn are at most 4 per column (per stretch). A run
+/// with at most [`POINTS_PER_COLUMN`] points per column is returned as it is.
+pub(crate) fn decimate(run: Vec<(f64, f64)>, xr: (f64, f64), columns: u32) -> Vec<(f64, f64)> {
+    let columns = columns.max(1);
+    let spans = xr.1 > xr.0;
+    if run.len() <= POINTS_PER_COLUMN * columns as usize || !spans {
+        return run;
+    }
+    let mut out = Vec::with_capacity(4 * columns as usize + 4);
+    let mut i = 0;
+    while i < run.len() {
+        let c = column(run[i].0, xr, columns);
+        let mut j = i + 1;
+        let (mut lo, mut hi) = (i, i);
+        while j < run.len() && column(run[j].0, xr, columns) == c {
+            if run[j].1 < run[lo].1 {
+                lo = j;
+            }
+            if run[j].1 > run[hi].1 {
+                hi = j;
+            }
+            j += 1;
+        }
+        let mut keep = [i, lo.min(hi), lo.max(hi), j - 1];
+        keep.sort_unstable();
+        let mut last = usize::MAX;
+        for k in keep {
+            if k != last {
+                out.push(run[k]);
+                last = k;
+            }
+        }
+        i = j;
+    }
+    out
+}
+
+/// Markers reduced to one per pixel of a `plot` (w, h) pixels plot area: the first marker
+/// drawn on each pixel (a later one on the same pixel covers the same pixels).
+fn one_per_pixel(
+    run: Vec<(f64, f64)>,
+    xr: (f64, f64),
+    yr: (f64, f64),
+    plot: (u32, u32),
+) -> Vec<(f64, f64)> {
+    let (w, h) = (plot.0.max(1), plot.1.max(1));
+    let spans = xr.1 > xr.0 && yr.1 > yr.0;
+    if run.len() <= (w as usize) || !spans {
+        return run;
+    }
+    let mut seen = std::collections::HashSet::new();
+    run.into_iter()
+        .filter(|&(x, y)| seen.insert((column(x, xr, w), column(y, yr, h))))
+        .collect()
+}
+
 /// Splits `pts` into maximal runs of finite points; points outside the clip box also break runs
 /// (used for reference lines so a far-away bound does not stretch the drawing).
 fn finite_runs(pts: &[(f64, f64)], x0: f64, x1: f64, y0: f64, y1: f64) -> Vec<Vec<(f64, f64)>> {
@@ -321,4 +403,66 @@ fn finite_runs(pts: &[(f64, f64)], x0: f64, x1: f64, y0: f64, y1: f64) -> Vec<Ve
         runs.push(cur);
     }
     runs
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A long noisy trace: 200 000 points over 500 columns.
+    fn noisy(n: usize) -> Vec<(f64, f64)> {
+        (0..n)
+            .map(|k| {
+                let x = k as f64 / n as f64;
+                // A slow sine, a deterministic ripple of period 11, a spike every 7919 points.
+                let spike = if k % 7919 == 0 { 3.0 } else { 0.0 };
+                (
+                    x,
+                    (6.0 * x).sin() + 0.1 * ((k * 37 % 11) as f64 - 5.0) + spike,
+                )
+            })
+            .collect()
+    }
+
+    /// Per column (closed form: the definition of the envelope), the min and max of `pts`.
+    fn envelope(pts: &[(f64, f64)], cols: u32) -> Vec<(f64, f64)> {
+        let mut env = vec![(f64::INFINITY, f64::NEG_INFINITY); cols as usize + 2];
+        for &(x, y) in pts {
+            let c = (column(x, (0.0, 1.0), cols) + 1) as usize;
+            env[c] = (env[c].0.min(y), env[c].1.max(y));
+        }
+        env
+    }
+
+    // Expected: the min/max per pixel column of the decimated line equals the original's
+    // (the M4 reduction keeps every column's extremes), its first and last points are the
+    // original's, and it has at most 4 points per column.
+    #[test]
+    fn decimation_keeps_the_envelope() {
+        let pts = noisy(200_000);
+        let d = decimate(pts.clone(), (0.0, 1.0), 500);
+        assert!(d.len() <= 4 * 501, "{} points", d.len());
+        assert_eq!(envelope(&d, 500), envelope(&pts, 500));
+        assert_eq!((d[0], d[d.len() - 1]), (pts[0], pts[pts.len() - 1]));
+        // Order is kept: x never goes back.
+        assert!(d.windows(2).all(|w| w[0].0 <= w[1].0));
+    }
+
+    // Expected: a short run (≤ 4 points per column) is drawn exactly as given.
+    #[test]
+    fn short_runs_are_not_decimated() {
+        let pts = noisy(2000);
+        assert_eq!(decimate(pts.clone(), (0.0, 1.0), 500), pts);
+    }
+
+    // Expected: markers keep one per pixel, the first of each pixel.
+    #[test]
+    fn markers_keep_one_per_pixel() {
+        let pts: Vec<(f64, f64)> = (0..10_000)
+            .map(|k| ((k % 100) as f64 / 100.0, 0.5))
+            .collect();
+        let d = one_per_pixel(pts.clone(), (0.0, 1.0), (0.0, 1.0), (50, 50));
+        assert_eq!(d.len(), 50);
+        assert_eq!(d[0], pts[0]);
+    }
 }

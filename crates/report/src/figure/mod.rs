@@ -8,6 +8,11 @@
 //! Non-finite points (NaN, ±inf) are never drawn: a line is broken at them. Axis ranges default
 //! to the finite data (plus reference lines) with a 5 % margin on y.
 //!
+//! A long trace is drawn through what the panel's pixels can show: a line with more than 4
+//! points per pixel column keeps, per column, its first, lowest, highest and last point (the
+//! min/max envelope is exact), and markers keep one per pixel. So a figure's size follows its
+//! pixel size, not the trace's length (issue 12 item 10: `simulate` with `steps = 1000000`).
+//!
 //! ```
 //! use sightline_report::{Figure, Panel, Series, RefLine};
 //! let pts: Vec<(f64, f64)> = (0..50).map(|k| (k as f64 * 0.1, (k as f64 * 0.1).sin())).collect();
@@ -516,6 +521,25 @@ mod tests {
         assert_eq!(img.dimensions(), (320, 200));
         let blue = img.pixels().filter(|p| p.0 == [31, 119, 180]).count();
         assert!(blue > 50, "only {blue} series pixels");
+    }
+
+    // Expected (issue 12 item 10): a million-point trace gives an SVG of the size of a short
+    // one: a 640-px figure has about 560 plot columns, at most 4 points each are drawn (about
+    // 30 kB of path), where the million points took about 12 MB.
+    #[test]
+    fn issue12_item10_a_long_trace_gives_a_proportionate_figure() {
+        let pts: Vec<(f64, f64)> = (0..1_000_000)
+            .map(|k| {
+                let t = k as f64 * 1e-3;
+                (t, t.sin() + (k % 13) as f64 * 1e-3)
+            })
+            .collect();
+        let fig = Figure::new("long")
+            .size(640, 400)
+            .panel(Panel::new("p").series(Series::line("s", pts)));
+        let svg = fig.to_svg_string().unwrap();
+        assert!(svg.len() < 200_000, "{} bytes", svg.len());
+        fig.to_png_bytes().unwrap();
     }
 
     // Expected: NaN/inf points are skipped (no "NaN" text in the SVG) and an all-NaN series does
