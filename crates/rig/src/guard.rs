@@ -61,6 +61,12 @@ pub(crate) struct Shared<H> {
     cv: Condvar,
     /// Lateness of the current sample's start (s).
     pub(crate) lateness: Mutex<f64>,
+    /// Held stopped by a console's halt ([`crate::HaltSwitch`]): while set, every command is
+    /// turned into a halt of the head, under the head's lock (so a command computed before
+    /// the halt can never move the head after it).
+    pub(crate) held: AtomicBool,
+    /// The running deadline statistics (for a console), updated by [`PacedClock`].
+    pub(crate) deadlines: Mutex<sightline_console::Deadlines>,
 }
 
 impl<H: Head> Shared<H> {
@@ -75,6 +81,8 @@ impl<H: Head> Shared<H> {
             beat: Mutex::new(Beat::default()),
             cv: Condvar::new(),
             lateness: Mutex::new(0.0),
+            held: AtomicBool::new(false),
+            deadlines: Mutex::new(sightline_console::Deadlines::default()),
         })
     }
 
@@ -187,7 +195,12 @@ impl<H: Head> Head for GuardedHead<H> {
         self.refuse_if_tripped()?;
         let mut state = JointState::default();
         let t0 = Instant::now();
-        let r = head.apply_and_read(rates, dt, &mut state);
+        // Held by a console: the head halts instead (checked under the lock the halt takes).
+        let r = if self.shared.held.load(Ordering::SeqCst) {
+            head.halt().and_then(|()| head.read_state(&mut state))
+        } else {
+            head.apply_and_read(rates, dt, &mut state)
+        };
         let t1 = Instant::now();
         drop(head);
         let mut log = lock(&self.shared.command);
@@ -286,6 +299,8 @@ pub(crate) struct PacedClock<H> {
     period: Duration,
     shared: Arc<Shared<H>>,
     start: Option<Instant>,
+    /// When the current sample woke, and its deadline.
+    running: Option<(Instant, Instant)>,
 }
 
 impl<H: Head> PacedClock<H> {
@@ -295,6 +310,7 @@ impl<H: Head> PacedClock<H> {
             period: Duration::from_secs_f64(sample_time),
             shared,
             start: None,
+            running: None,
         }
     }
 }
@@ -308,11 +324,26 @@ impl<H: Head> Clock for PacedClock<H> {
             .get_or_insert_with(|| woke - Duration::from_secs_f64(late));
         let deadline = start + self.period.mul_f64((k + 1) as f64);
         *lock(&self.shared.lateness) = late;
+        {
+            let mut d = lock(&self.shared.deadlines);
+            d.lateness_s = late;
+            d.max_lateness_s = d.max_lateness_s.max(late);
+        }
+        self.running = Some((woke, deadline));
         self.shared.sample_started(k, deadline);
         late
     }
     fn step_done(&mut self, k: usize) {
         self.inner.step_done(k);
+        if let Some((woke, deadline)) = self.running.take() {
+            let now = Instant::now();
+            let mut d = lock(&self.shared.deadlines);
+            d.work_s = (now - woke).as_secs_f64();
+            d.max_work_s = d.max_work_s.max(d.work_s);
+            if now > deadline {
+                d.missed += 1;
+            }
+        }
         self.shared.sample_done();
     }
     fn stats(&self) -> Option<RealtimeStats> {

@@ -67,6 +67,7 @@
 
 mod calib_source;
 mod collect;
+mod console;
 mod controls;
 mod error;
 mod guard;
@@ -80,6 +81,7 @@ mod session;
 
 pub use calib_source::{MAX_CALIBRATION_BYTES, load_calibration};
 pub use collect::{CollectEvent, CollectOptions, Collected, collect_pairs};
+pub use console::{ConsoleOptions, console_address, with_scalar_gain};
 pub use controls::LiveControls;
 pub use error::RigError;
 pub use guard::WatchdogTrip;
@@ -93,3 +95,4 @@ pub use session::{
     FrameSummary, HaltReport, HeadSummary, LiveRun, LiveSession, LiveSummary, PointingSummary,
     Reconnect, RecordingSummary,
 };
+pub use sightline_console::Console;

@@ -232,6 +232,12 @@ pub(crate) struct LiveReference<'a, H: Head> {
     primed: Option<StereoPair>,
     /// Changes taken between samples.
     pub(crate) controls: Option<Arc<crate::LiveControls>>,
+    /// The console, when one is served.
+    pub(crate) console: Option<crate::console::LiveConsole>,
+    /// Consecutive lost samples at the current sample.
+    lost_frames: usize,
+    /// Whether the current sample runs held by a console's halt (`u = 0`).
+    held: bool,
     last_event: [Option<String>; 2],
 }
 
@@ -283,6 +289,9 @@ impl<'a, H: Head> LiveReference<'a, H> {
             pending: None,
             primed: None,
             controls: None,
+            console: None,
+            lost_frames: 0,
+            held: false,
             last_event: [None, None],
         }
     }
@@ -471,6 +480,26 @@ impl<'a, H: Head> LiveReference<'a, H> {
         if let Some(e) = self.pending.take() {
             return Err(e);
         }
+        if let Some(c) = self.console.as_mut() {
+            let mut lines = Vec::new();
+            c.poll(
+                self.k,
+                self.opts.sample_time,
+                self.controls.as_ref(),
+                &mut |line, warn| lines.push((line, warn)),
+            );
+            for (line, warn) in lines {
+                if warn {
+                    (self.observer)(&LiveEvent::Warning(&line));
+                    self.warnings.push(line);
+                } else {
+                    (self.observer)(&LiveEvent::Info(&line));
+                }
+            }
+        }
+        // Held by a console's halt: the loop samples on with u = 0 (see `crate::console`).
+        let held = self.shared.held.load(Ordering::SeqCst);
+        self.held = held;
         if let Some((localizer, range)) = self.controls.as_ref().and_then(|c| c.take()) {
             self.localizer = localizer;
             let shown: Vec<String> = range.ranges.iter().map(|r| r.to_string()).collect();
@@ -531,6 +560,8 @@ impl<'a, H: Head> LiveReference<'a, H> {
             self.counts.tracking_samples += 1;
             if decision.mode.is_lost() {
                 self.counts.lost += 1;
+            }
+            if decision.mode.is_lost() && !held {
                 let tracking_lost = decision.lost_frames.min(self.k + 1 - self.check_len);
                 let lost_s = tracking_lost as f64 * self.opts.sample_time;
                 if lost_s > self.opts.max_lost {
@@ -549,7 +580,8 @@ impl<'a, H: Head> LiveReference<'a, H> {
         } else {
             decision.mode.code()
         };
-        let mode = if checking {
+        self.lost_frames = decision.lost_frames;
+        let mode = if checking || held {
             StepMode::Stop
         } else {
             match decision.mode {
@@ -658,6 +690,27 @@ impl<'a, H: Head> LiveReference<'a, H> {
             timing,
             fresh: self.fresh,
         };
+        if let Some(c) = self.console.as_mut() {
+            let held = self.held;
+            let deadlines = *lock(&self.shared.deadlines);
+            // The pairing's counters about once a second (a copy of its bounded statistics).
+            let every = ((1.0 / self.opts.sample_time).round() as usize).max(1);
+            let drops = self.k.is_multiple_of(every).then(|| {
+                let p = self.stream.stats().pairing;
+                p.left.dropped() + p.right.dropped()
+            });
+            let used = self.used.as_ref().map(|u| (&u.pair, &u.measurement));
+            c.publish(
+                row,
+                self.mode_code,
+                self.lost_frames,
+                held,
+                deadlines,
+                timing.latency,
+                used,
+                drops,
+            );
+        }
         (self.observer)(&LiveEvent::Sample(&report));
     }
 }

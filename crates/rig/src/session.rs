@@ -30,12 +30,13 @@ pub type Reconnect = Box<dyn FnMut() -> Result<Box<dyn Head + Send>, HeadError> 
 /// A live tracking session, ready to run. See the [crate docs](crate) for what a sample does
 /// and the safety rules.
 pub struct LiveSession<H: Head + Send + 'static> {
-    shared: Arc<Shared<H>>,
+    pub(crate) shared: Arc<Shared<H>>,
     stream: StereoStream,
     rig: StereoRig,
-    opts: LiveOptions,
+    pub(crate) opts: LiveOptions,
     reconnect: Option<Reconnect>,
-    controls: Option<Arc<crate::LiveControls>>,
+    pub(crate) controls: Option<Arc<crate::LiveControls>>,
+    pub(crate) console: Option<crate::console::ConsoleLink>,
 }
 
 impl<H: Head + Send + 'static> std::fmt::Debug for LiveSession<H> {
@@ -88,6 +89,7 @@ impl<H: Head + Send + 'static> LiveSession<H> {
             opts,
             reconnect: None,
             controls: None,
+            console: None,
         })
     }
 
@@ -167,10 +169,12 @@ impl<H: Head + Send + 'static> LiveSession<H> {
             opts,
             mut reconnect,
             controls,
+            console,
         } = self;
         let started = Instant::now();
         let mut ctx = RunContext::new(&shared, &stream, &opts);
         ctx.controls = controls;
+        ctx.console = console;
         let result = drive(&shared, &mut stream, &rig, &opts, stop, observer, &mut ctx);
         // Halt now (the loop driver has halted already; halting is idempotent).
         let halt = lock(&shared.head).halt();
@@ -285,6 +289,7 @@ struct RunContext {
     recorder: Option<RecordWriter>,
     recorded: Option<usize>,
     controls: Option<Arc<crate::LiveControls>>,
+    console: Option<crate::console::ConsoleLink>,
 }
 
 impl RunContext {
@@ -324,6 +329,7 @@ impl RunContext {
             recorder: None,
             recorded: None,
             controls: None,
+            console: None,
         }
     }
 
@@ -525,7 +531,17 @@ fn drive<H: Head + Send + 'static>(
         }
     }
     let law = loop_law(&opts.controller);
-    let controller = build_controller(&opts.controller, t)?;
+    let mut controller = build_controller(&opts.controller, t)?;
+    // With a console, the loop runs a controller the console can swap between samples.
+    let mut console = ctx
+        .console
+        .take()
+        .map(|link| crate::console::LiveConsole::new(link, rig));
+    if let Some(c) = console.as_mut() {
+        let (switchable, slot) = crate::console::Switchable::new(controller);
+        c.set_slot(slot);
+        controller = Box::new(switchable);
+    }
     let guarded = GuardedHead::new(shared.clone(), opts.limit_margin);
     let accel = guarded.max_acceleration();
     let mut cap = opts.controller.max_velocity();
@@ -605,6 +621,7 @@ fn drive<H: Head + Send + 'static>(
         lock(&shared.head).read_state(&mut seeds[1])?;
         reference.seed(&seeds);
         reference.controls = ctx.controls.clone();
+        reference.console = console;
         // On a stop flag set while waiting, the loop returns at once, interrupted.
         let out = match reference.sync(stop) {
             Ok(_) => lp.run(&mut reference, steps, &mut clock, stop),
