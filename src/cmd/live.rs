@@ -10,7 +10,9 @@ use anyhow::{Context, anyhow, bail};
 use sightline_head::{Head, HeadError, Mount, Mounted};
 use sightline_live::{PairingOptions, SourceUri};
 use sightline_ptu::open::{OpenOptions, Protocol, open};
-use sightline_rig::{LatencyCheck, LiveEvent, LiveOptions, LiveSession, PoseMode, Recording};
+use sightline_rig::{
+    ConsoleOptions, LatencyCheck, LiveEvent, LiveOptions, LiveSession, PoseMode, Recording,
+};
 use sightline_sim::ControllerSpec;
 use sightline_track::{Capture, TrackOptions};
 use sightline_vision::ColorSpec;
@@ -68,6 +70,15 @@ pub struct LiveArgs {
     /// --left-dir OUT/recording).
     #[arg(long, requires = "live")]
     pub record: bool,
+    /// Serve the live console (docs/console.md) on ADDR (HOST:PORT, port 0 = any free port;
+    /// loopback only unless --allow-remote): images, plots, halt/resume, controller, gain,
+    /// colour. With --live every --controller given can be switched to (the first runs).
+    #[arg(long, value_name = "ADDR")]
+    pub serve: Option<String>,
+    /// Allow --serve on an address other than loopback (anyone who can reach it can halt and
+    /// steer the head; the page says so).
+    #[arg(long, requires = "serve")]
+    pub allow_remote: bool,
 }
 
 fn protocol(name: &str) -> anyhow::Result<Protocol> {
@@ -83,8 +94,9 @@ pub(super) fn source(flag: &str, text: &str) -> anyhow::Result<SourceUri> {
     SourceUri::parse(text).map_err(|e| anyhow!("--{flag} {text:?}: {}", one_line(&e.to_string())))
 }
 
-/// The session's options from the command line (everything checked before the head opens).
-fn options(a: &TrackArgs) -> anyhow::Result<LiveOptions> {
+/// The session's options from the command line (everything checked before the head opens),
+/// and the controllers a console may switch to besides the first.
+fn options(a: &TrackArgs) -> anyhow::Result<(LiveOptions, Vec<ControllerSpec>)> {
     let l = &a.live;
     let t = a.sample_time.context("--live needs --sample-time")?;
     if a.ranges.is_empty() {
@@ -93,17 +105,23 @@ fn options(a: &TrackArgs) -> anyhow::Result<LiveOptions> {
     let color = ColorSpec::parse(&a.ranges, false).map_err(|e| anyhow!("--range: {e}"))?;
     let mut o = LiveOptions::new(t, color);
     o.duration = l.duration;
-    match a.controllers.as_slice() {
-        [] => {}
-        [one] => {
-            o.controller = ControllerSpec::from_kind_name(one)
-                .map_err(|e| anyhow!("--controller {one}: {e}"))?
-        }
-        many => bail!(
-            "--live runs one controller, got {} ({})",
-            many.len(),
-            many.join(",")
-        ),
+    let mut specs = a
+        .controllers
+        .iter()
+        .map(|one| {
+            ControllerSpec::from_kind_name(one).map_err(|e| anyhow!("--controller {one}: {e}"))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    if specs.len() > 1 && l.serve.is_none() {
+        bail!(
+            "--live runs one controller, got {} ({}); with --serve the others can be switched \
+             to from the console",
+            specs.len(),
+            a.controllers.join(",")
+        );
+    }
+    if !specs.is_empty() {
+        o.controller = specs.remove(0);
     }
     if let Some(p) = a.lost {
         o.lost = p;
@@ -124,7 +142,11 @@ fn options(a: &TrackArgs) -> anyhow::Result<LiveOptions> {
         o.record = Some(a.out.join("recording"));
     }
     o.validate().map_err(|e| anyhow!("{e}"))?;
-    Ok(o)
+    if let Some(addr) = &l.serve {
+        sightline_rig::console_address(addr, l.allow_remote)
+            .map_err(|e| anyhow!("--serve: {e}"))?;
+    }
+    Ok((o, specs))
 }
 
 /// The recording `left_dir` is the `left` folder of (`track --left-dir REC/left`), if any.
@@ -153,7 +175,7 @@ fn observer(every: usize) -> impl FnMut(&LiveEvent<'_>) {
 /// error after the outputs are written.
 pub fn execute(a: &TrackArgs) -> anyhow::Result<()> {
     let l = &a.live;
-    let opts = options(a)?;
+    let (opts, alternatives) = options(a)?;
     let (Some(dev), Some(left)) = (&l.head, &l.left) else {
         bail!("--live needs --head DEV and --left SRC");
     };
@@ -186,7 +208,7 @@ pub fn execute(a: &TrackArgs) -> anyhow::Result<()> {
     )
     .map_err(|e| anyhow!(one_line(&e.to_string())))?;
     let (dev2, reopen) = (dev.clone(), open_opts.clone());
-    let session = session.with_reconnect(Box::new(move || {
+    let mut session = session.with_reconnect(Box::new(move || {
         open(&dev2, &reopen)
             .map(|h| Box::new(h) as Box<dyn Head + Send>)
             .map_err(|e| HeadError::Device {
@@ -195,6 +217,22 @@ pub fn execute(a: &TrackArgs) -> anyhow::Result<()> {
                 source: None,
             })
     }));
+    let console = match &l.serve {
+        Some(addr) => {
+            let mut c = ConsoleOptions::new(addr);
+            c.allow_remote = l.allow_remote;
+            c.alternatives = alternatives;
+            c.title = format!("sightline track --live: {dev}");
+            let (s, console) = session
+                .serve_console(&c)
+                .map_err(|e| anyhow!("--serve: {}", one_line(&e.to_string())))?;
+            session = s;
+            // One line on stdout a script can wait for (as `sightline twin` prints its URLs).
+            println!("console: {}", console.url());
+            Some(console)
+        }
+        None => None,
+    };
     let stop = Arc::new(AtomicBool::new(false));
     let s2 = stop.clone();
     ctrlc::set_handler(move || s2.store(true, Ordering::SeqCst))
@@ -206,6 +244,7 @@ pub fn execute(a: &TrackArgs) -> anyhow::Result<()> {
     );
     let every = ((1.0 / opts.sample_time).round() as usize).max(1);
     let (run, _head) = session.run(Some(&stop), &mut observer(every));
+    drop(console);
     let written = run
         .write(&a.out)
         .map_err(|e| anyhow!("writing {}: {}", a.out.display(), one_line(&e.to_string())))?;
