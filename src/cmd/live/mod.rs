@@ -2,6 +2,10 @@
 //! the session, its safety rules, outputs and recording are `sightline-rig`
 //! (docs/live-loop.md).
 
+mod args;
+
+pub use args::LiveArgs;
+
 use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -10,83 +14,13 @@ use anyhow::{Context, anyhow, bail};
 use sightline_head::{Head, HeadError, Mount, Mounted};
 use sightline_live::{PairingOptions, SourceUri};
 use sightline_ptu::open::{OpenOptions, Protocol, open};
-use sightline_rig::{
-    ConsoleOptions, LatencyCheck, LiveEvent, LiveOptions, LiveSession, PoseMode, Recording,
-};
+use sightline_rig::{ConsoleOptions, LatencyCheck, LiveEvent, LiveOptions, LiveSession, Recording};
 use sightline_sim::ControllerSpec;
 use sightline_track::{Capture, TrackOptions};
 use sightline_vision::ColorSpec;
 
 use super::one_line;
 use super::track::TrackArgs;
-
-/// The options of `track --live` (flattened into `sightline track`'s arguments; `--calib`,
-/// `--range`, `--sample-time`, `--controller`, `--lost`, `--select`, `--out`, `--json` are
-/// shared with the offline modes).
-#[derive(clap::Args, Default)]
-pub struct LiveArgs {
-    /// Track live: cameras (--left/--right) and a head (--head) at period --sample-time, until
-    /// --duration or Ctrl-C (which halts the head and still writes the outputs).
-    #[arg(
-        long,
-        requires_all = ["head", "left", "calib", "sample_time"],
-        conflicts_with_all = ["scene", "left_dir", "steps", "delay", "theta0", "capture_theta",
-                              "realtime", "save_frames"]
-    )]
-    pub live: bool,
-    /// The head, as `sightline ptu --device`: tcp://HOST:PORT (FLIR over Ethernet) or a serial
-    /// device (/dev/ttyUSB0, a pty link; FLIR, or Dynamixel with --protocol dynamixel). The
-    /// in-process emu: units run on simulated time and are refused (use `sightline twin` or
-    /// `sightline ptu-emu` for an emulated unit on the wall clock).
-    #[arg(long, value_name = "DEV", requires = "live")]
-    pub head: Option<String>,
-    /// Dynamixel head file of a --protocol dynamixel head (servo IDs, signs, zero offsets; as
-    /// `sightline ptu --head`) [default: ID 1 pan, ID 2 tilt].
-    #[arg(long, value_name = "HEAD.toml", requires = "live")]
-    pub head_file: Option<std::path::PathBuf>,
-    /// Protocol of a serial head: flir or dynamixel [default: flir].
-    #[arg(long, value_name = "PROTOCOL", requires = "live")]
-    pub protocol: Option<String>,
-    /// Baud rate of a serial head [default: 9600 FLIR, 57600 Dynamixel].
-    #[arg(long, value_name = "N", requires = "live")]
-    pub baud: Option<u32>,
-    /// Left camera: http://…/left.mjpg, v4l2:/dev/videoN, dir:PATH, or sbs:URI (both images
-    /// side by side; then no --right).
-    #[arg(long, value_name = "SRC", requires = "live")]
-    pub left: Option<String>,
-    /// Right camera (the reference camera of the calibration).
-    #[arg(long, value_name = "SRC", requires = "live")]
-    pub right: Option<String>,
-    /// How long to run (s), including the latency check's samples [default: until Ctrl-C].
-    #[arg(
-        long,
-        value_name = "SECONDS",
-        requires = "live",
-        allow_negative_numbers = true
-    )]
-    pub duration: Option<f64>,
-    /// Head pose that turns the target direction into A_d: capture (at the image's exposure,
-    /// default) or processing (the paper's choice).
-    #[arg(long, value_name = "capture|processing", requires = "live")]
-    pub pose: Option<PoseMode>,
-    /// Track even when the law is not stable at the latency measured over the first samples
-    /// (a warning instead of a refusal).
-    #[arg(long, requires = "live")]
-    pub insist: bool,
-    /// Also record every used frame pair and the head states into OUT/recording (replay with
-    /// --left-dir OUT/recording).
-    #[arg(long, requires = "live")]
-    pub record: bool,
-    /// Serve the live console (docs/console.md) on ADDR (HOST:PORT, port 0 = any free port;
-    /// loopback only unless --allow-remote): images, plots, halt/resume, controller, gain,
-    /// colour. With --live every --controller given can be switched to (the first runs).
-    #[arg(long, value_name = "ADDR")]
-    pub serve: Option<String>,
-    /// Allow --serve on an address other than loopback (anyone who can reach it can halt and
-    /// steer the head; the page says so).
-    #[arg(long, requires = "serve")]
-    pub allow_remote: bool,
-}
 
 fn protocol(name: &str) -> anyhow::Result<Protocol> {
     match name {
@@ -196,20 +130,7 @@ pub fn execute(a: &TrackArgs) -> anyhow::Result<()> {
     let calib = a.calib.as_ref().context("--live needs --calib")?;
     let (rig, _) = sightline_rig::load_calibration(&calib.to_string_lossy())
         .map_err(|e| anyhow!(one_line(&e.to_string())))?;
-    let open_opts = OpenOptions {
-        protocol: l.protocol.as_deref().map(protocol).transpose()?,
-        baud: l.baud,
-        head_file: l.head_file.clone(),
-        ..OpenOptions::default()
-    };
-    if let Some(f) = &l.head_file
-        && open_opts.protocol != Some(Protocol::Dynamixel)
-    {
-        bail!(
-            "--head-file {}: a head file describes a Dynamixel head; give --protocol dynamixel",
-            f.display()
-        );
-    }
+    let open_opts = open_options(l)?;
     // The unit's angles on the paper's PTU chain: its zero looks horizontally along +e1, pan
     // counter-clockwise seen from above, tilt up (docs/twin.md, `Mount::flir_ptu`).
     let unit = open(dev, &open_opts).map_err(|e| anyhow!(one_line(&e.to_string())))?;
@@ -261,6 +182,31 @@ pub fn execute(a: &TrackArgs) -> anyhow::Result<()> {
     let every = ((1.0 / opts.sample_time).round() as usize).max(1);
     let (run, _head) = session.run(Some(&stop), &mut observer(every));
     drop(console);
+    finish(&run, a)
+}
+
+/// How `--head DEV` is opened: `--protocol`, `--baud`, `--head-file` (Dynamixel only).
+fn open_options(l: &LiveArgs) -> anyhow::Result<OpenOptions> {
+    let open_opts = OpenOptions {
+        protocol: l.protocol.as_deref().map(protocol).transpose()?,
+        baud: l.baud,
+        head_file: l.head_file.clone(),
+        ..OpenOptions::default()
+    };
+    if let Some(f) = &l.head_file
+        && open_opts.protocol != Some(Protocol::Dynamixel)
+    {
+        bail!(
+            "--head-file {}: a head file describes a Dynamixel head; give --protocol dynamixel",
+            f.display()
+        );
+    }
+    Ok(open_opts)
+}
+
+/// Writes the run's outputs and prints its summary; the run's own error, if any, is the
+/// command's (after the outputs so far are written).
+fn finish(run: &sightline_rig::LiveRun, a: &TrackArgs) -> anyhow::Result<()> {
     let written = run
         .write(&a.out)
         .map_err(|e| anyhow!("writing {}: {}", a.out.display(), one_line(&e.to_string())))?;
