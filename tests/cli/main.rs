@@ -16,11 +16,15 @@ use std::process::{Command, Output};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 mod calibrate;
+mod console;
 mod control;
 mod kinematics;
+mod live;
 mod locate;
+mod ptu;
 mod robust;
 mod track;
+mod twin;
 mod vision;
 
 /// The binary under test.

@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 
 use sightline_twin::{Twin, TwinOptions, TwinScene};
 
-const BIN: &str = env!("CARGO_BIN_EXE_sightline");
+use crate::BIN;
 const RANGE: &str = "0,120,60:20,255,255";
 
 /// The child, killed on drop if still running.

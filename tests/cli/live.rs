@@ -18,7 +18,7 @@ use sightline_ptu::fault::FaultSpec;
 use sightline_ptu::flir::{FlirEmu, FlirModel, Framing};
 use sightline_ptu::server::{ServeOptions, TcpServer};
 
-const BIN: &str = env!("CARGO_BIN_EXE_sightline");
+use crate::BIN;
 const RIG: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
     "/data/rig/opencv_samples_stereo.yml"

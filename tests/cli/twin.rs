@@ -18,7 +18,7 @@ use sightline_camera::{FileStorage, StereoRig};
 use sightline_head::{Head, JointState};
 use sightline_ptu::open::{OpenOptions, open};
 
-const BIN: &str = env!("CARGO_BIN_EXE_sightline");
+use crate::BIN;
 const FREE: [&str; 4] = ["--ptu-tcp", "127.0.0.1:0", "--http", "127.0.0.1:0"];
 /// One D46 position (rad).
 const D46_RAD: f64 = 185.1428 * std::f64::consts::PI / 648_000.0;
@@ -295,7 +295,7 @@ fn for_seconds_stops_it() {
 }
 
 fn run(args: &[&str]) -> Output {
-    Command::new(BIN).arg("twin").args(args).output().unwrap()
+    crate::sightline().arg("twin").args(args).output().unwrap()
 }
 
 /// A refused start: non-zero exit, nothing on stdout, one line on stderr containing `want`.

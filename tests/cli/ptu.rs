@@ -16,7 +16,7 @@ use std::process::{Child, ChildStdout, Command, ExitStatus, Output, Stdio};
 
 use serde_json::Value;
 
-const BIN: &str = env!("CARGO_BIN_EXE_sightline");
+use crate::{BIN, stderr, stdout};
 /// One D46 position (rad): 185.1428 arc-seconds.
 const RES: f64 = 185.1428 * PI / 648_000.0;
 /// One X-series pulse (rad).
@@ -91,19 +91,11 @@ fn interrupt(child: &Child) {
 }
 
 fn ptu(device: &str, args: &[&str]) -> Output {
-    Command::new(BIN)
+    crate::sightline()
         .args(["ptu", "--device", device])
         .args(args)
         .output()
         .expect("run sightline ptu")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 /// Succeeded, and printed one JSON object.
