@@ -197,3 +197,11 @@ impl RigError {
         )
     }
 }
+
+/// A pose mode name that is neither `capture` nor `processing` (`PoseMode::from_str`).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown pose mode `{value}` (expected capture or processing)")]
+pub struct ParsePoseModeError {
+    /// The text given.
+    pub value: String,
+}

@@ -83,7 +83,7 @@ pub use calib_source::{MAX_CALIBRATION_BYTES, load_calibration};
 pub use collect::{CollectEvent, CollectOptions, Collected, collect_pairs};
 pub use console::{ConsoleOptions, console_address, with_scalar_gain};
 pub use controls::LiveControls;
-pub use error::RigError;
+pub use error::{ParsePoseModeError, RigError};
 pub use guard::WatchdogTrip;
 pub use latency::{LatencyCheckReport, LatencySummary, SampleTiming, Verdict};
 pub use law::{loop_law, proportional_gain, ramp_cap};

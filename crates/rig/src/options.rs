@@ -17,7 +17,8 @@ use crate::error::RigError;
 /// use sightline_rig::PoseMode;
 /// assert_eq!("capture".parse::<PoseMode>(), Ok(PoseMode::Capture));
 /// assert_eq!(PoseMode::Processing.to_string(), "processing");
-/// assert!("exposure".parse::<PoseMode>().unwrap_err().contains("capture or processing"));
+/// let e = "exposure".parse::<PoseMode>().unwrap_err();
+/// assert!(e.to_string().contains("capture or processing"));
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -44,14 +45,14 @@ impl std::fmt::Display for PoseMode {
 }
 
 impl std::str::FromStr for PoseMode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<PoseMode, String> {
+    type Err = crate::error::ParsePoseModeError;
+    fn from_str(s: &str) -> Result<PoseMode, Self::Err> {
         match s {
             "capture" => Ok(PoseMode::Capture),
             "processing" => Ok(PoseMode::Processing),
-            other => Err(format!(
-                "unknown pose mode `{other}` (expected capture or processing)"
-            )),
+            other => Err(crate::error::ParsePoseModeError {
+                value: other.into(),
+            }),
         }
     }
 }

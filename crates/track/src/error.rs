@@ -107,5 +107,14 @@ impl From<sightline_kinematics::KinematicsError> for TrackError {
     }
 }
 
+/// A lost-target policy name that is none of `hold`, `stop`, `predict`, `predict:N`
+/// (`LostPolicy::from_str`).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown lost-target policy {value:?} (expected hold, stop, predict or predict:N)")]
+pub struct ParseLostPolicyError {
+    /// The text given.
+    pub value: String,
+}
+
 /// Result alias of this crate.
 pub type Result<T, E = TrackError> = std::result::Result<T, E>;

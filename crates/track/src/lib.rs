@@ -51,7 +51,7 @@ mod measure;
 mod reference;
 mod source;
 
-pub use error::{Result, TrackError};
+pub use error::{ParseLostPolicyError, Result, TrackError};
 pub use measure::{Localizer, LostReason, Measurement};
 pub use reference::{LostPolicy, RefDecision, RefMode, ReferenceTracker};
 pub use sightline_sim::{Clock, RealtimeStats, SimulatedClock, WallClock};

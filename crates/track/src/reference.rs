@@ -27,18 +27,16 @@ pub enum LostPolicy {
 }
 
 impl std::str::FromStr for LostPolicy {
-    type Err = String;
+    type Err = crate::error::ParseLostPolicyError;
     /// `hold`, `stop`, `predict` (5 frames) or `predict:N`.
-    fn from_str(s: &str) -> Result<Self, String> {
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
             "hold" => Ok(LostPolicy::Hold),
             "stop" => Ok(LostPolicy::Stop),
             "predict" => Ok(LostPolicy::Predict { max_frames: 5 }),
             _ => match s.strip_prefix("predict:").map(str::parse::<usize>) {
                 Some(Ok(n)) => Ok(LostPolicy::Predict { max_frames: n }),
-                _ => Err(format!(
-                    "unknown lost-target policy {s:?} (expected hold, stop, predict or predict:N)"
-                )),
+                _ => Err(crate::error::ParseLostPolicyError { value: s.into() }),
             },
         }
     }
@@ -271,6 +269,12 @@ mod tests {
             Ok(LostPolicy::Predict { max_frames: 7 })
         );
         assert!("predict:x".parse::<LostPolicy>().is_err());
-        assert!("coast".parse::<LostPolicy>().unwrap_err().contains("coast"));
+        assert!(
+            "coast"
+                .parse::<LostPolicy>()
+                .unwrap_err()
+                .to_string()
+                .contains("coast")
+        );
     }
 }
