@@ -169,7 +169,8 @@ fn timed_writes(data: &[u8]) -> impl Iterator<Item = (Duration, &[u8])> {
 /// an even first byte, TCP framing for an odd one), fed timed writes.
 ///
 /// Properties: the unit never moves beyond its mechanical stops (the model's `PN`..`PX`,
-/// `TN`..`TX`), its positions and speeds stay finite, and everything it sends is ASCII text.
+/// `TN`..`TX`), its positions and speeds stay finite, and everything it sends is ASCII text
+/// except the echo of a command (echo on), which repeats the command's bytes as received.
 pub fn flir_emu(data: &[u8]) {
     let model = FlirModel::d46();
     let framing = if data.first().is_some_and(|b| b & 1 == 1) {
@@ -200,11 +201,22 @@ pub fn flir_emu(data: &[u8]) {
     // Let every pending reply and motion finish.
     now += Duration::from_secs(120);
     emu.poll(now, &mut out);
-    assert!(
-        out.is_ascii(),
-        "non-ASCII output {:?}",
-        String::from_utf8_lossy(&out)
-    );
+    // With echo on (`EE`) a unit repeats each command as it received it, byte for byte, then a
+    // space (`PP * 22`, D46 manual p. 19): a command of non-ASCII bytes comes back as it was
+    // sent (finding `non_ascii_command_echoed`). Everything else the unit says is ASCII. A
+    // command holds no space or line end (they end it), so the echo is what precedes the first
+    // space of its line.
+    for line in out.split(|&b| b == b'\n') {
+        let said = line
+            .iter()
+            .position(|&b| b == b' ')
+            .map_or(line, |i| &line[i..]);
+        assert!(
+            said.is_ascii(),
+            "non-ASCII output beyond an echo {:?}",
+            String::from_utf8_lossy(line)
+        );
+    }
 }
 
 /// The Dynamixel bus emulator's instruction parser ([`DxlBus::pan_tilt`]: IDs 1 and 2), fed

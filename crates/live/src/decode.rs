@@ -52,7 +52,13 @@ pub fn decode_jpeg(bytes: &[u8]) -> Result<RgbImage, String> {
         None => bytes,
     };
     let img = image::load_from_memory_with_format(data, ImageFormat::Jpeg)
-        .map_err(|e| format!("undecodable JPEG ({} bytes): {e}", bytes.len()))?
+        .map_err(|e| {
+            // The decoder's message may end in a line break (found by the `live_jpeg` fuzz
+            // target): the reason stays one line.
+            let e = e.to_string();
+            let e = e.trim_end().replace(['\r', '\n'], " ");
+            format!("undecodable JPEG ({} bytes): {e}", bytes.len())
+        })?
         .to_rgb8();
     if img.width() == 0 || img.height() == 0 {
         return Err("JPEG of zero size".into());

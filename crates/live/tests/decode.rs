@@ -126,3 +126,18 @@ fn mjpeg_frames_without_huffman_tables_decode_with_the_standard_ones() {
     assert!(!bare.windows(2).any(|w| w == [0xFF, 0xC4]));
     assert_eq!(decode_jpeg(&bare).unwrap(), decode_jpeg(&full).unwrap());
 }
+
+#[test]
+fn fuzz_live_jpeg_decoder_message_ending_in_a_line_break_is_one_line() {
+    // Finding of the `live_jpeg` fuzz target (fuzz/regressions/live_jpeg/
+    // decoder_message_ends_in_line_break): the `image` crate's JPEG decoder ends its message
+    // for this frame with a line break, which made the skip reason two lines. Expected: one line
+    // (the reason of `FrameEvent::Skipped` is documented as one line), still quoting the decoder.
+    let found = include_bytes!(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../fuzz/regressions/live_jpeg/decoder_message_ends_in_line_break"
+    ));
+    let e = decode_jpeg(found).unwrap_err();
+    assert!(!e.contains(['\r', '\n']), "{e:?}");
+    assert!(e.starts_with("undecodable JPEG (338 bytes): "), "{e:?}");
+}

@@ -325,3 +325,20 @@ fn hostile_input_to_the_emulator_gets_errors_not_panics() {
          ! Pan speed cannot exceed 2902 pos/sec\r\n"
     );
 }
+
+#[test]
+fn fuzz_flir_emu_non_ascii_command_is_echoed_as_received() {
+    // Finding of the `flir_emu` fuzz target (fuzz/regressions/flir_emu/non_ascii_command_echoed):
+    // with echo on the unit repeats a command byte for byte before its reply (`PP * 22`, D46
+    // manual p. 19), non-ASCII bytes included; the reply itself is the D46's ASCII text for an
+    // unknown command (notes §1.4). Expected bytes: that echo, a space, the reply, CR LF.
+    let mut emu = FlirEmu::new(FlirModel::d46());
+    let t = Duration::ZERO;
+    emu.receive(t, b"ee ");
+    let mut out = Vec::new();
+    emu.poll(t, &mut out);
+    out.clear();
+    emu.receive(t, b"\x98\x92m ");
+    emu.poll(t, &mut out);
+    assert_eq!(out, b"\x98\x92m ! Illegal Command Entered\r\n".to_vec());
+}

@@ -101,3 +101,24 @@ pub enum SceneError {
 
 /// Result alias of this crate.
 pub type Result<T, E = SceneError> = std::result::Result<T, E>;
+
+/// A `toml` parser error on one line: the position line of its report (`TOML parse error at
+/// line L, column C`), then its message with line breaks as spaces; the report's source excerpt
+/// and caret lines are left out (a multi-line report of an empty file was found by the
+/// `scene_toml` fuzz target). Every [`SceneError::Toml`] message from a parser is made by it.
+///
+/// ```
+/// let e = toml::from_str::<toml::Table>("a = ").unwrap_err();
+/// let m = sightline_scene::toml_one_line(&e);
+/// assert!(m.starts_with("TOML parse error at line 1, column "), "{m}");
+/// assert!(!m.contains('\n'));
+/// ```
+pub fn toml_one_line(e: &toml::de::Error) -> String {
+    let message = e.message().trim().replace(['\r', '\n'], " ");
+    if e.span().is_none() {
+        return message;
+    }
+    let report = e.to_string();
+    let at = report.lines().next().unwrap_or_default();
+    format!("{at}: {message}")
+}

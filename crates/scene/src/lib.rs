@@ -31,7 +31,7 @@ mod render;
 mod spec;
 
 pub use background::{Backdrop, Background, Lighting};
-pub use error::{Result, SceneError};
+pub use error::{Result, SceneError, toml_one_line};
 pub use raymap::RayMap;
 pub use render::{
     CameraPose, RENDER_BYTES_PER_PIXEL, RENDER_MEMORY_BUDGET, Sensor, Side, Sphere, StereoRenderer,

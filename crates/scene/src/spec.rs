@@ -197,7 +197,7 @@ impl SceneSpec {
     pub fn from_toml(text: &str, path: &Path) -> Result<Self> {
         let spec: Self = toml::from_str(text).map_err(|e| SceneError::Toml {
             path: path.to_path_buf(),
-            message: e.to_string(),
+            message: crate::toml_one_line(&e),
         })?;
         spec.validate(path)?;
         Ok(spec)

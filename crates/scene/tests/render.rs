@@ -365,3 +365,18 @@ fn photo_backdrop_loads_a_real_image_and_a_missing_one_is_named() {
     let e = missing.background(data).unwrap_err().to_string();
     assert!(e.contains("no_such_backdrop.png"), "{e}");
 }
+
+#[test]
+fn fuzz_scene_toml_empty_file_error_is_one_line() {
+    // Finding of the `scene_toml` fuzz target (fuzz/regressions/scene_toml/empty_file): the
+    // `toml` crate's report of an empty file is five lines (position, source excerpt, caret,
+    // message). Expected: one line naming the file, the position and the missing key.
+    let e = SceneSpec::from_toml("", std::path::Path::new("s.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(!e.contains('\n'), "{e:?}");
+    assert!(
+        e.starts_with("s.toml: TOML parse error at line 1, column 1: missing field"),
+        "{e:?}"
+    );
+}

@@ -175,7 +175,9 @@ impl TrackSceneSpec {
             .copied()
             .collect();
         check_top_level_keys(text, &known).map_err(toml_error)?;
-        let message = |e: toml::de::Error| toml_error(e.to_string().trim_end().to_owned());
+        // One line (the `toml` report's excerpt is left out; found by the `track_scene_toml`
+        // fuzz target on an empty file).
+        let message = |e: toml::de::Error| toml_error(sightline_scene::toml_one_line(&e));
         let run: LoopSpec = toml::from_str(text).map_err(message)?;
         let own: SceneOwn = toml::from_str(text).map_err(message)?;
         Ok(TrackSceneSpec {

@@ -116,3 +116,18 @@ fn a_backdrop_in_front_of_the_target_is_refused_naming_the_key() {
     assert!(err.contains("2.154 m"), "{err}");
     assert!(load(&DEMO.replace("distance = 6.0", "distance = 2.2")).is_ok());
 }
+
+#[test]
+fn fuzz_track_scene_toml_empty_file_error_is_one_line() {
+    // Finding of the `track_scene_toml` fuzz target (fuzz/regressions/track_scene_toml/
+    // empty_file): the `toml` crate's report of an empty file is five lines (position, source
+    // excerpt, caret, message). Expected: one line naming the file, the position and the
+    // missing key.
+    let e = load("").unwrap_err();
+    assert!(!e.contains('\n'), "{e:?}");
+    assert!(e.contains("edited.toml"), "{e:?}");
+    assert!(
+        e.contains("TOML parse error at line 1, column 1: missing field"),
+        "{e:?}"
+    );
+}

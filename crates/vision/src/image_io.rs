@@ -168,7 +168,9 @@ fn guarded<T>(
             name,
             ImageLoadErrorKind::Decode {
                 format,
-                message: e.to_string(),
+                // The JPEG decoder's messages may end in a line break (found by the
+                // `live_jpeg` and `image_io` fuzz targets): one line, as every error.
+                message: e.to_string().trim_end().replace(['\r', '\n'], " "),
             },
         )),
         Err(_) => Err(fail(
@@ -501,8 +503,16 @@ fn png_complete(b: &[u8]) -> Result<(), String> {
         }
         let end = i + 12 + n;
         if end > len {
+            // A chunk type is four ASCII letters (PNG §5.3); other bytes are shown escaped, so
+            // the message stays one line (a type `NG\r\n` was found by the `image_io` fuzz
+            // target in a PNG cut at its start).
+            let shown = if ty.bytes().all(|c| c.is_ascii_alphabetic()) {
+                ty
+            } else {
+                format!("{ty:?}")
+            };
             return Err(format!(
-                "the file ends after {len} bytes inside the {ty} chunk that starts at byte {i} ({n} bytes of data), before the IEND chunk"
+                "the file ends after {len} bytes inside the {shown} chunk that starts at byte {i} ({n} bytes of data), before the IEND chunk"
             ));
         }
         if ty == "IEND" {

@@ -242,3 +242,52 @@ proptest! {
         let _ = image_io::probe_bytes(&b, "damaged", &LoadOptions::default());
     }
 }
+
+#[test]
+fn fuzz_image_io_png_chunk_type_with_a_line_break_is_escaped() {
+    // Finding of the `image_io` fuzz target (fuzz/regressions/image_io/
+    // line_break_in_png_chunk_type): a PNG whose second chunk header reads `NG\r\n` (the start
+    // of a signature) printed that type as it is, a two-line message. Expected: one line naming
+    // the file, the type escaped; a chunk type is four ASCII letters (PNG §5.3).
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    png.extend_from_slice(&[0, 0, 0, 13]);
+    png.extend_from_slice(b"IHDR");
+    png.extend_from_slice(&[0, 0, 0, 1, 0, 0, 0, 1, 8, 2, 0, 0, 0]);
+    png.extend_from_slice(&[0x90, 0x77, 0x53, 0xDE]); // CRC of this IHDR
+    png.extend_from_slice(&[0x1D, 0xF3, 0x00, 0x00]); // a length past the end
+    png.extend_from_slice(b"NG\r\n");
+    let e = image_io::decode_rgb(&png, "cut.png").unwrap_err();
+    let msg = e.to_string();
+    assert!(!msg.contains(['\r', '\n']), "{msg:?}");
+    assert!(msg.starts_with("cut.png: "), "{msg:?}");
+    assert!(msg.contains(r#"inside the "NG\r\n" chunk"#), "{msg:?}");
+    // The reproducer itself, as the fuzz target saw it.
+    let found = include_bytes!(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../fuzz/regressions/image_io/line_break_in_png_chunk_type"
+    ));
+    let msg = image_io::decode_rgb(found, "found.png")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        !msg.contains(['\r', '\n']) && msg.contains("found.png"),
+        "{msg:?}"
+    );
+}
+
+#[test]
+fn fuzz_image_io_decoder_message_ending_in_a_line_break_is_one_line() {
+    // Finding of the `live_jpeg` fuzz target (fuzz/regressions/live_jpeg/
+    // decoder_message_ends_in_line_break): the `image` crate's JPEG decoder ends this message
+    // with a line break (`... expected 162 but found 107\n`). Expected: the loader's message is
+    // one line naming the file, whatever the decoder says.
+    let found = include_bytes!(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../fuzz/regressions/live_jpeg/decoder_message_ends_in_line_break"
+    ));
+    let msg = image_io::decode_rgb(found, "frame.jpg")
+        .unwrap_err()
+        .to_string();
+    assert!(!msg.contains(['\r', '\n']), "{msg:?}");
+    assert!(msg.starts_with("frame.jpg: "), "{msg:?}");
+}
