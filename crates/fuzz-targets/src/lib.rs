@@ -165,13 +165,7 @@ pub struct KnownFailure {
 }
 
 /// Findings not fixed yet (see [`KnownFailure`]).
-pub const KNOWN_FAILING: &[KnownFailure] = &[KnownFailure {
-    target: "dxl_driver",
-    file: "limits_do_not_intersect",
-    finding: "servo position limits read from the bus that miss the head file's lower..upper \
-              (0.5..1.0 rad) give a head with lower > upper (0.5 > -2.75 rad) instead of an \
-              error naming the device (crates/ptu/src/dxl, being changed by another engineer)",
-}];
+pub const KNOWN_FAILING: &[KnownFailure] = &[];
 
 /// The input as UTF-8 text (the file readers read text with `read_to_string`, which refuses
 /// anything else before a parser sees it), or `None`.

@@ -463,3 +463,25 @@ fn random_bytes_never_panic_either_emulator() {
         "{out:02X?}"
     );
 }
+
+#[test]
+fn fuzz_dxl_driver_limits_do_not_intersect() {
+    // Fuzz finding (fuzz/regressions/dxl_driver/limits_do_not_intersect): with zero = 4095 the
+    // servo's counts 0..4095 are θ = (count − 4095)·2π/4096 ∈ [−6.2817, 0] rad, which misses the
+    // head file's 0.5..1.0 rad: the head used to open with lower > upper (no angle allowed).
+    // Expected: refused at open, one line naming the servo, both ranges.
+    let h = DxlHeadFile::parse(
+        "[pan]\nid = 1\nzero = 4095\nlower = 0.5\nupper = 1.0\n",
+        "head.toml",
+    )
+    .unwrap();
+    let e = EmulatedDynamixel::new(DxlBus::pan_tilt(), h)
+        .err()
+        .expect("refused");
+    let m = e.to_string();
+    assert!(
+        m.contains("ID 1: the head file's limits 0.5..1 rad do not meet the servo's Position Limits 0..4095"),
+        "{m}"
+    );
+    assert_eq!(m.lines().count(), 1, "{m}");
+}

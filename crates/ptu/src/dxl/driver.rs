@@ -265,6 +265,28 @@ impl DynamixelHead {
             self.mode = Some(self.servos[0].operating_mode);
         }
         self.limits = (0..2).map(|j| self.joint_limits(j)).collect();
+        // The head file's range must meet the servo's: otherwise lower > upper and no angle is
+        // allowed (fuzz finding `dxl_driver/limits_do_not_intersect`).
+        for (j, l) in self.limits.iter().enumerate() {
+            if l.lower.is_nan() || l.upper.is_nan() || l.lower > l.upper {
+                let s = &self.servos[j];
+                let (a, b) = (
+                    self.theta(j, s.position_limits.0),
+                    self.theta(j, s.position_limits.1),
+                );
+                return Err(self.device_error(format!(
+                    "ID {}: the head file's limits {}..{} rad do not meet the servo's Position \
+                     Limits {}..{} ({:.4}..{:.4} rad)",
+                    s.id,
+                    fmt_limit(self.joints[j].lower),
+                    fmt_limit(self.joints[j].upper),
+                    s.position_limits.0,
+                    s.position_limits.1,
+                    a.min(b),
+                    a.max(b)
+                )));
+            }
+        }
         Ok(())
     }
 
@@ -774,5 +796,13 @@ impl Head for DynamixelHead {
         }
         self.moving = false;
         Ok(())
+    }
+}
+
+/// A head file limit as written (`unbounded` when not given).
+fn fmt_limit(v: Option<f64>) -> String {
+    match v {
+        Some(x) => x.to_string(),
+        None => "unbounded".into(),
     }
 }
