@@ -274,6 +274,32 @@ pub struct TcpServer {
     addr: SocketAddr,
 }
 
+/// The addresses `addr` resolves to, for a server: refused (the reason, one line) when it
+/// resolves to nothing or, unless `allow_non_loopback`, to any address beyond loopback. Shared
+/// by every server of the rig (the emulators here, the twin's cameras).
+///
+/// ```
+/// use sightline_ptu::server::serving_addresses;
+/// assert!(serving_addresses("127.0.0.1:0", false).unwrap()[0].ip().is_loopback());
+/// assert!(serving_addresses("192.0.2.1:0", false).unwrap_err().contains("not a loopback"));
+/// ```
+pub fn serving_addresses(addr: &str, allow_non_loopback: bool) -> Result<Vec<SocketAddr>, String> {
+    let addrs: Vec<SocketAddr> = addr
+        .to_socket_addrs()
+        .map_err(|e| format!("not an address: {e}"))?
+        .collect();
+    let Some(first) = addrs.first() else {
+        return Err("resolves to no address".into());
+    };
+    if !allow_non_loopback && !addrs.iter().all(|a| a.ip().is_loopback()) {
+        return Err(format!(
+            "{} is not a loopback address; serving beyond this machine must be asked for",
+            first.ip()
+        ));
+    }
+    Ok(addrs)
+}
+
 impl TcpServer {
     /// Bind `addr` (e.g. `127.0.0.1:4000`, `127.0.0.1:0` for any free port). Addresses that
     /// are not loopback are refused unless `allow_non_loopback`.
@@ -282,19 +308,7 @@ impl TcpServer {
             endpoint: addr.to_owned(),
             message,
         };
-        let addrs: Vec<SocketAddr> = addr
-            .to_socket_addrs()
-            .map_err(|e| err(format!("not an address: {e}")))?
-            .collect();
-        let Some(first) = addrs.first() else {
-            return Err(err("resolves to no address".into()));
-        };
-        if !allow_non_loopback && !addrs.iter().all(|a| a.ip().is_loopback()) {
-            return Err(err(format!(
-                "{} is not a loopback address; serving beyond this machine must be asked for",
-                first.ip()
-            )));
-        }
+        let addrs = serving_addresses(addr, allow_non_loopback).map_err(err)?;
         let listener =
             TcpListener::bind(&addrs[..]).map_err(|e| err(format!("cannot listen: {e}")))?;
         listener

@@ -475,9 +475,9 @@ fn fuzz_dxl_driver_limits_do_not_intersect() {
         "head.toml",
     )
     .unwrap();
-    let e = EmulatedDynamixel::new(DxlBus::pan_tilt(), h)
-        .err()
-        .expect("refused");
+    let Err(e) = EmulatedDynamixel::new(DxlBus::pan_tilt(), h) else {
+        panic!("a head with no allowed pan angle was opened");
+    };
     let m = e.to_string();
     assert!(
         m.contains("ID 1: the head file's limits 0.5..1 rad do not meet the servo's Position Limits 0..4095"),

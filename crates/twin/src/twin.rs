@@ -3,7 +3,7 @@
 //! tests use to break and inspect it.
 
 use std::collections::VecDeque;
-use std::net::{SocketAddr, ToSocketAddrs};
+use std::net::SocketAddr;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
@@ -653,21 +653,15 @@ pub(crate) fn check_address(
         addr: addr.to_owned(),
         reason,
     };
-    let addrs: Vec<SocketAddr> = addr
-        .to_socket_addrs()
-        .map_err(|e| err(format!("not an address: {e}")))?
-        .collect();
-    let Some(first) = addrs.first() else {
-        return Err(err("resolves to no address".into()));
-    };
-    if !allow && !addrs.iter().all(|a| a.ip().is_loopback()) {
-        return Err(err(format!(
-            "{} is not a loopback address; serving beyond this machine must be asked for \
-             (allow_non_loopback)",
-            first.ip()
-        )));
-    }
-    Ok(*first)
+    let addrs = sightline_ptu::server::serving_addresses(addr, allow).map_err(|m| {
+        // The twin's option that allows it is `allow_non_loopback`.
+        if m.contains("not a loopback address") {
+            err(format!("{m} (allow_non_loopback)"))
+        } else {
+            err(m)
+        }
+    })?;
+    Ok(addrs[0])
 }
 
 /// Lower the calling thread's scheduling priority (Linux: nice is per thread).
