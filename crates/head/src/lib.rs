@@ -271,30 +271,50 @@ impl<H: Head + ?Sized> Head for Box<H> {
 /// assert!(check_rates("emu:flir", &l, &[1.0, 0.0]).is_err());
 /// ```
 pub fn check_rates(head: &str, limits: &[JointLimits], rates: &[f64]) -> Result<(), HeadError> {
-    if rates.len() != limits.len() {
-        return Err(HeadError::Dimension {
-            head: head.to_owned(),
-            what: "rate command",
-            got: rates.len(),
-            expected: limits.len(),
-        });
-    }
-    for (joint, (&value, l)) in rates.iter().zip(limits).enumerate() {
-        if !value.is_finite() {
-            return Err(HeadError::NonFinite {
-                head: head.to_owned(),
-                joint,
-                what: "rate",
-                value,
-            });
-        }
-        if value.abs() > l.max_velocity {
-            return Err(HeadError::RateLimit {
+    check_each(
+        head,
+        limits,
+        rates,
+        ("rate command", "rate"),
+        |joint, value, l| {
+            (value.abs() > l.max_velocity).then(|| HeadError::RateLimit {
                 head: head.to_owned(),
                 joint,
                 value,
                 max: l.max_velocity,
+            })
+        },
+    )
+}
+
+/// One finite value per joint (`what` = the command and the value's name in the errors), then
+/// `bound` per joint: the first refusal is the error.
+fn check_each(
+    head: &str,
+    limits: &[JointLimits],
+    values: &[f64],
+    what: (&'static str, &'static str),
+    bound: impl Fn(usize, f64, &JointLimits) -> Option<HeadError>,
+) -> Result<(), HeadError> {
+    if values.len() != limits.len() {
+        return Err(HeadError::Dimension {
+            head: head.to_owned(),
+            what: what.0,
+            got: values.len(),
+            expected: limits.len(),
+        });
+    }
+    for (joint, (&value, l)) in values.iter().zip(limits).enumerate() {
+        if !value.is_finite() {
+            return Err(HeadError::NonFinite {
+                head: head.to_owned(),
+                joint,
+                what: what.1,
+                value,
             });
+        }
+        if let Some(e) = bound(joint, value, l) {
+            return Err(e);
         }
     }
     Ok(())
@@ -315,34 +335,21 @@ pub fn check_positions(
     limits: &[JointLimits],
     positions: &[f64],
 ) -> Result<(), HeadError> {
-    if positions.len() != limits.len() {
-        return Err(HeadError::Dimension {
-            head: head.to_owned(),
-            what: "position command",
-            got: positions.len(),
-            expected: limits.len(),
-        });
-    }
-    for (joint, (&value, l)) in positions.iter().zip(limits).enumerate() {
-        if !value.is_finite() {
-            return Err(HeadError::NonFinite {
-                head: head.to_owned(),
-                joint,
-                what: "position",
-                value,
-            });
-        }
-        if !l.contains(value) {
-            return Err(HeadError::PositionLimit {
+    check_each(
+        head,
+        limits,
+        positions,
+        ("position command", "position"),
+        |joint, value, l| {
+            (!l.contains(value)).then(|| HeadError::PositionLimit {
                 head: head.to_owned(),
                 joint,
                 value,
                 lower: l.lower,
                 upper: l.upper,
-            });
-        }
-    }
-    Ok(())
+            })
+        },
+    )
 }
 
 /// Halts the head when dropped (an early return, an error, a panic unwinding), unless
