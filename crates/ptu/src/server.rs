@@ -87,23 +87,32 @@ trait Wire {
     fn write_all_bytes(&mut self, bytes: &[u8]) -> std::io::Result<()>;
 }
 
+/// A read's result as [`Wire::read_some`] gives it: `n` bytes, `None` for a timeout (or an
+/// interrupted or would-block read), the error otherwise.
+fn timeout_is_none(r: std::io::Result<usize>) -> std::io::Result<Option<usize>> {
+    match r {
+        Ok(n) => Ok(Some(n)),
+        Err(e)
+            if matches!(
+                e.kind(),
+                std::io::ErrorKind::WouldBlock
+                    | std::io::ErrorKind::TimedOut
+                    | std::io::ErrorKind::Interrupted
+            ) =>
+        {
+            Ok(None)
+        }
+        Err(e) => Err(e),
+    }
+}
+
 impl Wire for TcpStream {
     fn read_some(&mut self, buf: &mut [u8], timeout: Duration) -> std::io::Result<Option<usize>> {
         self.set_read_timeout(Some(timeout.max(Duration::from_micros(100))))?;
         match self.read(buf) {
+            // A TCP read of 0 bytes is the host's FIN.
             Ok(0) => Err(std::io::ErrorKind::UnexpectedEof.into()),
-            Ok(n) => Ok(Some(n)),
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::WouldBlock
-                        | std::io::ErrorKind::TimedOut
-                        | std::io::ErrorKind::Interrupted
-                ) =>
-            {
-                Ok(None)
-            }
-            Err(e) => Err(e),
+            r => timeout_is_none(r),
         }
     }
     fn write_all_bytes(&mut self, bytes: &[u8]) -> std::io::Result<()> {
@@ -116,23 +125,12 @@ impl Wire for SerialPort {
         self.set_read_timeout(timeout)?;
         match self.read(buf) {
             Ok(0) => Ok(None),
-            Ok(n) => Ok(Some(n)),
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::WouldBlock
-                        | std::io::ErrorKind::TimedOut
-                        | std::io::ErrorKind::Interrupted
-                ) =>
-            {
-                Ok(None)
-            }
             // EIO on a pty master: no host has the other end open right now.
             Err(e) if e.raw_os_error() == Some(libc::EIO) => {
                 std::thread::sleep(timeout.min(Duration::from_millis(5)));
                 Ok(None)
             }
-            Err(e) => Err(e),
+            r => timeout_is_none(r),
         }
     }
     fn write_all_bytes(&mut self, bytes: &[u8]) -> std::io::Result<()> {
