@@ -39,6 +39,20 @@ pub trait Emulator: Send {
     fn hang_up(&mut self, _now: Duration) {}
 }
 
+/// Moves every reply due by `now` (queued as `(send time, bytes)` in time order) from `queue`
+/// to `out`, in order; later ones stay queued. Both emulators send through this.
+pub(crate) fn drain_due(
+    queue: &mut VecDeque<(Duration, Vec<u8>)>,
+    now: Duration,
+    out: &mut Vec<u8>,
+) {
+    while queue.front().is_some_and(|(t, _)| *t <= now) {
+        if let Some((_, bytes)) = queue.pop_front() {
+            out.extend_from_slice(&bytes);
+        }
+    }
+}
+
 impl<E: Emulator + ?Sized> Emulator for Box<E> {
     fn receive(&mut self, now: Duration, bytes: &[u8]) {
         (**self).receive(now, bytes)

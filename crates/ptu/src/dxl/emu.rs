@@ -715,14 +715,7 @@ impl Emulator for DxlBus {
             return;
         }
         self.advance_to(now);
-        while let Some((t, _)) = self.out.front() {
-            if *t > now {
-                break;
-            }
-            if let Some((_, bytes)) = self.out.pop_front() {
-                out.extend_from_slice(&bytes);
-            }
-        }
+        crate::emu::drain_due(&mut self.out, now, out);
     }
 
     fn next_event(&self) -> Option<Duration> {
