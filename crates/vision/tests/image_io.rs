@@ -260,7 +260,8 @@ fn fuzz_image_io_png_chunk_type_with_a_line_break_is_escaped() {
     let msg = e.to_string();
     assert!(!msg.contains(['\r', '\n']), "{msg:?}");
     assert!(msg.starts_with("cut.png: "), "{msg:?}");
-    assert!(msg.contains(r#"inside the "NG\r\n" chunk"#), "{msg:?}");
+    // The type shown escaped (here by the decoder's message, which the loader makes one line).
+    assert!(msg.contains(r"NG\r\n"), "{msg:?}");
     // The reproducer itself, as the fuzz target saw it.
     let found = include_bytes!(concat!(
         env!("CARGO_MANIFEST_DIR"),
