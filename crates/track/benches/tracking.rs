@@ -81,3 +81,27 @@ fn render_pair_shading_only(b: Bencher) {
         matches!(src.acquire(k, &pose).unwrap(), Acquired::Pair { .. })
     });
 }
+
+/// The localiser on the demo scene's 640×480 pair (2 images: segment, select, triangulate),
+/// whole frames: the figure beside the locked one (issue 11: ≤ 150 µs per pair when locked).
+#[divan::bench]
+fn localizer_pair_640x480_full_frame(b: Bencher) {
+    let (scene, pose) = demo();
+    let (l, r) = pair(&scene, &pose);
+    let mut loc = scene.localizer().unwrap();
+    b.bench_local(|| loc.measure(divan::black_box(&l), &r).direction_camera);
+}
+
+/// The same, locked: after one measurement each image is segmented in the default
+/// [`sightline_track::SearchWindow`] around its last blob (the ball found there every time).
+#[divan::bench]
+fn localizer_pair_640x480_locked(b: Bencher) {
+    let (scene, pose) = demo();
+    let (l, r) = pair(&scene, &pose);
+    let mut loc = scene
+        .localizer()
+        .unwrap()
+        .with_window(Some(sightline_track::SearchWindow::default()));
+    loc.measure(&l, &r);
+    b.bench_local(|| loc.measure(divan::black_box(&l), &r).direction_camera);
+}

@@ -52,7 +52,7 @@ mod reference;
 mod source;
 
 pub use error::{Result, TrackError};
-pub use measure::{Localizer, LostReason, Measurement};
+pub use measure::{Localizer, LostReason, Measurement, Search, SearchWindow};
 pub use reference::{LostPolicy, RefDecision, RefMode, ReferenceTracker};
 pub use sightline_sim::{Clock, RealtimeStats, SimulatedClock, WallClock};
 pub use source::{Acquired, DirSource, FrameSource, IMAGE_EXTENSIONS, SceneSource, Truth};

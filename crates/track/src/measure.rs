@@ -4,7 +4,7 @@ use image::RgbImage;
 use nalgebra::Vector3;
 use sightline_camera::{StereoRig, TriangulateOptions, Triangulation, triangulate};
 use sightline_vision::{
-    Blob, BlobDetector, ColorSpec, Detector, Segmenter, SegmenterOptions, SelectPolicy,
+    Blob, BlobDetector, ColorSpec, Detector, Segmenter, SegmenterOptions, SelectPolicy, Window,
 };
 
 use crate::error::{Result, TrackError};
@@ -67,15 +67,81 @@ impl Measurement {
     }
 }
 
+/// The search window of a locked [`Localizer`] (issue 11, "Speed"): after a detection, the
+/// next image of the same camera is segmented only in the blob's bounding box grown by
+/// `max(w, h) · scale + margin` pixels on every side (clipped to the frame); when the window
+/// holds no whole blob (none there, or the blob crosses the window's edge and may be cut) the
+/// whole frame is segmented instead.
+///
+/// Whenever the full frame's choice lies inside the window, the windowed detection is the full
+/// frame's, bit for bit (blob, centroid, area, moments; see [`sightline_vision::Window`]'s
+/// module doc; only [`Blob::label`], an index into the blob list, differs). It differs only
+/// when the policy's full-frame choice lies outside the window while another blob lies inside:
+/// the localiser then keeps following the blob it locked on (a tracker's choice).
+///
+/// ```
+/// use sightline_track::SearchWindow;
+/// let w = SearchWindow::default(); // half the blob's size plus 16 px on every side
+/// assert_eq!(w.window([100, 50, 20, 10]), sightline_vision::Window::new(74, 24, 72, 62));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SearchWindow {
+    /// Growth per pixel of the bbox's larger side (default 0.5).
+    pub scale: f64,
+    /// Fixed growth in pixels (default 16: the motion allowance of a tracker between frames).
+    pub margin: u32,
+}
+
+impl Default for SearchWindow {
+    fn default() -> Self {
+        SearchWindow {
+            scale: 0.5,
+            margin: 16,
+        }
+    }
+}
+
+impl SearchWindow {
+    /// The window around a blob's bounding box `[x, y, w, h]` (not clipped; the segmenter
+    /// clips it to the frame). A non-finite or negative `scale` counts as 0.
+    pub fn window(&self, bbox: [u32; 4]) -> Window {
+        let side = bbox[2].max(bbox[3]) as f64 * self.scale;
+        // `as` saturates; NaN → 0.
+        let grow = if side > 0.0 { side.floor() as u32 } else { 0 };
+        Window::around(bbox, grow.saturating_add(self.margin))
+    }
+}
+
+/// How the last image of one camera was searched.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Search {
+    /// The whole frame (no lock, or the window is off).
+    Full,
+    /// Only the window (the blob was found there).
+    Window(Window),
+    /// The window held no whole blob; the whole frame was searched.
+    FellBack(Window),
+}
+
 /// The vision front end of the loop: detect the target in both images (any
 /// [`sightline_vision::Detector`]; by default HSV segmentation with a blob selection policy),
 /// triangulate the two centroids (refined, through the full distortion model) and return `V_s`.
+///
+/// With [`Localizer::window`] set, [`Localizer::measure`] segments each camera's image in a
+/// window around that camera's last blob ([`SearchWindow`]); [`Localizer::try_measure`] always
+/// segments whole frames.
 pub struct Localizer {
     /// The stereo rig.
     pub rig: StereoRig,
     detector: Box<dyn Detector + Send>,
     /// Triangulation options (default: refined, 2 px epipolar gate).
     pub options: TriangulateOptions,
+    /// The search window once locked; `None` (the default of [`Localizer::new`]): whole frames.
+    pub window: Option<SearchWindow>,
+    /// Per camera (left, right): the bbox of the last blob found by [`Localizer::measure`].
+    locked: [Option<[u32; 4]>; 2],
+    /// Per camera: how the last image was searched.
+    searched: [Search; 2],
 }
 
 impl Localizer {
@@ -110,15 +176,53 @@ impl Localizer {
             rig,
             detector,
             options: TriangulateOptions::default(),
+            window: None,
+            locked: [None; 2],
+            searched: [Search::Full; 2],
         }
     }
 
+    /// The same localiser searching windows once locked ([`Localizer::window`]).
+    pub fn with_window(mut self, window: Option<SearchWindow>) -> Self {
+        self.window = window;
+        self
+    }
+
+    /// How the last images of [`Localizer::measure`] were searched (left, right).
+    pub fn searched(&self) -> [Search; 2] {
+        self.searched
+    }
+
+    /// Forgets the lock: the next images are searched whole.
+    pub fn unlock(&mut self) {
+        self.locked = [None; 2];
+    }
+
     /// Measures one pair; a detector error (e.g. an image of the wrong size) means no blob in
-    /// that image (the loop treats the frame as lost).
+    /// that image (the loop treats the frame as lost). With [`Localizer::window`] set, each
+    /// image is searched around its camera's last blob first (see [`SearchWindow`]).
     pub fn measure(&mut self, left: &RgbImage, right: &RgbImage) -> Measurement {
-        let bl = self.detector.detect(left).ok().flatten();
-        let br = self.detector.detect(right).ok().flatten();
+        let bl = self.detect_camera(0, left);
+        let br = self.detect_camera(1, right);
         self.measure_blobs(bl, br)
+    }
+
+    /// One camera's detection, windowed when locked; updates the lock.
+    fn detect_camera(&mut self, cam: usize, image: &RgbImage) -> Option<Blob> {
+        let (blob, search) = match (self.window, self.locked[cam]) {
+            (Some(sw), Some(bbox)) => {
+                let win = sw.window(bbox);
+                match self.detector.detect_in_window(image, win) {
+                    Ok(d) if d.fell_back => (d.blob, Search::FellBack(win)),
+                    Ok(d) => (d.blob, Search::Window(win)),
+                    Err(_) => (None, Search::FellBack(win)),
+                }
+            }
+            _ => (self.detector.detect(image).ok().flatten(), Search::Full),
+        };
+        self.searched[cam] = search;
+        self.locked[cam] = blob.map(|b| b.bbox);
+        blob
     }
 
     /// Measures one pair; a detector error is returned (a one-shot measurement, e.g.
