@@ -4,7 +4,7 @@
 use std::sync::Mutex;
 
 use sightline_camera::StereoRig;
-use sightline_track::Localizer;
+use sightline_track::{Localizer, SearchWindow};
 use sightline_vision::{ColorSpec, SelectPolicy};
 
 use crate::error::RigError;
@@ -28,7 +28,7 @@ use crate::guard::lock;
 #[derive(Default)]
 pub struct LiveControls {
     /// What a localiser is built from besides the range (known once the session runs).
-    setup: Mutex<Option<(StereoRig, SelectPolicy, u32)>>,
+    setup: Mutex<Option<(StereoRig, SelectPolicy, u32, Option<SearchWindow>)>>,
     /// A range handed over before the session knew its setup.
     range: Mutex<Option<ColorSpec>>,
     /// The localiser for the newest range, ready to swap in.
@@ -54,8 +54,8 @@ impl LiveControls {
     pub fn set_range(&self, range: ColorSpec) -> Result<(), RigError> {
         let setup = *lock(&self.setup);
         match setup {
-            Some((rig, select, min_area)) => {
-                let loc = Localizer::new(rig, range.clone(), select, min_area)?;
+            Some((rig, select, min_area, window)) => {
+                let loc = Localizer::new(rig, range.clone(), select, min_area)?.with_window(window);
                 *lock(&self.ready) = Some((loc, range));
             }
             None => {
@@ -82,8 +82,9 @@ impl LiveControls {
         rig: StereoRig,
         select: SelectPolicy,
         min_area: u32,
+        window: Option<SearchWindow>,
     ) -> Result<(), RigError> {
-        *lock(&self.setup) = Some((rig, select, min_area));
+        *lock(&self.setup) = Some((rig, select, min_area, window));
         let early = lock(&self.range).take();
         match early {
             Some(range) => self.set_range(range),

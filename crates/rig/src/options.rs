@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use serde::Serialize;
 use sightline_kinematics::Chain;
 use sightline_sim::ControllerSpec;
-use sightline_track::LostPolicy;
+use sightline_track::{LostPolicy, SearchWindow};
 use sightline_vision::{ColorSpec, SelectPolicy};
 
 use crate::error::RigError;
@@ -112,6 +112,11 @@ pub struct LiveOptions {
     pub select: SelectPolicy,
     /// Smallest blob (pixels).
     pub min_area: u32,
+    /// Once the target is locked, segment each camera's next image only in a window around its
+    /// last blob, falling back to the whole frame when the window holds no whole blob
+    /// (`sightline_track::SearchWindow`; the detections equal the whole frame's whenever the
+    /// blob lies inside the window). `None`: whole frames. Default: on.
+    pub window: Option<SearchWindow>,
     /// The latency check before tracking; `None`: skip it (the head tracks from sample 0).
     pub latency_check: Option<LatencyCheck>,
     /// The watchdog's bound (s): it halts the head when a sample is still running this long
@@ -137,7 +142,7 @@ pub struct LiveOptions {
 
 impl LiveOptions {
     /// Defaults: run until stopped, the paper's DISMC, hold policy, 2 s lost limit, pose at
-    /// capture, largest blob of ≥ 20 px, latency check over 10 samples, watchdog bound T,
+    /// capture, largest blob of ≥ 20 px, the default search window once locked, latency check over 10 samples, watchdog bound T,
     /// 0.01 rad limit margin, ramp cap on, 5 s for the first frame, no recording, the PTU
     /// chain.
     pub fn new(sample_time: f64, color: ColorSpec) -> LiveOptions {
@@ -151,6 +156,7 @@ impl LiveOptions {
             color,
             select: SelectPolicy::Largest,
             min_area: 20,
+            window: Some(SearchWindow::default()),
             latency_check: Some(LatencyCheck::default()),
             watchdog: None,
             limit_margin: 0.01,

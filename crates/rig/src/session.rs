@@ -569,9 +569,10 @@ fn drive<H: Head + Send + 'static>(
     // The reference keeps the rows (with their extra cells), also when a run stops on an error.
     drive.record = false;
     let lp = ClosedLoop::with_head(guarded, opts.chain.clone(), controller, drive)?;
-    let localizer = Localizer::new(*rig, opts.color.clone(), opts.select, opts.min_area)?;
+    let localizer = Localizer::new(*rig, opts.color.clone(), opts.select, opts.min_area)?
+        .with_window(opts.window);
     if let Some(c) = &ctx.controls {
-        c.configure(*rig, opts.select, opts.min_area)?;
+        c.configure(*rig, opts.select, opts.min_area, opts.window)?;
     }
     if let Some(dir) = &opts.record {
         let (l, r) = stream.uris();
