@@ -10,6 +10,10 @@ use sightline_vision::{ColorSpec, SelectPolicy};
 use crate::error::RigError;
 use crate::guard::lock;
 
+/// The session's localiser setup besides the range: rig, selection, smallest blob, search
+/// window.
+type Setup = (StereoRig, SelectPolicy, u32, Option<SearchWindow>);
+
 /// Settings another thread hands to a running [`crate::LiveSession`]; each is taken at the
 /// start of the next sample (never in the middle of one). Halting needs no control: set the
 /// session's stop flag (what Ctrl-C does), and the head halts.
@@ -28,7 +32,7 @@ use crate::guard::lock;
 #[derive(Default)]
 pub struct LiveControls {
     /// What a localiser is built from besides the range (known once the session runs).
-    setup: Mutex<Option<(StereoRig, SelectPolicy, u32, Option<SearchWindow>)>>,
+    setup: Mutex<Option<Setup>>,
     /// A range handed over before the session knew its setup.
     range: Mutex<Option<ColorSpec>>,
     /// The localiser for the newest range, ready to swap in.
