@@ -204,6 +204,8 @@ struct Run<'a> {
     out: &'a Path,
     json: bool,
     save_frames: Option<&'a Path>,
+    /// `--serve` on a real-time scene run: the console of the first controller's run.
+    console: Option<sightline_rig::ConsoleOptions>,
 }
 
 fn execute(session: TrackSession, run: Run<'_>) -> anyhow::Result<()> {
@@ -226,7 +228,7 @@ fn execute(session: TrackSession, run: Run<'_>) -> anyhow::Result<()> {
         saved.observe(ev);
         frames.observe(ev);
     };
-    let outcome = run_session(session, run.realtime, &mut observer)?;
+    let outcome = run_session(session, run.realtime, run.console, &mut observer)?;
     if let Some(e) = saved.error.take() {
         return Err(anyhow::anyhow!("--save-frames: {e}"));
     }
@@ -289,6 +291,7 @@ fn execute(session: TrackSession, run: Run<'_>) -> anyhow::Result<()> {
 fn run_session(
     session: TrackSession,
     realtime: bool,
+    console: Option<sightline_rig::ConsoleOptions>,
     observer: &mut dyn FnMut(&FrameEvent<'_>),
 ) -> anyhow::Result<SessionOutcome> {
     if !realtime {
@@ -303,9 +306,54 @@ fn run_session(
         "realtime: period {:.1} ms; Ctrl-C stops and still writes the outputs so far",
         session.sample_time * 1e3
     );
-    session
-        .run(Pacing::Realtime { stop: &stop }, observer)
-        .map_err(err1)
+    let Some(opts) = console else {
+        return session
+            .run(Pacing::Realtime { stop: &stop }, observer)
+            .map_err(err1);
+    };
+    let log = Box::new(|line: &str, warn: bool| {
+        eprintln!("{}{line}", if warn { "warning: " } else { "" })
+    });
+    let (mut hook, console) = sightline_rig::SceneConsole::serve(&session, &opts, log)
+        .map_err(|e| anyhow::anyhow!("--serve: {}", one_line(&e.to_string())))?;
+    // One line on stdout a script can wait for (as `track --live --serve` prints it).
+    println!("console: {}", console.url());
+    let outcome = session.run_with(Pacing::Realtime { stop: &stop }, observer, &mut hook);
+    drop(console);
+    outcome.map_err(err1)
+}
+
+/// `--serve` on a scene: only with `--realtime`; the first controller runs, the others can be
+/// switched to from the console (as with `--live`).
+fn scene_console(
+    a: &TrackArgs,
+    session: &mut TrackSession,
+) -> anyhow::Result<Option<sightline_rig::ConsoleOptions>> {
+    let Some(addr) = &a.live.serve else {
+        return Ok(None);
+    };
+    if a.scene.is_none() {
+        bail!("--serve applies to --live and to --scene … --realtime");
+    }
+    if !a.realtime {
+        bail!("--serve on a scene needs --realtime (the console watches a run on the wall clock)");
+    }
+    sightline_rig::console_address(addr, a.live.allow_remote)
+        .map_err(|e| anyhow::anyhow!("--serve: {e}"))?;
+    let mut c = sightline_rig::ConsoleOptions::new(addr);
+    c.allow_remote = a.live.allow_remote;
+    c.alternatives = session.rebuild.controllers.iter().skip(1).cloned().collect();
+    c.title = format!("sightline track --scene: {}", session.title);
+    if session.jobs.len() > 1 {
+        let rest: Vec<&str> = session.jobs[1..].iter().map(|j| j.label.as_str()).collect();
+        eprintln!(
+            "console: runs {}; {} can be switched to from the page",
+            session.jobs[0].label,
+            rest.join(", ")
+        );
+        session.jobs.truncate(1);
+    }
+    Ok(Some(c))
 }
 
 fn command_line() -> String {
@@ -321,7 +369,7 @@ pub fn track(a: TrackArgs) -> anyhow::Result<()> {
     if a.live.live {
         return super::live::execute(&a);
     }
-    let session = match &a.scene {
+    let mut session = match &a.scene {
         Some(path) => {
             if a.sample_time.is_some() {
                 bail!("--sample-time applies to image sequences; a scene file sets `sample_time`");
@@ -343,6 +391,7 @@ pub fn track(a: TrackArgs) -> anyhow::Result<()> {
     if a.save_frames.is_some() && a.scene.is_none() {
         bail!("--save-frames applies to --scene only");
     }
+    let console = scene_console(&a, &mut session)?;
     execute(
         session,
         Run {
@@ -351,6 +400,7 @@ pub fn track(a: TrackArgs) -> anyhow::Result<()> {
             out: &a.out,
             json: a.json,
             save_frames: a.save_frames.as_deref(),
+            console,
         },
     )
 }
@@ -368,6 +418,7 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
             out: &out,
             json: a.json,
             save_frames: None,
+            console: None,
         },
     )
 }

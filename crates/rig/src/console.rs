@@ -324,6 +324,32 @@ impl LiveConsole {
         used: Option<(&sightline_live::StereoPair, &sightline_track::Measurement)>,
         frame_drops: Option<u64>,
     ) {
+        self.publish_sample(
+            row,
+            mode_code,
+            lost_frames,
+            halted,
+            deadlines,
+            latency_s,
+            frame_drops,
+        );
+        if let Some((pair, m)) = used {
+            self.publish_images(row.k, &pair.left.image, &pair.right.image, m);
+        }
+    }
+
+    /// Publish sample `row` (see [`LiveConsole::publish`]).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn publish_sample(
+        &mut self,
+        row: &TraceRow,
+        mode_code: u8,
+        lost_frames: usize,
+        halted: bool,
+        deadlines: sightline_console::Deadlines,
+        latency_s: f64,
+        frame_drops: Option<u64>,
+    ) {
         if let Some(d) = frame_drops {
             self.drops = d;
         }
@@ -348,9 +374,17 @@ impl LiveConsole {
             latency_s: latency_s.is_finite().then_some(latency_s),
         };
         self.publisher.publish(&s);
-        if self.publisher.wants_frames()
-            && let Some((pair, m)) = used
-        {
+    }
+
+    /// Hand the pair of sample `k` with its detections to the console, if it wants images.
+    pub(crate) fn publish_images(
+        &mut self,
+        k: usize,
+        left: &image::RgbImage,
+        right: &image::RgbImage,
+        m: &sightline_track::Measurement,
+    ) {
+        if self.publisher.wants_frames() {
             // Copied only while a page watches the images (at most `Limits::max_fps` a second).
             let view =
                 |img: &image::RgbImage, blob: Option<&sightline_vision::Blob>, axis| CameraView {
@@ -361,9 +395,9 @@ impl LiveConsole {
                         optical_axis: axis,
                     },
                 };
-            let left = view(&pair.left.image, m.left.as_ref(), self.axes[0]);
-            let right = view(&pair.right.image, m.right.as_ref(), self.axes[1]);
-            self.publisher.publish_frames(row.k as u64, left, right);
+            let left = view(left, m.left.as_ref(), self.axes[0]);
+            let right = view(right, m.right.as_ref(), self.axes[1]);
+            self.publisher.publish_frames(k as u64, left, right);
         }
     }
 }
@@ -400,6 +434,42 @@ fn halt_hook<H: Head + Send + 'static>(shared: &Arc<Shared<H>>) -> HaltHook {
     )
 }
 
+/// What a console is started for: the running controller, T, the joints, the colour.
+pub(crate) struct ConsoleSetup<'a> {
+    pub(crate) first: &'a ControllerSpec,
+    pub(crate) sample_time: f64,
+    pub(crate) joints: usize,
+    pub(crate) color: &'a sightline_vision::ColorSpec,
+}
+
+/// Start the console on `opts.addr` (checked: loopback unless `allow_remote`) with `first`
+/// and `opts.alternatives` as its controllers; returns them in the console's order.
+pub(crate) fn start_console(
+    setup: ConsoleSetup<'_>,
+    opts: &ConsoleOptions,
+    hook: HaltHook,
+) -> Result<(Console, Publisher, Vec<ControllerSpec>), RigError> {
+    let addr = console_address(&opts.addr, opts.allow_remote)?;
+    let mut specs = vec![setup.first.clone()];
+    specs.extend(opts.alternatives.iter().cloned());
+    let infos = specs
+        .iter()
+        .map(|s| ControllerInfo {
+            name: s.label(),
+            law: loop_law(s),
+        })
+        .collect();
+    let mut cfg = ConsoleConfig::new(setup.sample_time, setup.joints, infos, setup.color.clone());
+    cfg.addr = addr;
+    cfg.title = opts.title.clone();
+    let (console, publisher) = Console::start(cfg, hook).map_err(|e| RigError::InvalidOption {
+        field: "console",
+        value: format!("{:?}", opts.addr),
+        reason: e.to_string(),
+    })?;
+    Ok((console, publisher, specs))
+}
+
 impl<H: Head + Send + 'static> LiveSession<H> {
     /// Serve the live console (`sightline-console`) for this session on `opts.addr`: the
     /// page, `/api/*`, `/left.mjpg`, `/right.mjpg`. Its halt holds the head still (module
@@ -413,30 +483,13 @@ impl<H: Head + Send + 'static> LiveSession<H> {
         mut self,
         opts: &ConsoleOptions,
     ) -> Result<(LiveSession<H>, Console), RigError> {
-        let addr = console_address(&opts.addr, opts.allow_remote)?;
-        let mut specs = vec![self.opts.controller.clone()];
-        specs.extend(opts.alternatives.iter().cloned());
-        let infos = specs
-            .iter()
-            .map(|s| ControllerInfo {
-                name: s.label(),
-                law: loop_law(s),
-            })
-            .collect();
-        let mut cfg = ConsoleConfig::new(
-            self.opts.sample_time,
-            self.opts.chain.dof(),
-            infos,
-            self.opts.color.clone(),
-        );
-        cfg.addr = addr;
-        cfg.title = opts.title.clone();
-        let (console, publisher) =
-            Console::start(cfg, halt_hook(&self.shared)).map_err(|e| RigError::InvalidOption {
-                field: "console",
-                value: format!("{:?}", opts.addr),
-                reason: e.to_string(),
-            })?;
+        let setup = ConsoleSetup {
+            first: &self.opts.controller,
+            sample_time: self.opts.sample_time,
+            joints: self.opts.chain.dof(),
+            color: &self.opts.color,
+        };
+        let (console, publisher, specs) = start_console(setup, opts, halt_hook(&self.shared))?;
         if self.controls.is_none() {
             self.controls = Some(Arc::new(crate::LiveControls::new()));
         }

@@ -3,7 +3,7 @@
 
 use std::sync::Mutex;
 
-use sightline_camera::StereoRig;
+use sightline_camera::{StereoRig, TriangulateOptions};
 use sightline_track::Localizer;
 use sightline_vision::{ColorSpec, SelectPolicy};
 
@@ -28,7 +28,7 @@ use crate::guard::lock;
 #[derive(Default)]
 pub struct LiveControls {
     /// What a localiser is built from besides the range (known once the session runs).
-    setup: Mutex<Option<(StereoRig, SelectPolicy, u32)>>,
+    setup: Mutex<Option<(StereoRig, SelectPolicy, u32, TriangulateOptions)>>,
     /// A range handed over before the session knew its setup.
     range: Mutex<Option<ColorSpec>>,
     /// The localiser for the newest range, ready to swap in.
@@ -54,8 +54,9 @@ impl LiveControls {
     pub fn set_range(&self, range: ColorSpec) -> Result<(), RigError> {
         let setup = *lock(&self.setup);
         match setup {
-            Some((rig, select, min_area)) => {
-                let loc = Localizer::new(rig, range.clone(), select, min_area)?;
+            Some((rig, select, min_area, options)) => {
+                let mut loc = Localizer::new(rig, range.clone(), select, min_area)?;
+                loc.options = options;
                 *lock(&self.ready) = Some((loc, range));
             }
             None => {
@@ -83,7 +84,18 @@ impl LiveControls {
         select: SelectPolicy,
         min_area: u32,
     ) -> Result<(), RigError> {
-        *lock(&self.setup) = Some((rig, select, min_area));
+        self.configure_with(rig, select, min_area, TriangulateOptions::default())
+    }
+
+    /// [`LiveControls::configure`] with the localiser's triangulation options.
+    pub(crate) fn configure_with(
+        &self,
+        rig: StereoRig,
+        select: SelectPolicy,
+        min_area: u32,
+        options: TriangulateOptions,
+    ) -> Result<(), RigError> {
+        *lock(&self.setup) = Some((rig, select, min_area, options));
         let early = lock(&self.range).take();
         match early {
             Some(range) => self.set_range(range),

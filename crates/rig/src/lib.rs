@@ -77,6 +77,7 @@ mod options;
 mod output;
 pub mod record;
 mod reference;
+mod scene_console;
 mod session;
 
 pub use calib_source::{MAX_CALIBRATION_BYTES, load_calibration};
@@ -90,6 +91,7 @@ pub use law::{loop_law, proportional_gain, ramp_cap};
 pub use options::{LatencyCheck, LiveOptions, PoseMode};
 pub use output::LIVE_FIGURES;
 pub use record::{RecordedPair, RecordedSource, Recording, RecordingHeader, ReplaySample, replay};
+pub use scene_console::{ConsoleLog, SceneConsole};
 pub use reference::{LiveEvent, REF_MODE_LATENCY_CHECK, SampleReport, live_columns};
 pub use session::{
     FrameSummary, HaltReport, HeadSummary, LiveRun, LiveSession, LiveSummary, PointingSummary,

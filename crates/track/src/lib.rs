@@ -58,8 +58,8 @@ pub use sightline_sim::{Clock, RealtimeStats, SimulatedClock, WallClock};
 pub use source::{Acquired, DirSource, FrameSource, IMAGE_EXTENSIONS, SceneSource, Truth};
 mod runner;
 pub use runner::{
-    Capture, EXTRA_COLUMNS, FrameEvent, TrackOptions, TrackRun, TrackSummary, VisionReference,
-    run_tracking,
+    Capture, EXTRA_COLUMNS, FrameEvent, NoHook, RunHook, SampleControl, SampleEnd, StepTiming,
+    TrackOptions, TrackRun, TrackSummary, VisionReference, run_tracking, run_tracking_with,
 };
 mod scenario;
 pub use scenario::{
@@ -70,8 +70,8 @@ mod montage;
 pub use montage::{Tile, montage};
 mod session;
 pub use session::{
-    JobLoop, MontageFrames, Pacing, SceneOverrides, SequenceOverrides, SessionOutcome, TrackJob,
-    TrackSession,
+    JobLoop, MontageFrames, Pacing, Rebuild, SceneOverrides, SequenceOverrides, SessionOutcome,
+    TrackJob, TrackSession,
 };
 
 /// The workspace README's library example, compiled and run as a doc test of this crate

@@ -1,14 +1,18 @@
 //! The vision-in-the-loop run: frames → measurement → reference → controller → plant.
 
+use std::cell::Cell;
 use std::sync::atomic::AtomicBool;
+use std::time::Instant;
 
 use image::RgbImage;
 use nalgebra::Vector3;
 use serde::Serialize;
 use sightline_scene::CameraPose;
+use sightline_sim::control::Controller;
 use sightline_sim::head::Head;
 use sightline_sim::{
     Clock, ClosedLoop, LoopState, RealtimeStats, ReferenceSource, Setpoint, StepMode, Trace,
+    TraceRow,
 };
 
 use crate::error::{Result, TrackError};
@@ -115,6 +119,120 @@ pub struct FrameEvent<'a> {
     pub measurement: &'a Measurement,
 }
 
+/// Steers a run between samples and watches each one (a live console, `sightline-rig`'s
+/// `SceneConsole`): given to [`run_tracking_with`]. Every method has a default that does
+/// nothing, and a run without a hook ([`run_tracking`]) is the same run as with [`NoHook`].
+///
+/// Order per sample `k`: [`RunHook::begin`] (after the clock's wait, before the frame is
+/// acquired) → [`RunHook::frame`] (the measured pair) → the step → [`RunHook::end`] (the
+/// recorded row). The final row (`k = steps`, no command) has `begin` and `frame` only.
+pub trait RunHook {
+    /// The loop's controller before the run starts: returned as is, or wrapped (e.g. in a law
+    /// the hook can swap between samples).
+    fn controller(&mut self, controller: Box<dyn Controller>) -> Box<dyn Controller> {
+        controller
+    }
+    /// Sample `k` starts: what the run does differently in it.
+    fn begin(&mut self, _k: usize) -> SampleControl {
+        SampleControl::default()
+    }
+    /// The frame of sample `k`, measured (as a frame observer sees it).
+    fn frame(&mut self, _ev: &FrameEvent<'_>) {}
+    /// Sample `k`'s command was applied.
+    fn end(&mut self, _ev: &SampleEnd<'_>) {}
+}
+
+/// The hook that does nothing.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoHook;
+
+impl RunHook for NoHook {}
+
+/// What a [`RunHook`] asks of the coming sample.
+#[derive(Default)]
+pub struct SampleControl {
+    /// Hold the head still: the step runs with `StepMode::Stop` (`u = 0`, the controller's
+    /// integral state frozen) whatever the reference decides. The vision and the lost-target
+    /// bookkeeping go on as usual.
+    pub hold: bool,
+    /// Measure with this localiser from this sample on (e.g. a new colour range).
+    pub localizer: Option<Localizer>,
+}
+
+/// The deadline statistics of a run on the wall clock so far (all zero on simulated time).
+/// Times in seconds.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepTiming {
+    /// Start lateness of this sample (wake-up − deadline).
+    pub lateness_s: f64,
+    /// Largest start lateness so far.
+    pub max_lateness_s: f64,
+    /// Work time of the previous sample (wake-up → step done).
+    pub work_s: f64,
+    /// Largest work time so far.
+    pub max_work_s: f64,
+    /// Samples whose work ended after the next sample's deadline (up to the previous one).
+    pub missed: u64,
+}
+
+/// A sample's end as a [`RunHook`] sees it.
+pub struct SampleEnd<'a> {
+    /// The recorded row (θ_k, u_k, A, A_d, s, z; the extra cells of [`EXTRA_COLUMNS`]).
+    pub row: &'a TraceRow,
+    /// The reference's mode (what the lost-target policy decided, also while held).
+    pub mode: RefMode,
+    /// Consecutive samples without a fresh measurement.
+    pub lost_frames: usize,
+    /// The sample ran held ([`SampleControl::hold`]): `u = 0`.
+    pub held: bool,
+    /// Processing time on the wall clock: frame acquisition (rendering) → measurement →
+    /// command applied (s).
+    pub processing_s: f64,
+    /// The deadline statistics so far.
+    pub timing: StepTiming,
+}
+
+/// A clock that keeps the running [`StepTiming`] of the clock it wraps.
+struct TimedClock<'c> {
+    inner: &'c mut dyn Clock,
+    period_s: f64,
+    timing: &'c Cell<StepTiming>,
+    woke: Option<Instant>,
+}
+
+impl Clock for TimedClock<'_> {
+    fn wait_for_step(&mut self, k: usize) -> f64 {
+        let late = self.inner.wait_for_step(k);
+        self.woke = Some(Instant::now());
+        let mut t = self.timing.get();
+        if self.inner.paced() {
+            t.lateness_s = late;
+            t.max_lateness_s = t.max_lateness_s.max(late);
+        }
+        self.timing.set(t);
+        late
+    }
+    fn step_done(&mut self, k: usize) {
+        self.inner.step_done(k);
+        if let (Some(w), true) = (self.woke, self.inner.paced()) {
+            let mut t = self.timing.get();
+            t.work_s = w.elapsed().as_secs_f64();
+            t.max_work_s = t.max_work_s.max(t.work_s);
+            // The next deadline is T after this one: missed when lateness + work > T.
+            if t.lateness_s + t.work_s > self.period_s {
+                t.missed += 1;
+            }
+            self.timing.set(t);
+        }
+    }
+    fn stats(&self) -> Option<RealtimeStats> {
+        self.inner.stats()
+    }
+    fn paced(&self) -> bool {
+        self.inner.paced()
+    }
+}
+
 /// Summary of a tracking run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TrackSummary {
@@ -179,6 +297,11 @@ pub struct VisionReference<'a> {
     summary: TrackSummary,
     loc_errors: Vec<f64>,
     extra: Vec<Option<f64>>,
+    /// The run's hook, its clock's statistics, and this sample's state for it.
+    hook: Option<(&'a mut dyn RunHook, &'a Cell<StepTiming>)>,
+    held: bool,
+    began: Option<Instant>,
+    decided: (RefMode, usize),
 }
 
 impl<'a> VisionReference<'a> {
@@ -234,7 +357,18 @@ impl<'a> VisionReference<'a> {
             },
             loc_errors: Vec::new(),
             extra: Vec::with_capacity(EXTRA_COLUMNS.len()),
+            hook: None,
+            held: false,
+            began: None,
+            decided: (RefMode::NoTarget, 0),
         })
+    }
+
+    /// This reference steered and watched by `hook` ([`run_tracking_with`]), with the deadline
+    /// statistics kept in `timing`.
+    fn hooked(mut self, hook: &'a mut dyn RunHook, timing: &'a Cell<StepTiming>) -> Self {
+        self.hook = Some((hook, timing));
+        self
     }
 
     /// The run's summary so far (localisation statistics included).
@@ -255,6 +389,14 @@ impl ReferenceSource for VisionReference<'_> {
 
     fn setpoint(&mut self, state: &LoopState) -> Result<Setpoint> {
         let k = state.k();
+        if let Some((hook, _)) = self.hook.as_mut() {
+            let ctl = hook.begin(k);
+            if let Some(l) = ctl.localizer {
+                *self.localizer = l;
+            }
+            self.held = ctl.hold;
+            self.began = Some(Instant::now());
+        }
         let live = pose_of(state.forward());
         // A fixed capture pose, or one per frame (a live recording's poses; the last repeats).
         let fixed_pose = &self.fixed_pose;
@@ -297,21 +439,29 @@ impl ReferenceSource for VisionReference<'_> {
             ),
             Some(Acquired::Pair { left, right, truth }) => {
                 let m = self.localizer.measure(left, right);
-                (self.observer)(&FrameEvent {
+                let ev = FrameEvent {
                     k,
                     images: Some((left, right)),
                     measurement: &m,
-                });
+                };
+                (self.observer)(&ev);
+                if let Some((hook, _)) = self.hook.as_mut() {
+                    hook.frame(&ev);
+                }
                 (m, truth)
             }
             Some(Acquired::Unreadable(msg)) => {
                 self.summary.unreadable.push((k, msg.clone()));
                 let m = Measurement::unreadable(msg);
-                (self.observer)(&FrameEvent {
+                let ev = FrameEvent {
                     k,
                     images: None,
                     measurement: &m,
-                });
+                };
+                (self.observer)(&ev);
+                if let Some((hook, _)) = self.hook.as_mut() {
+                    hook.frame(&ev);
+                }
                 (m, None)
             }
         };
@@ -367,7 +517,9 @@ impl ReferenceSource for VisionReference<'_> {
             loc_err,
             true_err,
         ]);
+        self.decided = (decision.mode, decision.lost_frames);
         let mode = match decision.mode {
+            _ if self.held => StepMode::Stop,
             RefMode::Track => StepMode::Track,
             RefMode::Hold | RefMode::Predict => StepMode::Hold,
             RefMode::Stop | RefMode::NoTarget => StepMode::Stop,
@@ -384,6 +536,19 @@ impl ReferenceSource for VisionReference<'_> {
 
     fn extras(&self) -> &[Option<f64>] {
         &self.extra
+    }
+
+    fn observe(&mut self, row: &TraceRow) {
+        if let Some((hook, timing)) = self.hook.as_mut() {
+            hook.end(&SampleEnd {
+                row,
+                mode: self.decided.0,
+                lost_frames: self.decided.1,
+                held: self.held,
+                processing_s: self.began.map_or(0.0, |b| b.elapsed().as_secs_f64()),
+                timing: timing.get(),
+            });
+        }
     }
 }
 
@@ -406,9 +571,68 @@ pub fn run_tracking<H: Head + 'static>(
     stop: Option<&AtomicBool>,
     observer: &mut dyn FnMut(&FrameEvent<'_>),
 ) -> Result<TrackRun> {
+    run_tracking_with(
+        cl,
+        source,
+        localizer,
+        opts,
+        clock,
+        stop,
+        observer,
+        &mut NoHook,
+    )
+}
+
+/// [`run_tracking`] steered and watched by `hook` between samples (a live console): the
+/// controller as the hook wraps it, each sample's [`SampleControl`] (hold, a new localiser),
+/// the frames and every sample's end with the deadline statistics of `clock`. With
+/// [`NoHook`] it is [`run_tracking`].
+///
+/// ```
+/// use sightline_track::{run_tracking_with, RunHook, SampleControl, SampleEnd, SimulatedClock, TrackScene};
+/// struct HoldFrom2(Vec<bool>);
+/// impl RunHook for HoldFrom2 {
+///     fn begin(&mut self, k: usize) -> SampleControl {
+///         SampleControl { hold: k >= 2, ..SampleControl::default() }
+///     }
+///     fn end(&mut self, ev: &SampleEnd<'_>) {
+///         // held samples command u = 0
+///         self.0.push(ev.held && ev.row.u.as_deref().unwrap().iter().all(|u| *u == 0.0));
+///     }
+/// }
+/// let mut scene = TrackScene::demo().unwrap();
+/// scene.spec.run.steps = 4;
+/// let scene = scene.rebuild().unwrap();
+/// let (mut src, mut loc) = (scene.source(), scene.localizer().unwrap());
+/// let mut hook = HoldFrom2(Vec::new());
+/// run_tracking_with(scene.closed_loop(0).unwrap(), &mut src, &mut loc, &scene.options(),
+///                   &mut SimulatedClock, None, &mut |_| {}, &mut hook).unwrap();
+/// assert_eq!(hook.0, [false, false, true, true]); // k = 0..4 (the final row has no command)
+/// ```
+#[allow(clippy::too_many_arguments)]
+pub fn run_tracking_with<H: Head + 'static>(
+    cl: ClosedLoop<H>,
+    source: &mut dyn FrameSource,
+    localizer: &mut Localizer,
+    opts: &TrackOptions,
+    clock: &mut dyn Clock,
+    stop: Option<&AtomicBool>,
+    observer: &mut dyn FnMut(&FrameEvent<'_>),
+    hook: &mut dyn RunHook,
+) -> Result<TrackRun> {
     let chain = cl.chain().clone();
-    let mut vision = VisionReference::new(source, localizer, opts, &chain, observer)?;
-    let out = cl.run(&mut vision, opts.steps, clock, stop)?;
+    let period_s = cl.state().sample_time();
+    let cl = cl.map_controller(|c| hook.controller(c));
+    let timing = Cell::new(StepTiming::default());
+    let mut clock = TimedClock {
+        inner: clock,
+        period_s,
+        timing: &timing,
+        woke: None,
+    };
+    let vision = VisionReference::new(source, localizer, opts, &chain, observer)?;
+    let mut vision = vision.hooked(hook, &timing);
+    let out = cl.run(&mut vision, opts.steps, &mut clock, stop)?;
     let mut summary = vision.summary();
     summary.realtime = out.realtime;
     summary.interrupted = out.interrupted;

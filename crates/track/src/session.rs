@@ -15,6 +15,7 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use sightline_camera::{StereoRig, TriangulateOptions};
 use sightline_sim::on_head::ScenarioHead;
 use sightline_sim::{ClosedLoop, ControllerSpec, PlantKind};
 use sightline_vision::{ColorSpec, SelectPolicy};
@@ -23,7 +24,9 @@ use crate::error::{Result, TrackError};
 use crate::measure::Localizer;
 use crate::montage::Tile;
 use crate::reference::{LostPolicy, RefMode};
-use crate::runner::{Capture, FrameEvent, TrackOptions, TrackRun, run_tracking};
+use crate::runner::{
+    Capture, FrameEvent, NoHook, RunHook, TrackOptions, TrackRun, run_tracking_with,
+};
 use crate::scenario::{SequenceInputs, SequenceScenario, TrackScene, check_joint_angles};
 use crate::source::FrameSource;
 use crate::{SimulatedClock, WallClock};
@@ -131,6 +134,44 @@ pub struct TrackSession {
     pub synthetic: bool,
     /// Warnings from loading (e.g. URDF elements the reader ignored), for the user to see.
     pub warnings: Vec<String>,
+    /// What the jobs' controllers and localisers are built from (to rebuild them while a run
+    /// goes on: a console's controller switch, gain or colour range).
+    pub rebuild: Rebuild,
+}
+
+/// What a session's controllers and localisers are built from, so that a hook can build new
+/// ones while a run goes on ([`crate::RunHook`]).
+///
+/// ```
+/// use sightline_track::{SceneOverrides, TrackScene, TrackSession};
+/// let s = TrackSession::from_scene(TrackScene::demo().unwrap(), &SceneOverrides::default()).unwrap();
+/// assert_eq!(s.rebuild.controllers.len(), s.jobs.len());
+/// let loc = s.rebuild.localizer(s.rebuild.ranges.clone()).unwrap();
+/// assert_eq!(loc.options, s.jobs[0].localizer.options);
+/// ```
+#[derive(Debug, Clone)]
+pub struct Rebuild {
+    /// The controllers, one per job, in job order.
+    pub controllers: Vec<ControllerSpec>,
+    /// The stereo rig the localisers triangulate with.
+    pub rig: StereoRig,
+    /// The colour ranges.
+    pub ranges: ColorSpec,
+    /// The blob selection.
+    pub select: SelectPolicy,
+    /// Blobs smaller than this are ignored (px).
+    pub min_area: u32,
+    /// The triangulation options.
+    pub options: TriangulateOptions,
+}
+
+impl Rebuild {
+    /// A localiser like the jobs' own, segmenting `ranges` (errors: an invalid range).
+    pub fn localizer(&self, ranges: ColorSpec) -> Result<Localizer> {
+        let mut l = Localizer::new(self.rig, ranges, self.select, self.min_area)?;
+        l.options = self.options;
+        Ok(l)
+    }
 }
 
 /// How a session is paced.
@@ -206,7 +247,17 @@ impl TrackSession {
                 localizer: scene.localizer()?,
             });
         }
+        let v = &scene.spec.vision;
+        let rebuild = Rebuild {
+            controllers: scene.spec.run.controller.clone(),
+            rig: scene.rig,
+            ranges: v.ranges.clone(),
+            select: v.select,
+            min_area: v.min_area,
+            options: scene.localizer()?.options,
+        };
         Ok(TrackSession {
+            rebuild,
             title: scene
                 .spec
                 .run
@@ -281,7 +332,16 @@ impl TrackSession {
             seq.lost,
             seq.delay
         );
+        let rebuild = Rebuild {
+            controllers: seq.controllers.clone(),
+            rig: seq.rig,
+            ranges: seq.ranges.clone(),
+            select: seq.select,
+            min_area: 4,
+            options: seq.localizer()?.options,
+        };
         Ok(TrackSession {
+            rebuild,
             title: format!("Image sequence {}", left.display()),
             description,
             opts: seq.options(),
@@ -301,6 +361,17 @@ impl TrackSession {
         self,
         pacing: Pacing<'_>,
         observer: &mut dyn FnMut(&FrameEvent<'_>),
+    ) -> Result<SessionOutcome> {
+        self.run_with(pacing, observer, &mut NoHook)
+    }
+
+    /// [`TrackSession::run`] with the first job steered and watched by `hook` between samples
+    /// ([`crate::run_tracking_with`]; e.g. a live console on a real-time run).
+    pub fn run_with(
+        self,
+        pacing: Pacing<'_>,
+        observer: &mut dyn FnMut(&FrameEvent<'_>),
+        hook: &mut dyn RunHook,
     ) -> Result<SessionOutcome> {
         let started = std::time::Instant::now();
         let TrackSession {
@@ -327,15 +398,18 @@ impl TrackSession {
                     if stop.load(Ordering::SeqCst) {
                         break;
                     }
-                    let obs: &mut dyn FnMut(&FrameEvent<'_>) =
-                        if i == 0 { &mut *observer } else { &mut none };
+                    let (obs, h): (&mut dyn FnMut(&FrameEvent<'_>), &mut dyn RunHook) = if i == 0 {
+                        (&mut *observer, &mut *hook)
+                    } else {
+                        (&mut none, &mut NoHook)
+                    };
                     // Interruptible: a stop ends even a long sleep between samples.
                     let mut clock = WallClock::new(sample_time).with_stop(stop.clone());
-                    v.push(run_job(job, &opts, &mut clock, Some(&**stop), obs)?);
+                    v.push(run_job(job, &opts, &mut clock, Some(&**stop), obs, h)?);
                 }
                 v
             }
-            Pacing::Simulated => run_parallel(jobs, &opts, observer)?,
+            Pacing::Simulated => run_parallel(jobs, &opts, observer, hook)?,
         };
         Ok(SessionOutcome {
             runs,
@@ -350,11 +424,16 @@ fn run_job(
     clock: &mut dyn sightline_sim::Clock,
     stop: Option<&AtomicBool>,
     observer: &mut dyn FnMut(&FrameEvent<'_>),
+    hook: &mut dyn RunHook,
 ) -> Result<TrackRun> {
     let (source, localizer) = (job.source.as_mut(), &mut job.localizer);
     match job.cl {
-        JobLoop::Plant(cl) => run_tracking(cl, source, localizer, opts, clock, stop, observer),
-        JobLoop::Head(cl) => run_tracking(cl, source, localizer, opts, clock, stop, observer),
+        JobLoop::Plant(cl) => {
+            run_tracking_with(cl, source, localizer, opts, clock, stop, observer, hook)
+        }
+        JobLoop::Head(cl) => {
+            run_tracking_with(cl, source, localizer, opts, clock, stop, observer, hook)
+        }
     }
 }
 
@@ -363,6 +442,7 @@ fn run_parallel(
     jobs: Vec<TrackJob>,
     opts: &TrackOptions,
     observer: &mut dyn FnMut(&FrameEvent<'_>),
+    hook: &mut dyn RunHook,
 ) -> Result<Vec<TrackRun>> {
     let mut jobs = jobs.into_iter();
     let first = jobs.next();
@@ -370,11 +450,29 @@ fn run_parallel(
     std::thread::scope(|s| {
         let handles: Vec<_> = rest
             .into_iter()
-            .map(|job| s.spawn(move || run_job(job, opts, &mut SimulatedClock, None, &mut |_| {})))
+            .map(|job| {
+                s.spawn(move || {
+                    run_job(
+                        job,
+                        opts,
+                        &mut SimulatedClock,
+                        None,
+                        &mut |_| {},
+                        &mut NoHook,
+                    )
+                })
+            })
             .collect();
         let mut v = Vec::new();
         if let Some(job) = first {
-            v.push(run_job(job, opts, &mut SimulatedClock, None, observer)?);
+            v.push(run_job(
+                job,
+                opts,
+                &mut SimulatedClock,
+                None,
+                observer,
+                hook,
+            )?);
         }
         for h in handles {
             v.push(h.join().map_err(|_| TrackError::Panicked)??);

@@ -535,6 +535,26 @@ impl<H: Head + 'static> ClosedLoop<H> {
         self.controller.as_ref()
     }
 
+    /// The loop with its controller replaced by `f(controller)`, e.g. a wrapper that can swap
+    /// laws between samples (a console). Everything else (bounds, state, head) is kept.
+    ///
+    /// ```
+    /// use sightline_sim::{build_controller, ClosedLoop, ControllerSpec, LoopOptions, PlantKind};
+    /// use sightline_kinematics::Chain;
+    /// let c = build_controller(&ControllerSpec::paper_dismc(), 0.22).unwrap();
+    /// let lp = ClosedLoop::new(Chain::ptu(), PlantKind::Physical, c, LoopOptions::new(0.22, vec![0.1, 0.2])).unwrap();
+    /// let pid = build_controller(&ControllerSpec::paper_pid(), 0.22).unwrap();
+    /// let lp = lp.map_controller(|_| pid);
+    /// assert_eq!(lp.controller().kind().as_str(), "pid");
+    /// ```
+    pub fn map_controller(
+        mut self,
+        f: impl FnOnce(Box<dyn Controller>) -> Box<dyn Controller>,
+    ) -> Self {
+        self.controller = f(self.controller);
+        self
+    }
+
     /// Names of extra trace columns (set before the first step; rows get `None` cells).
     pub fn set_extra_columns(&mut self, names: Vec<String>) {
         self.recorder.set_extra_columns(names);
