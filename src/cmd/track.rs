@@ -342,7 +342,13 @@ fn scene_console(
         .map_err(|e| anyhow::anyhow!("--serve: {e}"))?;
     let mut c = sightline_rig::ConsoleOptions::new(addr);
     c.allow_remote = a.live.allow_remote;
-    c.alternatives = session.rebuild.controllers.iter().skip(1).cloned().collect();
+    c.alternatives = session
+        .rebuild
+        .controllers
+        .iter()
+        .skip(1)
+        .cloned()
+        .collect();
     c.title = format!("sightline track --scene: {}", session.title);
     if session.jobs.len() > 1 {
         let rest: Vec<&str> = session.jobs[1..].iter().map(|j| j.label.as_str()).collect();

@@ -16,6 +16,7 @@ use std::process::{Command, Output};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 mod calibrate;
+mod console;
 mod control;
 mod kinematics;
 mod locate;

@@ -91,8 +91,8 @@ pub use law::{loop_law, proportional_gain, ramp_cap};
 pub use options::{LatencyCheck, LiveOptions, PoseMode};
 pub use output::LIVE_FIGURES;
 pub use record::{RecordedPair, RecordedSource, Recording, RecordingHeader, ReplaySample, replay};
-pub use scene_console::{ConsoleLog, SceneConsole};
 pub use reference::{LiveEvent, REF_MODE_LATENCY_CHECK, SampleReport, live_columns};
+pub use scene_console::{ConsoleLog, SceneConsole};
 pub use session::{
     FrameSummary, HaltReport, HeadSummary, LiveRun, LiveSession, LiveSummary, PointingSummary,
     Reconnect, RecordingSummary,

@@ -92,8 +92,7 @@ impl SceneConsole {
             joints,
             color: &r.ranges,
         };
-        let (console, publisher, specs) =
-            start_console(setup, opts, HaltHook::flag(held.clone()))?;
+        let (console, publisher, specs) = start_console(setup, opts, HaltHook::flag(held.clone()))?;
         let controls = Arc::new(LiveControls::new());
         controls.configure_with(r.rig, r.select, r.min_area, r.options)?;
         let live = LiveConsole::new(ConsoleLink { publisher, specs }, &r.rig);
