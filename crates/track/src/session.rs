@@ -398,11 +398,9 @@ impl TrackSession {
                     if stop.load(Ordering::SeqCst) {
                         break;
                     }
-                    let (obs, h): (&mut dyn FnMut(&FrameEvent<'_>), &mut dyn RunHook) = if i == 0 {
-                        (&mut *observer, &mut *hook)
-                    } else {
-                        (&mut none, &mut NoHook)
-                    };
+                    let obs: &mut dyn FnMut(&FrameEvent<'_>) =
+                        if i == 0 { &mut *observer } else { &mut none };
+                    let h: &mut dyn RunHook = if i == 0 { &mut *hook } else { &mut NoHook };
                     // Interruptible: a stop ends even a long sleep between samples.
                     let mut clock = WallClock::new(sample_time).with_stop(stop.clone());
                     v.push(run_job(job, &opts, &mut clock, Some(&**stop), obs, h)?);
