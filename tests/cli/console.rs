@@ -1,136 +1,152 @@
-//! `sightline track --scene … --realtime --serve` end to end (issue 13): the demo scene
-//! (`data/scenes/demo.toml`, DISMC, T = 0.22 s, 60 steps on the wall clock) with the console on
-//! 127.0.0.1:0. The test reads `console: URL` from stdout, GETs `/api/state` (samples arrive),
-//! POSTs `/api/halt` (the samples say held and command u = 0), POSTs `/api/resume` (tracking
-//! again), and the run ends by itself with status 0 and its outputs written; the trace keeps
-//! the held samples' zero commands. Also the refusals: `--serve` without `--realtime`, and a
-//! non-loopback address without `--allow-remote`.
+//! `sightline track --live --serve` end to end (issue 13): the binary against the digital twin
+//! started in-process on 127.0.0.1 (its emulated FLIR D46 over TCP, its MJPEG cameras, its
+//! `/calib.yml`), with the console on 127.0.0.1:0. The test reads the console's address from
+//! the binary's stdout (`console: URL`), GETs `/api/state` and POSTs `/api/halt`; the emulated
+//! unit then reports zero speed and the loop's samples say it is held and command zero.
+//! Bounded: `--duration`, every wait has a deadline, the child is killed if a check fails.
 //!
-//! Expected values: the endpoints and JSON of docs/console.md; the hold semantics of
-//! `sightline_rig::SceneConsole` (held: `StepMode::Stop`, u = 0 exactly, the run goes on).
-//! Bounded: 60 steps, every wait has a deadline, the child is killed if a check fails.
+//! Expected values: the endpoints and JSON of docs/console.md, the halt semantics of
+//! `sightline_rig`'s console module (held: u = 0, the run goes on), the twin's emulator state.
+//! Scene: crates/rig/tests/data/twin_console.toml (the ball swings, so the head moves).
 
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
-use std::process::{Child, Stdio};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use super::{TempDir, run_text, sightline};
+use sightline_twin::{Twin, TwinOptions, TwinScene};
 
-const DEMO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data/scenes/demo.toml");
+use crate::BIN;
+const RANGE: &str = "0,120,60:20,255,255";
 
 /// The child, killed on drop if still running.
-struct Running(Child);
+struct Child2(Child);
 
-impl Drop for Running {
+impl Drop for Child2 {
     fn drop(&mut self) {
         let _ = self.0.kill();
         let _ = self.0.wait();
     }
 }
 
-/// `METHOD path` over HTTP/1.0 with an empty body: (status, body).
-fn http(host: &str, method: &str, path: &str) -> (u16, String) {
-    let mut c = TcpStream::connect(host).expect("connect to the console");
+/// One HTTP/1.0 request; (status code, body).
+fn request(addr: &str, method: &str, path: &str) -> (u16, String) {
+    let mut c = TcpStream::connect(addr).unwrap();
     c.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
-    let head = format!("{method} {path} HTTP/1.0\r\nHost: {host}\r\nContent-Length: 0\r\n\r\n");
-    c.write_all(head.as_bytes()).unwrap();
-    let mut answer = String::new();
-    c.read_to_string(&mut answer).unwrap();
-    let status = answer
+    write!(
+        c,
+        "{method} {path} HTTP/1.0\r\nHost: {addr}\r\nContent-Length: 0\r\n\r\n"
+    )
+    .unwrap();
+    let mut t = String::new();
+    c.read_to_string(&mut t).unwrap();
+    let code = t
         .split(' ')
         .nth(1)
-        .and_then(|s| s.parse().ok())
+        .and_then(|c| c.parse().ok())
         .unwrap_or(0);
-    let body = answer.split_once("\r\n\r\n").map(|(_, b)| b.to_owned());
-    (status, body.unwrap_or_default())
+    let body = t.split_once("\r\n\r\n").map_or("", |(_, b)| b).to_owned();
+    (code, body)
 }
 
-/// The latest sample of `/api/state` (null before the first).
-fn sample(host: &str) -> serde_json::Value {
-    let (status, body) = http(host, "GET", "/api/state");
-    assert_eq!(status, 200, "{body}");
-    let v: serde_json::Value = serde_json::from_str(&body).unwrap();
-    v["sample"].clone()
+fn state(addr: &str) -> serde_json::Value {
+    let (code, body) = request(addr, "GET", "/api/state");
+    assert_eq!(code, 200, "{body}");
+    serde_json::from_str(&body).unwrap()
 }
 
-/// Polls `/api/state` until `cond` holds for its sample (60 s at most); returns that sample.
-fn until(host: &str, what: &str, cond: impl Fn(&serde_json::Value) -> bool) -> serde_json::Value {
+fn wait_for(what: &str, mut cond: impl FnMut() -> bool) {
     let end = Instant::now() + Duration::from_secs(60);
-    loop {
-        let s = sample(host);
-        if !s.is_null() && cond(&s) {
-            return s;
-        }
-        assert!(Instant::now() < end, "timed out waiting for {what}: {s}");
-        std::thread::sleep(Duration::from_millis(40));
+    while !cond() {
+        assert!(Instant::now() < end, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(50));
     }
 }
 
-fn k(s: &serde_json::Value) -> u64 {
-    s["k"].as_u64().unwrap()
-}
-
 #[test]
-fn scene_realtime_serve_publishes_samples_and_halt_holds_u_at_zero() {
-    let tmp = TempDir::new("scene-serve");
-    let out = tmp.path().join("out");
-    let child = sightline()
-        .args(["track", "--scene", DEMO, "--controller", "dismc"])
-        .args(["--steps", "60", "--realtime", "--serve", "127.0.0.1:0"])
-        .args(["--out", out.to_str().unwrap()])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
+fn track_live_serve_shows_the_state_and_its_halt_holds_the_twin_unit() {
+    let scene =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/rig/tests/data/twin_console.toml");
+    let twin = Twin::start(TwinOptions::new(TwinScene::from_file(&scene).unwrap()).on_free_ports())
         .unwrap();
-    let mut child = Running(child);
+    let out = std::env::temp_dir().join(format!("sightline-cli-console-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let mut child = Child2(
+        Command::new(BIN)
+            .args(["track", "--live", "--head", &twin.ptu_device()])
+            .args(["--left", &twin.left_url(), "--right", &twin.right_url()])
+            .args(["--calib", &twin.calib_url(), "--range", RANGE])
+            // T = 0.3 s and --insist: room for a debug build on two shared cores.
+            .args(["--sample-time", "0.3", "--duration", "12", "--insist"])
+            .args(["--controller", "dismc,pid", "--serve", "127.0.0.1:0"])
+            .arg("--out")
+            .arg(&out)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
     let mut stdout = BufReader::new(child.0.stdout.take().unwrap());
     let mut line = String::new();
     stdout.read_line(&mut line).unwrap();
     let url = line
-        .trim()
+        .trim_end()
         .strip_prefix("console: ")
-        .unwrap_or_else(|| panic!("first stdout line: {line:?}"));
-    let host = url
-        .strip_prefix("http://")
-        .and_then(|h| h.strip_suffix('/'))
-        .unwrap()
+        .unwrap_or_else(|| panic!("no `console:` line first on stdout: {line:?}"))
         .to_owned();
+    let addr = url
+        .trim_start_matches("http://")
+        .trim_end_matches('/')
+        .to_owned();
+    assert!(addr.starts_with("127.0.0.1:"), "{addr}");
 
-    // Samples arrive, with the scene's controller and a measured processing time.
-    let first = until(&host, "a sample", |s| k(s) >= 2);
-    assert_eq!(first["controller"], "dismc");
-    assert_eq!(first["halted"], false);
-    assert!(first["latency_ms"].as_f64().unwrap() > 0.0, "{first}");
-    assert_eq!(first["frame_drops"], 0);
-
-    let (status, body) = http(&host, "POST", "/api/halt");
-    assert_eq!(status, 200, "{body}");
-    // Held samples command exactly zero (StepMode::Stop), and the run goes on.
-    let held = until(&host, "a held sample", |s| s["halted"] == true);
-    let u = held["u_rad_s"].as_array().unwrap();
-    assert!(
-        u.len() == 2 && u.iter().all(|u| u.as_f64() == Some(0.0)),
-        "{held}"
-    );
-    let later = until(&host, "a second held sample", |s| k(s) > k(&held));
-    assert_eq!(later["halted"], true, "{later}");
-
-    let (status, body) = http(&host, "POST", "/api/resume");
-    assert_eq!(status, 200, "{body}");
-    let resumed = until(&host, "tracking again", |s| {
-        k(s) > k(&later) && s["halted"] == false
+    // The state: the configured controllers, then samples once the loop runs.
+    let s = state(&addr);
+    let names: Vec<&str> = s["console"]["controllers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["dismc", "pid"]);
+    assert_eq!(s["console"]["loopback"], true);
+    // Past the latency check's 10 samples, tracking.
+    wait_for("a tracking sample", || {
+        let s = state(&addr);
+        s["sample"]["k"].as_u64().is_some_and(|k| k > 12)
     });
-    assert!(k(&resumed) < 60, "{resumed}");
+    let s = state(&addr);
+    assert_eq!(s["sample"]["controller"], "dismc", "{s}");
+    assert!(s["sample"]["latency_ms"].as_f64().is_some(), "{s}");
 
-    // The run ends by itself (60 steps) and writes its outputs.
-    let end = Instant::now() + Duration::from_secs(120);
+    let (code, body) = request(&addr, "POST", "/api/halt");
+    assert_eq!(code, 200, "{body}");
+    assert!(body.contains("\"halted\":true"), "{body}");
+    // The unit stops (its own reported speed), and the loop's samples say held, u = 0.
+    wait_for("the unit to report zero speed", || {
+        twin.unit().unit_rates == [0.0, 0.0]
+    });
+    let k0 = state(&addr)["sample"]["k"].as_u64().unwrap();
+    wait_for("two held samples", || {
+        let s = state(&addr);
+        s["sample"]["k"].as_u64().unwrap() >= k0 + 2
+    });
+    let s = state(&addr);
+    assert_eq!(s["sample"]["halted"], true, "{s}");
+    assert_eq!(s["sample"]["u_rad_s"], serde_json::json!([0.0, 0.0]), "{s}");
+    assert_eq!(twin.unit().unit_rates, [0.0, 0.0]);
+    let (code, body) = request(&addr, "POST", "/api/resume");
+    assert_eq!(code, 200, "{body}");
+
+    // The run ends by its duration, writes its outputs, exits 0.
+    let end = Instant::now() + Duration::from_secs(60);
     let status = loop {
-        if let Some(st) = child.0.try_wait().unwrap() {
-            break st;
+        if let Some(s) = child.0.try_wait().unwrap() {
+            break s;
         }
-        assert!(Instant::now() < end, "the run did not end");
-        std::thread::sleep(Duration::from_millis(100));
+        assert!(Instant::now() < end, "track --live did not end");
+        std::thread::sleep(Duration::from_millis(50));
     };
     let mut err = String::new();
     child
@@ -143,52 +159,8 @@ fn scene_realtime_serve_publishes_samples_and_halt_holds_u_at_zero() {
     assert!(status.success(), "{err}");
     assert!(err.contains("halted from the console"), "{err}");
     assert!(err.contains("resumed from the console"), "{err}");
-    let csv = std::fs::read_to_string(out.join("trace_dismc.csv")).unwrap();
-    assert_eq!(csv.lines().count() - 1, 61, "k = 0..=60");
-    // The held samples are in the trace with u = 0 (columns u_1, u_2 of the standard header).
-    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let (u1, u2) = (col("u_1"), col("u_2"));
-    let zero_rows = csv
-        .lines()
-        .skip(1)
-        .filter(|l| {
-            let c: Vec<&str> = l.split(',').collect();
-            c[u1].parse::<f64>() == Ok(0.0) && c[u2].parse::<f64>() == Ok(0.0)
-        })
-        .count();
-    assert!(zero_rows >= 2, "{zero_rows} rows with u = 0");
-    assert!(out.join("report.html").is_file());
-}
-
-#[test]
-fn scene_serve_is_refused_without_realtime_or_on_a_remote_address() {
-    // The messages of src/cmd/track.rs and sightline_rig::console_address.
-    let tmp = TempDir::new("scene-serve-refused");
-    let out = tmp.path().join("out");
-    let o = out.to_str().unwrap();
-    let (code, _, err) = run_text(&[
-        "track",
-        "--scene",
-        DEMO,
-        "--serve",
-        "127.0.0.1:0",
-        "--out",
-        o,
-    ]);
-    assert_ne!(code, 0);
-    assert!(err.contains("--serve on a scene needs --realtime"), "{err}");
-    let (code, _, err) = run_text(&[
-        "track",
-        "--scene",
-        DEMO,
-        "--realtime",
-        "--serve",
-        "0.0.0.0:0",
-        "--out",
-        o,
-    ]);
-    assert_ne!(code, 0);
-    assert!(err.contains("not a loopback address"), "{err}");
-    assert!(!out.exists(), "nothing written");
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("live.json")).unwrap()).unwrap();
+    assert_eq!(summary["outcome"], "completed", "{summary}");
+    let _ = std::fs::remove_dir_all(&out);
 }

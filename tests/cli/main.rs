@@ -17,11 +17,15 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 mod calibrate;
 mod console;
+mod console_scene;
 mod control;
 mod kinematics;
+mod live;
 mod locate;
+mod ptu;
 mod robust;
 mod track;
+mod twin;
 mod vision;
 
 /// The binary under test.
