@@ -3,7 +3,7 @@
 
 use std::sync::Mutex;
 
-use sightline_camera::StereoRig;
+use sightline_camera::{StereoRig, TriangulateOptions};
 use sightline_track::{Localizer, SearchWindow};
 use sightline_vision::{ColorSpec, SelectPolicy};
 
@@ -11,8 +11,14 @@ use crate::error::RigError;
 use crate::guard::lock;
 
 /// The session's localiser setup besides the range: rig, selection, smallest blob, search
-/// window.
-type Setup = (StereoRig, SelectPolicy, u32, Option<SearchWindow>);
+/// window, triangulation options.
+type Setup = (
+    StereoRig,
+    SelectPolicy,
+    u32,
+    Option<SearchWindow>,
+    TriangulateOptions,
+);
 
 /// Settings another thread hands to a running [`crate::LiveSession`]; each is taken at the
 /// start of the next sample (never in the middle of one). Halting needs no control: set the
@@ -58,8 +64,10 @@ impl LiveControls {
     pub fn set_range(&self, range: ColorSpec) -> Result<(), RigError> {
         let setup = *lock(&self.setup);
         match setup {
-            Some((rig, select, min_area, window)) => {
-                let loc = Localizer::new(rig, range.clone(), select, min_area)?.with_window(window);
+            Some((rig, select, min_area, window, options)) => {
+                let mut loc =
+                    Localizer::new(rig, range.clone(), select, min_area)?.with_window(window);
+                loc.options = options;
                 *lock(&self.ready) = Some((loc, range));
             }
             None => {
@@ -88,7 +96,19 @@ impl LiveControls {
         min_area: u32,
         window: Option<SearchWindow>,
     ) -> Result<(), RigError> {
-        *lock(&self.setup) = Some((rig, select, min_area, window));
+        self.configure_with(rig, select, min_area, window, TriangulateOptions::default())
+    }
+
+    /// [`LiveControls::configure`] with the localiser's triangulation options.
+    pub(crate) fn configure_with(
+        &self,
+        rig: StereoRig,
+        select: SelectPolicy,
+        min_area: u32,
+        window: Option<SearchWindow>,
+        options: TriangulateOptions,
+    ) -> Result<(), RigError> {
+        *lock(&self.setup) = Some((rig, select, min_area, window, options));
         let early = lock(&self.range).take();
         match early {
             Some(range) => self.set_range(range),

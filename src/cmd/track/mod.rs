@@ -7,6 +7,7 @@
 
 mod args;
 mod inputs;
+mod serve;
 
 pub use args::{DemoArgs, TrackArgs};
 use inputs::{err1, scene_overrides, sequence_session};
@@ -29,6 +30,8 @@ struct Run<'a> {
     out: &'a Path,
     json: bool,
     save_frames: Option<&'a Path>,
+    /// `--serve` on a real-time scene run: the console of the first controller's run.
+    console: Option<sightline_rig::ConsoleOptions>,
 }
 
 fn execute(session: TrackSession, run: Run<'_>) -> anyhow::Result<()> {
@@ -51,7 +54,7 @@ fn execute(session: TrackSession, run: Run<'_>) -> anyhow::Result<()> {
         saved.observe(ev);
         frames.observe(ev);
     };
-    let outcome = run_session(session, run.realtime, &mut observer)?;
+    let outcome = run_session(session, run.realtime, run.console, &mut observer)?;
     if let Some(e) = saved.error.take() {
         return Err(anyhow::anyhow!("--save-frames: {e}"));
     }
@@ -114,6 +117,7 @@ fn execute(session: TrackSession, run: Run<'_>) -> anyhow::Result<()> {
 fn run_session(
     session: TrackSession,
     realtime: bool,
+    console: Option<sightline_rig::ConsoleOptions>,
     observer: &mut dyn FnMut(&FrameEvent<'_>),
 ) -> anyhow::Result<SessionOutcome> {
     if !realtime {
@@ -128,9 +132,12 @@ fn run_session(
         "realtime: period {:.1} ms; Ctrl-C stops and still writes the outputs so far",
         session.sample_time * 1e3
     );
-    session
-        .run(Pacing::Realtime { stop: &stop }, observer)
-        .map_err(err1)
+    match console {
+        Some(opts) => serve::run_served(session, &opts, &stop, observer),
+        None => session
+            .run(Pacing::Realtime { stop: &stop }, observer)
+            .map_err(err1),
+    }
 }
 
 fn command_line() -> String {
@@ -146,7 +153,7 @@ pub fn track(a: TrackArgs) -> anyhow::Result<()> {
     if a.live.live {
         return super::live::execute(&a);
     }
-    let session = match &a.scene {
+    let mut session = match &a.scene {
         Some(path) => {
             if a.sample_time.is_some() {
                 bail!("--sample-time applies to image sequences; a scene file sets `sample_time`");
@@ -168,6 +175,7 @@ pub fn track(a: TrackArgs) -> anyhow::Result<()> {
     if a.save_frames.is_some() && a.scene.is_none() {
         bail!("--save-frames applies to --scene only");
     }
+    let console = serve::scene_console(&a, &mut session)?;
     execute(
         session,
         Run {
@@ -176,6 +184,7 @@ pub fn track(a: TrackArgs) -> anyhow::Result<()> {
             out: &a.out,
             json: a.json,
             save_frames: a.save_frames.as_deref(),
+            console,
         },
     )
 }
@@ -193,6 +202,7 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
             out: &out,
             json: a.json,
             save_frames: None,
+            console: None,
         },
     )
 }
