@@ -61,3 +61,13 @@ pub(crate) fn one_line(s: &str) -> String {
         .collect::<Vec<_>>()
         .join(": ")
 }
+
+/// The command line's way to allow a non-loopback address, for a library message that refused
+/// one (the libraries do not name flags).
+pub(crate) fn remote_hint(message: &str) -> &'static str {
+    if message.contains("not a loopback address") {
+        "; on the command line: --allow-remote"
+    } else {
+        ""
+    }
+}

@@ -94,7 +94,7 @@ pub fn console_address(addr: &str, allow_remote: bool) -> Result<SocketAddr, Rig
     if !allow_remote && !addrs.iter().all(|a| a.ip().is_loopback()) {
         return Err(bad(format!(
             "{} is not a loopback address; serving the console beyond this machine must be \
-             asked for (--allow-remote)",
+             asked for (allow_remote)",
             first.ip()
         )));
     }

@@ -85,7 +85,7 @@ fn options(a: &TrackArgs) -> anyhow::Result<(LiveOptions, Vec<ControllerSpec>)> 
     o.validate().map_err(|e| anyhow!("{e}"))?;
     if let Some(addr) = &l.serve {
         sightline_rig::console_address(addr, l.allow_remote)
-            .map_err(|e| anyhow!("--serve: {e}"))?;
+            .map_err(|e| anyhow!("--serve: {e}{}", super::remote_hint(&e.to_string())))?;
     }
     Ok((o, specs))
 }

@@ -46,7 +46,7 @@ pub(super) fn scene_console(
         bail!("--serve on a scene needs --realtime (the console watches a run on the wall clock)");
     }
     sightline_rig::console_address(addr, a.live.allow_remote)
-        .map_err(|e| anyhow::anyhow!("--serve: {e}"))?;
+        .map_err(|e| anyhow::anyhow!("--serve: {e}{}", crate::cmd::remote_hint(&e.to_string())))?;
     let mut c = sightline_rig::ConsoleOptions::new(addr);
     c.allow_remote = a.live.allow_remote;
     c.alternatives = session
