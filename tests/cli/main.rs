@@ -17,6 +17,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 mod calibrate;
 mod console;
+mod console_scene;
 mod control;
 mod kinematics;
 mod live;

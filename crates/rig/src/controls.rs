@@ -3,12 +3,22 @@
 
 use std::sync::Mutex;
 
-use sightline_camera::StereoRig;
-use sightline_track::Localizer;
+use sightline_camera::{StereoRig, TriangulateOptions};
+use sightline_track::{Localizer, SearchWindow};
 use sightline_vision::{ColorSpec, SelectPolicy};
 
 use crate::error::RigError;
 use crate::guard::lock;
+
+/// The session's localiser setup besides the range: rig, selection, smallest blob, search
+/// window, triangulation options.
+type Setup = (
+    StereoRig,
+    SelectPolicy,
+    u32,
+    Option<SearchWindow>,
+    TriangulateOptions,
+);
 
 /// Settings another thread hands to a running [`crate::LiveSession`]; each is taken at the
 /// start of the next sample (never in the middle of one). Halting needs no control: set the
@@ -28,7 +38,7 @@ use crate::guard::lock;
 #[derive(Default)]
 pub struct LiveControls {
     /// What a localiser is built from besides the range (known once the session runs).
-    setup: Mutex<Option<(StereoRig, SelectPolicy, u32)>>,
+    setup: Mutex<Option<Setup>>,
     /// A range handed over before the session knew its setup.
     range: Mutex<Option<ColorSpec>>,
     /// The localiser for the newest range, ready to swap in.
@@ -54,8 +64,10 @@ impl LiveControls {
     pub fn set_range(&self, range: ColorSpec) -> Result<(), RigError> {
         let setup = *lock(&self.setup);
         match setup {
-            Some((rig, select, min_area)) => {
-                let loc = Localizer::new(rig, range.clone(), select, min_area)?;
+            Some((rig, select, min_area, window, options)) => {
+                let mut loc =
+                    Localizer::new(rig, range.clone(), select, min_area)?.with_window(window);
+                loc.options = options;
                 *lock(&self.ready) = Some((loc, range));
             }
             None => {
@@ -82,8 +94,21 @@ impl LiveControls {
         rig: StereoRig,
         select: SelectPolicy,
         min_area: u32,
+        window: Option<SearchWindow>,
     ) -> Result<(), RigError> {
-        *lock(&self.setup) = Some((rig, select, min_area));
+        self.configure_with(rig, select, min_area, window, TriangulateOptions::default())
+    }
+
+    /// [`LiveControls::configure`] with the localiser's triangulation options.
+    pub(crate) fn configure_with(
+        &self,
+        rig: StereoRig,
+        select: SelectPolicy,
+        min_area: u32,
+        window: Option<SearchWindow>,
+        options: TriangulateOptions,
+    ) -> Result<(), RigError> {
+        *lock(&self.setup) = Some((rig, select, min_area, window, options));
         let early = lock(&self.range).take();
         match early {
             Some(range) => self.set_range(range),
