@@ -70,7 +70,7 @@ pub enum OutputError {
         /// The second output's path as given.
         second: String,
     },
-    /// A file name given to [`OutputSet::put_in`](crate::OutputSet::put_in) is not a plain name.
+    /// A file name given to [`OutputSet::plan_in`](crate::OutputSet::plan_in) is not a plain name.
     #[error("output file name {name:?} must be a plain file name (no directories, not empty)")]
     BadFileName {
         /// The rejected name.
