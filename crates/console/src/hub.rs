@@ -370,6 +370,24 @@ impl Publisher {
         }
     }
 
+    /// Deliver the samples still waiting in the pending buffer (a reader held the ring at the
+    /// last `publish`), taking the ring's lock even if that waits. For the end of a run (after
+    /// its last sample; also done on drop), never per step: it may block.
+    pub fn flush(&mut self) {
+        if self.pending.is_empty() {
+            return;
+        }
+        let hub = &*self.hub;
+        let mut ring = lock(&hub.ring);
+        for s in self.pending.drain(..) {
+            ring.push(s);
+        }
+        drop(ring);
+        if hub.stream_clients.load(Ordering::Relaxed) > 0 {
+            hub.ring_cv.notify_all();
+        }
+    }
+
     /// Whether the console wants images now: an MJPEG client is connected (or a click waits
     /// for a frame) and the renderer is ready for the next pair (at most
     /// [`crate::Limits::max_fps`] pairs per second). `false` with no client: then the loop
@@ -429,12 +447,7 @@ impl Publisher {
 
 impl Drop for Publisher {
     fn drop(&mut self) {
-        if !self.pending.is_empty() {
-            let mut ring = lock(&self.hub.ring);
-            for s in self.pending.drain(..) {
-                ring.push(s);
-            }
-        }
+        self.flush();
         self.hub.ring_cv.notify_all();
     }
 }

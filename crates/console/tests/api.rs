@@ -724,7 +724,13 @@ fn a_stalled_stream_client_costs_no_sample_to_anyone() {
     let n = 3000u64;
     let consumer = std::thread::spawn(move || {
         let mut ids = Vec::new();
+        let deadline = std::time::Instant::now() + Duration::from_secs(60);
         while ids.len() < n as usize {
+            assert!(
+                std::time::Instant::now() < deadline,
+                "only {} of {n} samples arrived in 60 s",
+                ids.len()
+            );
             let ev = reader.next_event(SECS);
             if ev[0].0 == "id" {
                 ids.push(ev[0].1.parse::<u64>().unwrap());
@@ -738,6 +744,9 @@ fn a_stalled_stream_client_costs_no_sample_to_anyone() {
             std::thread::sleep(Duration::from_millis(2));
         }
     }
+    // The last samples may wait in the pending buffer (the reader held the ring at that
+    // publish): the end of a run delivers them. This once hung the test when it did not.
+    p.flush();
     let ids = consumer.join().unwrap();
     assert_eq!(ids, (0..n).collect::<Vec<_>>());
     let st = console.stats();
