@@ -184,7 +184,7 @@ fn scene_serve_is_refused_without_realtime_or_on_a_remote_address() {
         DEMO,
         "--realtime",
         "--serve",
-        "0.0.0.0:0",
+        "192.0.2.1:0",
         "--out",
         o,
     ]);

@@ -406,7 +406,7 @@ fn bad_input_is_one_line_naming_the_device_and_a_nonzero_exit() {
             "--protocol",
             "flir",
             "--tcp",
-            "0.0.0.0:0",
+            "192.0.2.1:0",
             "--for",
             "1",
         ])
@@ -415,7 +415,7 @@ fn bad_input_is_one_line_naming_the_device_and_a_nonzero_exit() {
     let e = one_line_error(&o);
     assert_eq!(
         e,
-        "error: 0.0.0.0:0: 0.0.0.0 is not a loopback address; serving beyond this machine must \
+        "error: 192.0.2.1:0: 192.0.2.1 is not a loopback address; serving beyond this machine must \
          be asked for (--allow-remote)"
     );
 }

@@ -320,7 +320,7 @@ fn bad_inputs_are_one_line_errors_and_a_non_zero_exit() {
         "PTU address `10.1.2.3:4000`: 10.1.2.3 is not a loopback address",
     );
     refused(
-        &["--ptu-tcp", "127.0.0.1:0", "--http", "0.0.0.0:0"],
+        &["--ptu-tcp", "127.0.0.1:0", "--http", "192.0.2.1:0"],
         "(on the command line: --allow-remote)",
     );
     let mut a = FREE.to_vec();
@@ -342,10 +342,10 @@ fn bad_inputs_are_one_line_errors_and_a_non_zero_exit() {
     a.extend(["--faults", "cameras-down@soon"]);
     refused(&a, "fault spec item `cameras-down@soon`");
     let mut a = FREE.to_vec();
-    a.extend(["--serve", "0.0.0.0:0"]);
+    a.extend(["--serve", "192.0.2.1:0"]);
     refused(
         &a,
-        "console address `0.0.0.0:0`: 0.0.0.0 is not a loopback address",
+        "console address `192.0.2.1:0`: 192.0.2.1 is not a loopback address",
     );
 
     // Scene files: missing, and a typo (the file and key named).

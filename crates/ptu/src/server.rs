@@ -31,7 +31,7 @@
 //! stop.store(true, Ordering::Relaxed);
 //! t.join().unwrap().unwrap();
 //! // Refused unless asked for: serving beyond this machine.
-//! assert!(TcpServer::bind("0.0.0.0:0", false).is_err());
+//! assert!(TcpServer::bind("192.0.2.1:0", false).is_err());
 //! ```
 
 use std::io::{Read, Write};

@@ -74,8 +74,8 @@ impl ConsoleOptions {
 /// ```
 /// use sightline_rig::console_address;
 /// assert!(console_address("127.0.0.1:0", false).is_ok());
-/// assert!(console_address("0.0.0.0:8080", false).is_err());
-/// assert!(console_address("0.0.0.0:8080", true).is_ok());
+/// assert!(console_address("192.0.2.1:8080", false).is_err());
+/// assert!(console_address("192.0.2.1:8080", true).is_ok());
 /// assert!(console_address("nonsense", false).is_err());
 /// ```
 pub fn console_address(addr: &str, allow_remote: bool) -> Result<SocketAddr, RigError> {

@@ -78,7 +78,7 @@ impl TwinHandle {
     /// let twin = Twin::start(TwinOptions::demo().unwrap().on_free_ports()).unwrap();
     /// let console = twin.serve_console("127.0.0.1:0", false).unwrap();
     /// assert!(console.url().starts_with("http://127.0.0.1:"));
-    /// assert!(twin.serve_console("0.0.0.0:0", false).is_err()); // loopback unless asked
+    /// assert!(twin.serve_console("192.0.2.1:0", false).is_err()); // refused before any bind
     /// ```
     pub fn serve_console(
         &self,

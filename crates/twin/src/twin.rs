@@ -495,7 +495,7 @@ impl Twin {
     /// twin.stop();
     /// // Loopback only, unless asked:
     /// let mut opts = TwinOptions::demo().unwrap().on_free_ports();
-    /// opts.http_addr = "0.0.0.0:0".into();
+    /// opts.http_addr = "192.0.2.1:0".into(); // RFC 5737 documentation address, refused before any bind
     /// assert!(Twin::start(opts).is_err());
     /// ```
     pub fn start(options: TwinOptions) -> Result<TwinHandle, TwinError> {

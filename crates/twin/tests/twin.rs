@@ -493,8 +493,9 @@ fn bad_options_are_one_line_errors_naming_the_field_and_value() {
     );
     assert!(start(&|o| o.fps = f64::NAN).starts_with("twin option `fps` = NaN"));
     assert_eq!(
-        start(&|o| o.http_addr = "0.0.0.0:0".into()),
-        "HTTP address `0.0.0.0:0`: 0.0.0.0 is not a loopback address; serving beyond this \
+        // RFC 5737 documentation address: refused before anything is bound.
+        start(&|o| o.http_addr = "192.0.2.1:0".into()),
+        "HTTP address `192.0.2.1:0`: 192.0.2.1 is not a loopback address; serving beyond this \
          machine must be asked for (allow_non_loopback)"
     );
     assert!(start(&|o| o.ptu_addr = "10.1.2.3:4000".into()).starts_with("PTU address"));
