@@ -13,7 +13,7 @@ use sightline_head::{Head, JointState, TimeBase};
 use sightline_kinematics::Chain;
 use sightline_live::{Beyond, HeadHistory, Lookup, Side, SourceEvent, StereoPair, StereoStream};
 use sightline_sim::{LoopState, ReferenceSource, Setpoint, StepMode, TraceRow};
-use sightline_track::{Localizer, LostPolicy, Measurement, RefMode, ReferenceTracker};
+use sightline_track::{Localizer, LostPolicy, Measurement, ReferenceTracker};
 
 use crate::error::RigError;
 use crate::guard::{Shared, lock};
@@ -543,7 +543,7 @@ impl<'a, H: Head> LiveReference<'a, H> {
         } else {
             self.counts.reused += 1;
         }
-        let extras_pair = pair_cells(&used);
+        let (extras_vision, extras_pair) = pair_cells(&used);
         self.used = Some(used);
         let a_now = state.forward().a;
         let decision = self.refs.update(base, a_now);
@@ -576,22 +576,18 @@ impl<'a, H: Head> LiveReference<'a, H> {
         let mode = if checking || held {
             StepMode::Stop
         } else {
-            match decision.mode {
-                RefMode::Track => StepMode::Track,
-                RefMode::Hold | RefMode::Predict => StepMode::Hold,
-                RefMode::Stop | RefMode::NoTarget => StepMode::Stop,
-            }
+            decision.mode.step_mode()
         };
         let late = *lock(&self.shared.lateness);
         self.stats.add_lateness(late);
         self.extras.clear();
-        self.extras.extend_from_slice(&extras_pair[..13]);
+        self.extras.extend_from_slice(&extras_vision);
         self.extras.extend([
             Some(self.mode_code as f64),
             Some(decision.lost_frames as f64),
             flag(self.fresh),
         ]);
-        self.extras.extend_from_slice(&extras_pair[13..]);
+        self.extras.extend_from_slice(&extras_pair);
         self.extras.extend(pose_theta.iter().map(|v| Some(*v)));
         self.extras.extend([Some(lookup as f64), Some(gap * 1e3)]);
         self.extras
@@ -716,32 +712,19 @@ const LOOKUP_NAMES: [&str; 5] = [
     "processing",
 ];
 
-/// The vision cells (13: found … meas) and the pair cells (4: seq, seq, skew, capture_t) of
-/// the pair in use.
-fn pair_cells(used: &UsedPair) -> [Option<f64>; 17] {
-    let m = &used.measurement;
-    let tri = m.triangulation.as_ref().filter(|t| t.valid);
+/// The vision cells (13: found … meas, [`Measurement::cells`]) and the pair cells (4: seq,
+/// seq, skew, capture_t) of the pair in use.
+fn pair_cells(used: &UsedPair) -> ([Option<f64>; 13], [Option<f64>; 4]) {
     let (l, r) = (&used.pair.left, &used.pair.right);
-    let base = used.base;
-    [
-        flag(m.left.is_some()),
-        flag(m.right.is_some()),
-        m.left.map(|b| b.centroid[0]),
-        m.left.map(|b| b.centroid[1]),
-        m.right.map(|b| b.centroid[0]),
-        m.right.map(|b| b.centroid[1]),
-        flag(tri.is_some()),
-        tri.map(|t| t.point_right.x),
-        tri.map(|t| t.point_right.y),
-        tri.map(|t| t.point_right.z),
-        base.map(|v| v.x),
-        base.map(|v| v.y),
-        base.map(|v| v.z),
-        Some(l.seq as f64),
-        Some(r.seq as f64),
-        Some(used.pair.skew_s() * 1e3),
-        Some(used.t_img),
-    ]
+    (
+        used.measurement.cells(used.base),
+        [
+            Some(l.seq as f64),
+            Some(r.seq as f64),
+            Some(used.pair.skew_s() * 1e3),
+            Some(used.t_img),
+        ],
+    )
 }
 
 fn side_name(s: Side) -> &'static str {

@@ -65,6 +65,39 @@ impl Measurement {
             lost: Some(LostReason::Unreadable(msg)),
         }
     }
+
+    /// The measurement's cells of the trace, in the order of the first 13
+    /// [`crate::EXTRA_COLUMNS`] (`found_left, found_right, cx_left, cy_left, cx_right,
+    /// cy_right, valid, vs_x, vs_y, vs_z, meas_x, meas_y, meas_z`): flags as 1/0, centroids (px),
+    /// `V_s` (m, right camera) of a valid triangulation, and `base`, the measured direction in
+    /// the base frame. A cell with nothing to say is `None`; the flags are always there.
+    ///
+    /// ```
+    /// use sightline_track::Measurement;
+    /// let cells = Measurement::unreadable("bad".into()).cells(None);
+    /// assert_eq!(&cells[..2], &[Some(0.0), Some(0.0)]); // found_left, found_right
+    /// assert_eq!(cells[6], Some(0.0)); // valid
+    /// assert!(cells.iter().enumerate().all(|(i, c)| c.is_some() == [0, 1, 6].contains(&i)));
+    /// ```
+    pub fn cells(&self, base: Option<Vector3<f64>>) -> [Option<f64>; 13] {
+        let flag = |x: bool| Some(if x { 1.0 } else { 0.0 });
+        let tri = self.triangulation.as_ref().filter(|t| t.valid);
+        [
+            flag(self.left.is_some()),
+            flag(self.right.is_some()),
+            self.left.map(|b| b.centroid[0]),
+            self.left.map(|b| b.centroid[1]),
+            self.right.map(|b| b.centroid[0]),
+            self.right.map(|b| b.centroid[1]),
+            flag(tri.is_some()),
+            tri.map(|t| t.point_right.x),
+            tri.map(|t| t.point_right.y),
+            tri.map(|t| t.point_right.z),
+            base.map(|v| v.x),
+            base.map(|v| v.y),
+            base.map(|v| v.z),
+        ]
+    }
 }
 
 /// The search window of a locked [`Localizer`] (issue 11, "Speed"): after a detection, the

@@ -4,6 +4,7 @@ use std::collections::VecDeque;
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
+use sightline_sim::StepMode;
 
 /// What to do while the target is lost (no blob, invalid triangulation, unreadable frame).
 ///
@@ -73,6 +74,24 @@ impl RefMode {
     /// Whether the target counts as lost.
     pub fn is_lost(self) -> bool {
         self != RefMode::Track
+    }
+
+    /// How the loop steps under this mode: a fresh measurement tracks, a held or predicted
+    /// reference holds (`StepMode::Hold`), the stop policy and "no target yet" stop the head.
+    ///
+    /// ```
+    /// use sightline_sim::StepMode;
+    /// use sightline_track::RefMode;
+    /// assert_eq!(RefMode::Track.step_mode(), StepMode::Track);
+    /// assert_eq!(RefMode::Predict.step_mode(), StepMode::Hold);
+    /// assert_eq!(RefMode::NoTarget.step_mode(), StepMode::Stop);
+    /// ```
+    pub fn step_mode(self) -> StepMode {
+        match self {
+            RefMode::Track => StepMode::Track,
+            RefMode::Hold | RefMode::Predict => StepMode::Hold,
+            RefMode::Stop | RefMode::NoTarget => StepMode::Stop,
+        }
     }
 }
 

@@ -491,22 +491,9 @@ impl ReferenceSource for VisionReference<'_> {
             let v = t.target - live.center;
             angle_deg(&a_now, &(v / v.norm()))
         });
-        let tri = meas.triangulation.as_ref().filter(|t| t.valid);
         self.extra.clear();
+        self.extra.extend(meas.cells(meas_base));
         self.extra.extend([
-            b(meas.left.is_some()),
-            b(meas.right.is_some()),
-            meas.left.map(|b| b.centroid[0]),
-            meas.left.map(|b| b.centroid[1]),
-            meas.right.map(|b| b.centroid[0]),
-            meas.right.map(|b| b.centroid[1]),
-            b(tri.is_some()),
-            tri.map(|t| t.point_right.x),
-            tri.map(|t| t.point_right.y),
-            tri.map(|t| t.point_right.z),
-            meas_base.map(|m| m.x),
-            meas_base.map(|m| m.y),
-            meas_base.map(|m| m.z),
             Some(decision.mode.code() as f64),
             Some(decision.lost_frames as f64),
             b(!matches!(meas.lost, Some(LostReason::Unreadable(_)))),
@@ -518,11 +505,10 @@ impl ReferenceSource for VisionReference<'_> {
             true_err,
         ]);
         self.decided = (decision.mode, decision.lost_frames);
-        let mode = match decision.mode {
-            _ if self.held => StepMode::Stop,
-            RefMode::Track => StepMode::Track,
-            RefMode::Hold | RefMode::Predict => StepMode::Hold,
-            RefMode::Stop | RefMode::NoTarget => StepMode::Stop,
+        let mode = if self.held {
+            StepMode::Stop
+        } else {
+            decision.mode.step_mode()
         };
         Ok(Setpoint {
             a_d: decision.a_d,
