@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use sightline_report::paper::{
     Run, angle_error_figure, errors_controls_figure, metrics_json, orientation_figure,
+    stage_figures,
 };
 use sightline_report::{Color, Figure, Panel, RefLine, Report, Section, Series, Staged, Table};
 
@@ -120,14 +121,7 @@ impl LiveRun {
                      its parts; the dashed line is the law's pure-latency delay margin.",
                 ),
             ];
-            let mut sec = Section::new("Figures");
-            for (stem, fig, caption) in figures {
-                let svg = fig.to_svg_string()?;
-                staged.add(&format!("{stem}.png"), fig.to_png_bytes()?)?;
-                sec = sec.svg(svg.clone(), format!("{stem}: {caption}"));
-                staged.add(&format!("{stem}.svg"), svg.into_bytes())?;
-            }
-            report.push(sec);
+            report.push(stage_figures(&figures, &mut staged)?);
         }
         staged.add("report.html", report.to_html().into_bytes())?;
         Ok(staged)

@@ -218,8 +218,12 @@ pub fn build_outputs(runs: &[Run], opts: &OutputOptions) -> Result<Staged> {
 }
 
 /// Stages each figure as `<stem>.png` and `<stem>.svg` and returns the report's "Figures"
-/// section (the SVGs inline, captioned `<stem>: <caption>`).
-pub fn stage_figures(figures: &[(&str, Figure, String)], staged: &mut Staged) -> Result<Section> {
+/// section (the SVGs inline, captioned `<stem>: <caption>`; the caption is any text, e.g. a
+/// `String` or a `&str`).
+pub fn stage_figures<C: std::fmt::Display>(
+    figures: &[(&str, Figure, C)],
+    staged: &mut Staged,
+) -> Result<Section> {
     let mut sec = Section::new("Figures");
     for (stem, fig, caption) in figures {
         let svg = fig.to_svg_string()?;
