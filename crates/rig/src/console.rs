@@ -309,36 +309,10 @@ impl LiveConsole {
         }
     }
 
-    /// Publish sample `row` (and the pair, if the console wants images). `frame_drops`: the
-    /// camera frames the pairing dropped so far (unpaired: over the skew, superseded,
-    /// overflow), when the caller read them at this sample (about once a second).
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn publish(
-        &mut self,
-        row: &TraceRow,
-        mode_code: u8,
-        lost_frames: usize,
-        halted: bool,
-        deadlines: sightline_console::Deadlines,
-        latency_s: f64,
-        used: Option<(&sightline_live::StereoPair, &sightline_track::Measurement)>,
-        frame_drops: Option<u64>,
-    ) {
-        self.publish_sample(
-            row,
-            mode_code,
-            lost_frames,
-            halted,
-            deadlines,
-            latency_s,
-            frame_drops,
-        );
-        if let Some((pair, m)) = used {
-            self.publish_images(row.k, &pair.left.image, &pair.right.image, m);
-        }
-    }
-
-    /// Publish sample `row` (see [`LiveConsole::publish`]).
+    /// Publish sample `row` (the pair goes with [`LiveConsole::publish_images`], if the
+    /// console wants images). `frame_drops`: the camera frames the pairing dropped so far
+    /// (unpaired: over the skew, superseded, overflow), when the caller read them at this sample
+    /// (about once a second).
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn publish_sample(
         &mut self,

@@ -687,17 +687,23 @@ impl<'a, H: Head> LiveReference<'a, H> {
                 let p = self.stream.stats().pairing;
                 p.left.dropped() + p.right.dropped()
             });
-            let used = self.used.as_ref().map(|u| (&u.pair, &u.measurement));
-            c.publish(
+            c.publish_sample(
                 row,
                 self.mode_code,
                 self.lost_frames,
                 held,
                 deadlines,
                 timing.latency,
-                used,
                 drops,
             );
+            if let Some(u) = self.used.as_ref() {
+                c.publish_images(
+                    row.k,
+                    &u.pair.left.image,
+                    &u.pair.right.image,
+                    &u.measurement,
+                );
+            }
         }
         (self.observer)(&LiveEvent::Sample(&report));
     }
