@@ -165,20 +165,16 @@ mod tests {
             optical_axis: Some([32.0, 24.0]),
         };
         draw(&mut img, &ov);
-        assert_eq!(img.get_pixel(20, 20).0, GREEN, "centroid cross");
-        assert_eq!(img.get_pixel(27, 20).0, GREEN, "ring at r ≈ 7");
-        assert_eq!(
-            img.get_pixel(23, 23).0,
-            [0, 0, 0],
-            "inside the ring, off the cross"
-        );
-        assert_eq!(img.get_pixel(50, 40).0, YELLOW, "window edge");
-        assert_eq!(img.get_pixel(36, 24).0, MAGENTA, "axis cross-hair");
-        assert_eq!(
-            img.get_pixel(32, 24).0,
-            [0, 0, 0],
-            "cross-hair gap at the axis"
-        );
+        for (x, y, want, what) in [
+            (20, 20, GREEN, "centroid cross"),
+            (27, 20, GREEN, "ring at r ≈ 7"),
+            (23, 23, [0, 0, 0], "inside the ring, off the cross"),
+            (50, 40, YELLOW, "window edge"),
+            (36, 24, MAGENTA, "axis cross-hair"),
+            (32, 24, [0, 0, 0], "cross-hair gap at the axis"),
+        ] {
+            assert_eq!(img.get_pixel(x, y).0, want, "{what}");
+        }
         // Non-finite coordinates draw nothing and do not panic.
         let mut img2 = RgbImage::new(8, 8);
         let nan = Overlay {
