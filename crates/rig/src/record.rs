@@ -47,7 +47,7 @@ use sightline_head::JointState;
 use sightline_kinematics::Chain;
 use sightline_live::{Frame, Region, StampSource, split_side_by_side};
 use sightline_scene::CameraPose;
-use sightline_track::{Acquired, FrameSource, Localizer, Measurement};
+use sightline_track::{Acquired, FrameSource, Localizer, Measurement, PairBuffer};
 
 use crate::error::RigError;
 
@@ -695,8 +695,7 @@ impl Recording {
     pub fn source(&self) -> RecordedSource {
         RecordedSource {
             recording: self.clone(),
-            left: RgbImage::new(0, 0),
-            right: RgbImage::new(0, 0),
+            pair: PairBuffer::default(),
         }
     }
 
@@ -727,22 +726,13 @@ impl Recording {
 /// [`Recording::source`].
 pub struct RecordedSource {
     recording: Recording,
-    left: RgbImage,
-    right: RgbImage,
+    pair: PairBuffer,
 }
 
 impl FrameSource for RecordedSource {
     fn acquire(&mut self, k: usize, _head: &CameraPose) -> sightline_track::Result<Acquired<'_>> {
         match self.recording.load(k) {
-            Ok((l, r)) => {
-                self.left = l;
-                self.right = r;
-                Ok(Acquired::Pair {
-                    left: &self.left,
-                    right: &self.right,
-                    truth: None,
-                })
-            }
+            Ok((l, r)) => Ok(self.pair.keep(l, r)),
             Err(e) => Ok(Acquired::Unreadable(e.to_string())),
         }
     }

@@ -14,7 +14,8 @@ pub enum SceneError {
         /// The underlying error.
         source: std::io::Error,
     },
-    /// A scene TOML file is malformed (syntax, unknown key, wrong type).
+    /// A scene TOML file is malformed (syntax, unknown key, wrong type); also the tracking
+    /// crate's scene and scenario files (`sightline_track::TrackError::Scene`).
     #[error("{path}: {message}")]
     Toml {
         /// The file (or `<inline>` for an embedded string).
@@ -22,7 +23,8 @@ pub enum SceneError {
         /// The parser's message (names the key and line).
         message: String,
     },
-    /// A value in the scene is out of its valid range.
+    /// A value in the scene is out of its valid range; also a value of the tracking crate's
+    /// scene and scenario files (`sightline_track::TrackError::Scene`).
     #[error("{path}: `{key}` = {value}: {reason}")]
     InvalidValue {
         /// The file.

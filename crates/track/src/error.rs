@@ -14,26 +14,6 @@ pub enum TrackError {
         /// The underlying error.
         source: std::io::Error,
     },
-    /// A scene/scenario TOML file is malformed (syntax, unknown key, wrong type).
-    #[error("{path}: {message}")]
-    Toml {
-        /// The file.
-        path: PathBuf,
-        /// The parser's message (names the key and line).
-        message: String,
-    },
-    /// A value in a file is outside its valid range.
-    #[error("{path}: `{key}` = {value}: {reason}")]
-    InvalidValue {
-        /// The file.
-        path: PathBuf,
-        /// The offending key or option.
-        key: String,
-        /// The value, formatted.
-        value: String,
-        /// What is required.
-        reason: String,
-    },
     /// A run setting (given to the library directly, e.g. from a command line) is invalid.
     #[error("`{key}` = {value}: {reason}")]
     Setting {
@@ -78,7 +58,10 @@ pub enum TrackError {
         /// The folder.
         path: PathBuf,
     },
-    /// The scene crate failed (renderer, scene file).
+    /// The scene crate failed (renderer, scene file), or a scene or scenario file of this
+    /// crate is malformed ([`sightline_scene::SceneError::Toml`]) or holds a value out of its
+    /// range ([`sightline_scene::SceneError::InvalidValue`]): one error for a file's content,
+    /// whichever crate reads it.
     #[error(transparent)]
     Scene(#[from] sightline_scene::SceneError),
     /// The simulator failed (scenario parts, controller construction, trace output).

@@ -55,7 +55,9 @@ pub use error::{ParseLostPolicyError, Result, TrackError};
 pub use measure::{Localizer, LostReason, Measurement, Search, SearchWindow};
 pub use reference::{LostPolicy, RefDecision, RefMode, ReferenceTracker};
 pub use sightline_sim::{Clock, RealtimeStats, SimulatedClock, WallClock};
-pub use source::{Acquired, DirSource, FrameSource, IMAGE_EXTENSIONS, SceneSource, Truth};
+pub use source::{
+    Acquired, DirSource, FrameSource, IMAGE_EXTENSIONS, PairBuffer, SceneSource, Truth,
+};
 mod runner;
 pub use runner::{
     Capture, EXTRA_COLUMNS, FrameEvent, NoHook, RunHook, SampleControl, SampleEnd, StepTiming,
@@ -63,8 +65,9 @@ pub use runner::{
 };
 mod scenario;
 pub use scenario::{
-    DEMO_TOML, SequenceInputs, SequenceScenario, TrackScene, TrackSceneSpec, VisionSpec,
-    check_joint_angles, select_text,
+    DEMO_RIG_FILE, DEMO_RIG_YML, DEMO_TOML, SequenceInputs, SequenceScenario, TrackScene,
+    TrackSceneSpec, VisionSpec, check_joint_angles, demo_rig, demo_scene_location, scene_base_dir,
+    select_text,
 };
 mod montage;
 pub use montage::{Tile, montage};

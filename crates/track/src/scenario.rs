@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use sightline_camera::StereoRig;
 use sightline_kinematics::Chain;
-use sightline_scene::{PathSpec, SceneSpec, StereoRenderer};
+use sightline_scene::{PathSpec, SceneError, SceneSpec, StereoRenderer};
 use sightline_sim::on_head::{ScenarioHead, closed_loop_on_head};
 use sightline_sim::spec::{check_top_level_keys, struct_fields};
 use sightline_sim::{
@@ -26,6 +26,46 @@ pub const DEMO_TOML: &str = include_str!("../../../data/scenes/demo.toml");
 
 /// The demo's stereo rig, embedded (`data/rig/opencv_samples_stereo.yml`).
 pub const DEMO_RIG_YML: &str = include_str!("../../../data/rig/opencv_samples_stereo.yml");
+
+/// The demo rig's file as errors name it ([`DEMO_RIG_YML`] is its content).
+pub const DEMO_RIG_FILE: &str = "data/rig/opencv_samples_stereo.yml";
+
+/// The embedded demo rig ([`DEMO_RIG_YML`]) read as a stereo rig (the demo scenes of this
+/// crate and of the twin use it, so that the demo needs no file at run time).
+///
+/// ```
+/// let rig = sightline_track::demo_rig().unwrap();
+/// assert_eq!((rig.right.width, rig.right.height), (640, 480)); // the file's image_width/height
+/// ```
+pub fn demo_rig() -> std::result::Result<StereoRig, sightline_camera::CameraError> {
+    sightline_camera::FileStorage::from_yaml_str(DEMO_RIG_YML)
+        .and_then(|fs| StereoRig::from_storage(&fs))
+}
+
+/// The demo scene's file as errors name it, and the folder its relative paths resolve against
+/// (the repository's `data/scenes`: [`DEMO_TOML`] names its backdrop and points files there).
+pub fn demo_scene_location() -> (&'static Path, PathBuf) {
+    (
+        Path::new("data/scenes/demo.toml"),
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/scenes"),
+    )
+}
+
+/// The folder the relative paths of a scene or scenario `file` resolve against: the file's
+/// own folder, `.` for a bare file name.
+///
+/// ```
+/// use std::path::{Path, PathBuf};
+/// use sightline_track::scene_base_dir;
+/// assert_eq!(scene_base_dir(Path::new("scenes/demo.toml")), PathBuf::from("scenes"));
+/// assert_eq!(scene_base_dir(Path::new("demo.toml")), PathBuf::from("."));
+/// ```
+pub fn scene_base_dir(file: &Path) -> PathBuf {
+    file.parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."))
+}
 
 /// The segmentation settings, parsed once: the colour ranges as a [`ColorSpec`], the selection
 /// as a [`SelectPolicy`].
@@ -165,9 +205,11 @@ impl TrackSceneSpec {
     /// Parse scene text; `file` names it in errors (unknown keys, syntax, types name the key,
     /// line and column).
     pub fn from_toml(text: &str, file: &Path) -> Result<TrackSceneSpec> {
-        let toml_error = |message: String| TrackError::Toml {
-            path: file.to_path_buf(),
-            message,
+        let toml_error = |message: String| {
+            TrackError::Scene(SceneError::Toml {
+                path: file.to_path_buf(),
+                message,
+            })
         };
         let known: Vec<&str> = struct_fields::<LoopSpec>()
             .iter()
@@ -217,27 +259,18 @@ impl TrackScene {
             path: path.to_path_buf(),
             source,
         })?;
-        let base = path
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .map(Path::to_path_buf)
-            .unwrap_or_else(|| PathBuf::from("."));
-        Self::from_toml(&text, &base, path)
+        Self::from_toml(&text, &scene_base_dir(path), path)
     }
 
     /// The embedded demo scene. Its rig (`data/rig/opencv_samples_stereo.yml`) is embedded
     /// too, so the demo needs no file at run time.
     pub fn demo() -> Result<Self> {
-        let file = Path::new("data/scenes/demo.toml");
-        let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/scenes");
+        let (file, base) = demo_scene_location();
         let spec = TrackSceneSpec::from_toml(DEMO_TOML, file)?;
-        let rig_file = PathBuf::from("data/rig/opencv_samples_stereo.yml");
-        let rig = sightline_camera::FileStorage::from_yaml_str(DEMO_RIG_YML)
-            .and_then(|fs| StereoRig::from_storage(&fs))
-            .map_err(|source| TrackError::Rig {
-                path: rig_file,
-                source,
-            })?;
+        let rig = demo_rig().map_err(|source| TrackError::Rig {
+            path: PathBuf::from(DEMO_RIG_FILE),
+            source,
+        })?;
         Self::build(spec, &base, file, Some(rig))
     }
 
@@ -268,11 +301,13 @@ impl TrackScene {
         file: &Path,
         rig: Option<StereoRig>,
     ) -> Result<Self> {
-        let bad = |key: &str, value: String, reason: &str| TrackError::InvalidValue {
-            path: file.to_path_buf(),
-            key: key.into(),
-            value,
-            reason: reason.into(),
+        let bad = |key: &str, value: String, reason: &str| {
+            TrackError::Scene(SceneError::InvalidValue {
+                path: file.to_path_buf(),
+                key: key.into(),
+                value,
+                reason: reason.into(),
+            })
         };
         let in_file = |source: SimError| TrackError::InFile {
             path: file.to_path_buf(),
@@ -569,12 +604,12 @@ impl SequenceScenario {
         let src = crate::source::DirSource::new(left_dir, right_dir, None)?;
         let pairs = crate::source::FrameSource::len(&src).unwrap_or(0);
         if pairs < 2 {
-            return Err(TrackError::InvalidValue {
+            return Err(TrackError::Scene(SceneError::InvalidValue {
                 path: left_dir.to_path_buf(),
                 key: "images".into(),
                 value: pairs.to_string(),
                 reason: "need at least 2 stereo pairs".into(),
-            });
+            }));
         }
         Ok(Self {
             left_dir: left_dir.to_path_buf(),

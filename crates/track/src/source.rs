@@ -36,6 +36,40 @@ pub enum Acquired<'a> {
     Unreadable(String),
 }
 
+/// The images of the pair a source read last, kept so that [`Acquired::Pair`] can lend them
+/// (sources that read pairs from storage: [`DirSource`], a live run's recording).
+///
+/// ```
+/// use image::RgbImage;
+/// use sightline_track::{Acquired, PairBuffer};
+/// let mut buf = PairBuffer::default();
+/// match buf.keep(RgbImage::new(4, 3), RgbImage::new(4, 3)) {
+///     Acquired::Pair { left, right, truth } => {
+///         assert_eq!((left.dimensions(), right.dimensions(), truth), ((4, 3), (4, 3), None));
+///     }
+///     Acquired::Unreadable(m) => panic!("{m}"),
+/// }
+/// ```
+#[derive(Debug, Default)]
+pub struct PairBuffer {
+    left: RgbImage,
+    right: RgbImage,
+}
+
+impl PairBuffer {
+    /// Keeps `left` and `right` (the previous pair is dropped) and lends them as a pair
+    /// without ground truth.
+    pub fn keep(&mut self, left: RgbImage, right: RgbImage) -> Acquired<'_> {
+        self.left = left;
+        self.right = right;
+        Acquired::Pair {
+            left: &self.left,
+            right: &self.right,
+            truth: None,
+        }
+    }
+}
+
 /// A source of stereo pairs, one per sample `k`.
 ///
 /// `head` is the pose of the right (chain) camera at the moment of capture: synthetic sources
@@ -155,8 +189,7 @@ pub struct DirSource {
     left_files: Vec<PathBuf>,
     right_files: Vec<PathBuf>,
     expected: Option<(u32, u32)>,
-    left: RgbImage,
-    right: RgbImage,
+    pair: PairBuffer,
 }
 
 fn list_images(dir: &Path) -> Result<Vec<PathBuf>> {
@@ -207,8 +240,7 @@ impl DirSource {
             left_files,
             right_files,
             expected,
-            left: RgbImage::new(0, 0),
-            right: RgbImage::new(0, 0),
+            pair: PairBuffer::default(),
         })
     }
 
@@ -265,13 +297,7 @@ impl FrameSource for DirSource {
                 l.height()
             )));
         }
-        self.left = l;
-        self.right = r;
-        Ok(Acquired::Pair {
-            left: &self.left,
-            right: &self.right,
-            truth: None,
-        })
+        Ok(self.pair.keep(l, r))
     }
 
     fn len(&self) -> Option<usize> {

@@ -6,18 +6,16 @@ use std::path::{Path, PathBuf};
 
 use image::RgbImage;
 use nalgebra::Vector3;
-use sightline_camera::{FileStorage, StereoRig};
+use sightline_camera::StereoRig;
 use sightline_kinematics::Forward;
 use sightline_scene::{CameraPose, PathSpec, SceneSpec, Side, Sphere, StereoRenderer};
 use sightline_sim::TargetPath;
 
 use crate::error::TwinError;
 
-/// The embedded demo scene (`data/scenes/demo.toml`, the one `sightline demo` runs).
-pub const DEMO_TOML: &str = include_str!("../../../data/scenes/demo.toml");
-
-/// The demo's stereo rig (`data/rig/opencv_samples_stereo.yml`), embedded.
-pub const DEMO_RIG_YML: &str = include_str!("../../../data/rig/opencv_samples_stereo.yml");
+/// The embedded demo scene (`data/scenes/demo.toml`, the one `sightline demo` runs) and its
+/// stereo rig (`data/rig/opencv_samples_stereo.yml`): the tracking crate's.
+pub use sightline_track::{DEMO_RIG_YML, DEMO_TOML};
 
 /// How far ahead (s) a scene is checked for a target that would leave the backdrop sphere
 /// (paths are functions of unbounded time; the presets repeat within 40 s).
@@ -57,15 +55,11 @@ pub struct TwinScene {
 impl TwinScene {
     /// The embedded demo scene (no file needed at run time).
     pub fn demo() -> Result<TwinScene, TwinError> {
-        let file = Path::new("data/scenes/demo.toml");
-        let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/scenes");
-        let rig_file = PathBuf::from("data/rig/opencv_samples_stereo.yml");
-        let rig = FileStorage::from_yaml_str(DEMO_RIG_YML)
-            .and_then(|fs| StereoRig::from_storage(&fs))
-            .map_err(|source| TwinError::Rig {
-                file: rig_file,
-                source,
-            })?;
+        let (file, base) = sightline_track::demo_scene_location();
+        let rig = sightline_track::demo_rig().map_err(|source| TwinError::Rig {
+            file: PathBuf::from(sightline_track::DEMO_RIG_FILE),
+            source,
+        })?;
         Self::parse(DEMO_TOML, &base, file, Some(rig))
     }
 
@@ -75,12 +69,7 @@ impl TwinScene {
             file: path.to_path_buf(),
             message: format!("cannot read: {e}"),
         })?;
-        let base = path
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .map(Path::to_path_buf)
-            .unwrap_or_else(|| PathBuf::from("."));
-        Self::from_toml(&text, &base, path)
+        Self::from_toml(&text, &sightline_track::scene_base_dir(path), path)
     }
 
     /// Parse scene text; `file` names it in errors, `base_dir` resolves relative paths.
