@@ -9,52 +9,13 @@
 //! `sightline_rig`'s console module (held: u = 0, the run goes on), the twin's emulator state.
 //! Scene: crates/rig/tests/data/twin_console.toml (the ball swings, so the head moves).
 
-use std::io::{BufRead, BufReader, Read, Write};
-use std::net::TcpStream;
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use sightline_twin::{Twin, TwinOptions, TwinScene};
 
-use crate::BIN;
+use crate::{Running, api_state, http, sightline};
 const RANGE: &str = "0,120,60:20,255,255";
-
-/// The child, killed on drop if still running.
-struct Child2(Child);
-
-impl Drop for Child2 {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// One HTTP/1.0 request; (status code, body).
-fn request(addr: &str, method: &str, path: &str) -> (u16, String) {
-    let mut c = TcpStream::connect(addr).unwrap();
-    c.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
-    write!(
-        c,
-        "{method} {path} HTTP/1.0\r\nHost: {addr}\r\nContent-Length: 0\r\n\r\n"
-    )
-    .unwrap();
-    let mut t = String::new();
-    c.read_to_string(&mut t).unwrap();
-    let code = t
-        .split(' ')
-        .nth(1)
-        .and_then(|c| c.parse().ok())
-        .unwrap_or(0);
-    let body = t.split_once("\r\n\r\n").map_or("", |(_, b)| b).to_owned();
-    (code, body)
-}
-
-fn state(addr: &str) -> serde_json::Value {
-    let (code, body) = request(addr, "GET", "/api/state");
-    assert_eq!(code, 200, "{body}");
-    serde_json::from_str(&body).unwrap()
-}
 
 fn wait_for(what: &str, mut cond: impl FnMut() -> bool) {
     let end = Instant::now() + Duration::from_secs(60);
@@ -72,8 +33,8 @@ fn track_live_serve_shows_the_state_and_its_halt_holds_the_twin_unit() {
         .unwrap();
     let out = std::env::temp_dir().join(format!("sightline-cli-console-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let mut child = Child2(
-        Command::new(BIN)
+    let mut child = Running::spawn(
+        sightline()
             .args(["track", "--live", "--head", &twin.ptu_device()])
             .args(["--left", &twin.left_url(), "--right", &twin.right_url()])
             .args(["--calib", &twin.calib_url(), "--range", RANGE])
@@ -81,28 +42,13 @@ fn track_live_serve_shows_the_state_and_its_halt_holds_the_twin_unit() {
             .args(["--sample-time", "0.3", "--duration", "12", "--insist"])
             .args(["--controller", "dismc,pid", "--serve", "127.0.0.1:0"])
             .arg("--out")
-            .arg(&out)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
+            .arg(&out),
     );
-    let mut stdout = BufReader::new(child.0.stdout.take().unwrap());
-    let mut line = String::new();
-    stdout.read_line(&mut line).unwrap();
-    let url = line
-        .trim_end()
-        .strip_prefix("console: ")
-        .unwrap_or_else(|| panic!("no `console:` line first on stdout: {line:?}"))
-        .to_owned();
-    let addr = url
-        .trim_start_matches("http://")
-        .trim_end_matches('/')
-        .to_owned();
+    let addr = child.console_host();
     assert!(addr.starts_with("127.0.0.1:"), "{addr}");
 
     // The state: the configured controllers, then samples once the loop runs.
-    let s = state(&addr);
+    let s = api_state(&addr);
     let names: Vec<&str> = s["console"]["controllers"]
         .as_array()
         .unwrap()
@@ -113,49 +59,34 @@ fn track_live_serve_shows_the_state_and_its_halt_holds_the_twin_unit() {
     assert_eq!(s["console"]["loopback"], true);
     // Past the latency check's 10 samples, tracking.
     wait_for("a tracking sample", || {
-        let s = state(&addr);
+        let s = api_state(&addr);
         s["sample"]["k"].as_u64().is_some_and(|k| k > 12)
     });
-    let s = state(&addr);
+    let s = api_state(&addr);
     assert_eq!(s["sample"]["controller"], "dismc", "{s}");
     assert!(s["sample"]["latency_ms"].as_f64().is_some(), "{s}");
 
-    let (code, body) = request(&addr, "POST", "/api/halt");
+    let (code, body) = http(&addr, "POST", "/api/halt");
     assert_eq!(code, 200, "{body}");
     assert!(body.contains("\"halted\":true"), "{body}");
     // The unit stops (its own reported speed), and the loop's samples say held, u = 0.
     wait_for("the unit to report zero speed", || {
         twin.unit().unit_rates == [0.0, 0.0]
     });
-    let k0 = state(&addr)["sample"]["k"].as_u64().unwrap();
+    let k0 = api_state(&addr)["sample"]["k"].as_u64().unwrap();
     wait_for("two held samples", || {
-        let s = state(&addr);
+        let s = api_state(&addr);
         s["sample"]["k"].as_u64().unwrap() >= k0 + 2
     });
-    let s = state(&addr);
+    let s = api_state(&addr);
     assert_eq!(s["sample"]["halted"], true, "{s}");
     assert_eq!(s["sample"]["u_rad_s"], serde_json::json!([0.0, 0.0]), "{s}");
     assert_eq!(twin.unit().unit_rates, [0.0, 0.0]);
-    let (code, body) = request(&addr, "POST", "/api/resume");
+    let (code, body) = http(&addr, "POST", "/api/resume");
     assert_eq!(code, 200, "{body}");
 
     // The run ends by its duration, writes its outputs, exits 0.
-    let end = Instant::now() + Duration::from_secs(60);
-    let status = loop {
-        if let Some(s) = child.0.try_wait().unwrap() {
-            break s;
-        }
-        assert!(Instant::now() < end, "track --live did not end");
-        std::thread::sleep(Duration::from_millis(50));
-    };
-    let mut err = String::new();
-    child
-        .0
-        .stderr
-        .take()
-        .unwrap()
-        .read_to_string(&mut err)
-        .unwrap();
+    let (status, err) = child.finish(Duration::from_secs(60));
     assert!(status.success(), "{err}");
     assert!(err.contains("halted from the console"), "{err}");
     assert!(err.contains("resumed from the console"), "{err}");

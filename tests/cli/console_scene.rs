@@ -10,48 +10,15 @@
 //! `sightline_rig::SceneConsole` (held: `StepMode::Stop`, u = 0 exactly, the run goes on).
 //! Bounded: 60 steps, every wait has a deadline, the child is killed if a check fails.
 
-use std::io::{BufRead, BufReader, Read, Write};
-use std::net::TcpStream;
-use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
-use super::{TempDir, run_text, sightline};
+use super::{Running, TempDir, api_state, http, run_text, sightline};
 
 const DEMO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data/scenes/demo.toml");
 
-/// The child, killed on drop if still running.
-struct Running(Child);
-
-impl Drop for Running {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// `METHOD path` over HTTP/1.0 with an empty body: (status, body).
-fn http(host: &str, method: &str, path: &str) -> (u16, String) {
-    let mut c = TcpStream::connect(host).expect("connect to the console");
-    c.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
-    let head = format!("{method} {path} HTTP/1.0\r\nHost: {host}\r\nContent-Length: 0\r\n\r\n");
-    c.write_all(head.as_bytes()).unwrap();
-    let mut answer = String::new();
-    c.read_to_string(&mut answer).unwrap();
-    let status = answer
-        .split(' ')
-        .nth(1)
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(0);
-    let body = answer.split_once("\r\n\r\n").map(|(_, b)| b.to_owned());
-    (status, body.unwrap_or_default())
-}
-
 /// The latest sample of `/api/state` (null before the first).
 fn sample(host: &str) -> serde_json::Value {
-    let (status, body) = http(host, "GET", "/api/state");
-    assert_eq!(status, 200, "{body}");
-    let v: serde_json::Value = serde_json::from_str(&body).unwrap();
-    v["sample"].clone()
+    api_state(host)["sample"].clone()
 }
 
 /// Polls `/api/state` until `cond` holds for its sample (60 s at most); returns that sample.
@@ -75,27 +42,13 @@ fn k(s: &serde_json::Value) -> u64 {
 fn scene_realtime_serve_publishes_samples_and_halt_holds_u_at_zero() {
     let tmp = TempDir::new("scene-serve");
     let out = tmp.path().join("out");
-    let child = sightline()
-        .args(["track", "--scene", DEMO, "--controller", "dismc"])
-        .args(["--steps", "60", "--realtime", "--serve", "127.0.0.1:0"])
-        .args(["--out", out.to_str().unwrap()])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut child = Running(child);
-    let mut stdout = BufReader::new(child.0.stdout.take().unwrap());
-    let mut line = String::new();
-    stdout.read_line(&mut line).unwrap();
-    let url = line
-        .trim()
-        .strip_prefix("console: ")
-        .unwrap_or_else(|| panic!("first stdout line: {line:?}"));
-    let host = url
-        .strip_prefix("http://")
-        .and_then(|h| h.strip_suffix('/'))
-        .unwrap()
-        .to_owned();
+    let mut child = Running::spawn(
+        sightline()
+            .args(["track", "--scene", DEMO, "--controller", "dismc"])
+            .args(["--steps", "60", "--realtime", "--serve", "127.0.0.1:0"])
+            .args(["--out", out.to_str().unwrap()]),
+    );
+    let host = child.console_host();
 
     // Samples arrive, with the scene's controller and a measured processing time.
     let first = until(&host, "a sample", |s| k(s) >= 2);
@@ -124,22 +77,7 @@ fn scene_realtime_serve_publishes_samples_and_halt_holds_u_at_zero() {
     assert!(k(&resumed) < 60, "{resumed}");
 
     // The run ends by itself (60 steps) and writes its outputs.
-    let end = Instant::now() + Duration::from_secs(120);
-    let status = loop {
-        if let Some(st) = child.0.try_wait().unwrap() {
-            break st;
-        }
-        assert!(Instant::now() < end, "the run did not end");
-        std::thread::sleep(Duration::from_millis(100));
-    };
-    let mut err = String::new();
-    child
-        .0
-        .stderr
-        .take()
-        .unwrap()
-        .read_to_string(&mut err)
-        .unwrap();
+    let (status, err) = child.finish(Duration::from_secs(120));
     assert!(status.success(), "{err}");
     assert!(err.contains("halted from the console"), "{err}");
     assert!(err.contains("resumed from the console"), "{err}");
