@@ -63,30 +63,7 @@ fn the_page_shows_the_loop_and_its_controls_steer_it() {
     );
     page_checks::halt_stops_the_head_and_resume_restarts_it(&mut page, &rig);
 
-    // Let the plots fill again after the resume, then keep the picture.
-    let n = page
-        .eval("window.sightline.samples")
-        .unwrap()
-        .as_f64()
-        .unwrap();
-    page.wait_until(
-        &format!("window.sightline.samples > {n} + 40"),
-        page_checks::WAIT,
-        "40 more samples",
-    )
-    .unwrap();
-    let shot = artefacts.join("console.png");
-    let bytes = page_checks::screenshot(&mut page, &shot);
-    eprintln!(
-        "screenshot: {} ({bytes} bytes); learned range {learned}",
-        shot.display()
-    );
-
-    assert!(
-        page.exceptions().is_empty(),
-        "JavaScript exceptions: {:?}",
-        page.exceptions()
-    );
+    page_checks::final_picture(&mut page, &artefacts, &learned);
     let stats = rig.console.stats();
     assert!(
         stats.frames_sent >= 4 && stats.samples_lost == 0,

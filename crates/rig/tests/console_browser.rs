@@ -165,29 +165,7 @@ fn the_console_shows_a_twin_run_and_its_halt_stops_the_emulated_unit() {
     page_checks::halt_stops_the_head_and_resume_restarts_it(&mut page, &probe);
     assert!(probe.held_samples.load(Ordering::SeqCst) >= 1);
 
-    // Let the plots fill again after the resume, then keep the picture.
-    let n = page
-        .eval("window.sightline.samples")
-        .unwrap()
-        .as_f64()
-        .unwrap();
-    page.wait_until(
-        &format!("window.sightline.samples > {n} + 40"),
-        page_checks::WAIT,
-        "40 more samples",
-    )
-    .unwrap();
-    let shot = artefacts.join("console.png");
-    let bytes = page_checks::screenshot(&mut page, &shot);
-    eprintln!(
-        "screenshot: {} ({bytes} bytes); learned range {learned}",
-        shot.display()
-    );
-    assert!(
-        page.exceptions().is_empty(),
-        "JavaScript exceptions: {:?}",
-        page.exceptions()
-    );
+    page_checks::final_picture(&mut page, &artefacts, &learned);
     let state = support::get(addr, "/api/state").json();
     let sample = &state["sample"];
     // Issue 14's console line: the measured latency against the running gain's margin.

@@ -166,17 +166,7 @@ pub fn halt_stops_the_head_and_resume_restarts_it(page: &mut Page, head: &dyn He
     )
     .unwrap();
     // Stays stopped over several samples.
-    let n = page
-        .eval("window.sightline.samples")
-        .unwrap()
-        .as_f64()
-        .unwrap();
-    page.wait_until(
-        &format!("window.sightline.samples > {n} + 5"),
-        WAIT,
-        "5 more samples",
-    )
-    .unwrap();
+    more_samples(page, 5);
     assert_eq!(head.speed(), 0.0, "the head stays stopped while halted");
     page.click_element("#resume").unwrap();
     super::wait_for("the halt flag to clear", WAIT, || !head.halt_flag());
@@ -238,6 +228,21 @@ pub fn gain_field_and_controller_switch(page: &mut Page, addr: SocketAddr) {
     .unwrap();
 }
 
+/// Wait until the page has received `count` more samples than it has now.
+fn more_samples(page: &mut Page, count: usize) {
+    let n = page
+        .eval("window.sightline.samples")
+        .unwrap()
+        .as_f64()
+        .unwrap();
+    page.wait_until(
+        &format!("window.sightline.samples > {n} + {count}"),
+        WAIT,
+        &format!("{count} more samples"),
+    )
+    .unwrap();
+}
+
 /// Save a screenshot of the page to `path` (PNG) and return its size in bytes.
 pub fn screenshot(page: &mut Page, path: &Path) -> usize {
     let png = page.screenshot_png().unwrap();
@@ -245,4 +250,22 @@ pub fn screenshot(page: &mut Page, path: &Path) -> usize {
     std::fs::create_dir_all(path.parent().unwrap()).unwrap();
     std::fs::write(path, &png).unwrap();
     png.len()
+}
+
+/// After the checks: let the plots fill again (40 more samples), save the picture as
+/// `artefacts/console.png` (printed with the range the click learned), and check that the page
+/// raised no JavaScript exception.
+pub fn final_picture(page: &mut Page, artefacts: &Path, learned: &str) {
+    more_samples(page, 40);
+    let shot = artefacts.join("console.png");
+    let bytes = screenshot(page, &shot);
+    eprintln!(
+        "screenshot: {} ({bytes} bytes); learned range {learned}",
+        shot.display()
+    );
+    assert!(
+        page.exceptions().is_empty(),
+        "JavaScript exceptions: {:?}",
+        page.exceptions()
+    );
 }
