@@ -65,6 +65,28 @@ pub enum VisionError {
     },
 }
 
+impl VisionError {
+    /// `Ok(width·height)` when `data` holds a packed `width`×`height` image of `channels` bytes
+    /// per pixel with no zero side, [`VisionError::BadImage`] otherwise.
+    pub(crate) fn check_image(
+        data: &[u8],
+        width: u32,
+        height: u32,
+        channels: u32,
+    ) -> Result<usize, VisionError> {
+        let n = width as usize * height as usize;
+        if width == 0 || height == 0 || data.len() != n * channels as usize {
+            return Err(VisionError::BadImage {
+                len: data.len(),
+                width,
+                height,
+                channels,
+            });
+        }
+        Ok(n)
+    }
+}
+
 /// An image file (or in-memory image) that [`crate::image_io`] refuses: the file's name and what
 /// is wrong with it. Displays as one line, `NAME: KIND`.
 #[derive(Debug, thiserror::Error, Clone, PartialEq, Eq)]

@@ -72,15 +72,7 @@ pub fn learn_range(
     region: SampleRegion<'_>,
     params: &LearnParams,
 ) -> Result<HsvRange, VisionError> {
-    let n = width as usize * height as usize;
-    if width == 0 || height == 0 || rgb.len() != n * 3 {
-        return Err(VisionError::BadImage {
-            len: rgb.len(),
-            width,
-            height,
-            channels: 3,
-        });
-    }
+    let n = VisionError::check_image(rgb, width, height, 3)?;
     if !(params.low >= 0.0 && params.low < params.high && params.high <= 1.0) {
         return Err(VisionError::BadParameter {
             name: "low/high percentile",

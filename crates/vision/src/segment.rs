@@ -8,6 +8,28 @@ use crate::{
     Window,
 };
 
+/// The per-channel-order shorthands of [`Segmenter`] methods whose fourth argument is a
+/// [`ChannelOrder`]: `fn name(data, extra…) = method(Order) -> T;` defines
+/// `name(&mut self, data, width, height, extra…)` as `self.method(data, width, height,
+/// ChannelOrder::Order, extra…)`, one definition for every `_rgb`/`_bgr` method.
+macro_rules! channel_order_shorthands {
+    ($(
+        $(#[$attr:meta])*
+        fn $name:ident($data:ident $(, $arg:ident: $ty:ty)*) = $method:ident($order:ident) -> $ret:ty;
+    )*) => {$(
+        $(#[$attr])*
+        pub fn $name(
+            &mut self,
+            $data: &[u8],
+            width: u32,
+            height: u32,
+            $($arg: $ty,)*
+        ) -> Result<$ret, VisionError> {
+            self.$method($data, width, height, ChannelOrder::$order $(, $arg)*)
+        }
+    )*};
+}
+
 /// Options of a [`Segmenter`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub struct SegmenterOptions {
@@ -176,38 +198,20 @@ impl Segmenter {
         self.mask_window
     }
 
-    fn check(&self, data: &[u8], width: u32, height: u32) -> Result<usize, VisionError> {
-        let n = width as usize * height as usize;
-        if width == 0 || height == 0 || data.len() != n * 3 {
-            return Err(VisionError::BadImage {
-                len: data.len(),
-                width,
-                height,
-                channels: 3,
-            });
-        }
-        Ok(n)
-    }
-
-    /// Threshold + whole-mask moments in one fused pass over packed RGB (no mask is written
-    /// unless morphology is configured, in which case the moments are of the final mask).
-    pub fn moments_rgb(
-        &mut self,
-        rgb: &[u8],
-        width: u32,
-        height: u32,
-    ) -> Result<MaskMoments, VisionError> {
-        self.moments(rgb, width, height, ChannelOrder::Rgb)
-    }
-
-    /// [`Segmenter::moments_rgb`] for packed BGR (OpenCV's `imread` order).
-    pub fn moments_bgr(
-        &mut self,
-        bgr: &[u8],
-        width: u32,
-        height: u32,
-    ) -> Result<MaskMoments, VisionError> {
-        self.moments(bgr, width, height, ChannelOrder::Bgr)
+    channel_order_shorthands! {
+        /// Threshold + whole-mask moments in one fused pass over packed RGB (no mask is written
+        /// unless morphology is configured, in which case the moments are of the final mask).
+        fn moments_rgb(rgb) = moments(Rgb) -> MaskMoments;
+        /// [`Segmenter::moments_rgb`] for packed BGR (OpenCV's `imread` order).
+        fn moments_bgr(bgr) = moments(Bgr) -> MaskMoments;
+        /// Threshold (packed RGB), morphology, 8-connected components, blob statistics and
+        /// selection.
+        fn detect_rgb(rgb, policy: &SelectPolicy) = detect(Rgb) -> Detection<'_>;
+        /// [`Segmenter::detect_rgb`] for packed BGR.
+        fn detect_bgr(bgr, policy: &SelectPolicy) = detect(Bgr) -> Detection<'_>;
+        /// [`Segmenter::detect_window`] for packed RGB.
+        fn detect_window_rgb(rgb, policy: &SelectPolicy, window: Window)
+            = detect_window(Rgb) -> WindowedDetection<'_>;
     }
 
     /// [`Segmenter::moments_rgb`] with an explicit channel order.
@@ -218,7 +222,7 @@ impl Segmenter {
         height: u32,
         order: ChannelOrder,
     ) -> Result<MaskMoments, VisionError> {
-        self.check(data, width, height)?;
+        VisionError::check_image(data, width, height, 3)?;
         if !self.options.morphology.is_identity() {
             self.threshold_region(data, width, order, Window::full(width, height));
             return Ok(bit_moments(&self.bits, width as usize));
@@ -239,7 +243,7 @@ impl Segmenter {
         height: u32,
         order: ChannelOrder,
     ) -> Result<&[u8], VisionError> {
-        self.check(data, width, height)?;
+        VisionError::check_image(data, width, height, 3)?;
         self.threshold_region(data, width, order, Window::full(width, height));
         Ok(self.mask())
     }
@@ -269,29 +273,6 @@ impl Segmenter {
         }
     }
 
-    /// Threshold (packed RGB), morphology, 8-connected components, blob statistics and
-    /// selection.
-    pub fn detect_rgb(
-        &mut self,
-        rgb: &[u8],
-        width: u32,
-        height: u32,
-        policy: &SelectPolicy,
-    ) -> Result<Detection<'_>, VisionError> {
-        self.detect(rgb, width, height, ChannelOrder::Rgb, policy)
-    }
-
-    /// [`Segmenter::detect_rgb`] for packed BGR.
-    pub fn detect_bgr(
-        &mut self,
-        bgr: &[u8],
-        width: u32,
-        height: u32,
-        policy: &SelectPolicy,
-    ) -> Result<Detection<'_>, VisionError> {
-        self.detect(bgr, width, height, ChannelOrder::Bgr, policy)
-    }
-
     /// [`Segmenter::detect_rgb`] with an explicit channel order.
     pub fn detect(
         &mut self,
@@ -301,15 +282,10 @@ impl Segmenter {
         order: ChannelOrder,
         policy: &SelectPolicy,
     ) -> Result<Detection<'_>, VisionError> {
-        self.check(data, width, height)?;
+        VisionError::check_image(data, width, height, 3)?;
         self.threshold_region(data, width, order, Window::full(width, height));
         let moments = self.components(None);
-        let selected = policy.select(&self.blobs);
-        Ok(Detection {
-            moments,
-            blobs: &self.blobs,
-            selected,
-        })
+        Ok(self.detection(moments, policy))
     }
 
     /// Detection inside `window` first, the whole frame when the window holds no blob: the
@@ -359,7 +335,7 @@ impl Segmenter {
         policy: &SelectPolicy,
         window: Window,
     ) -> Result<WindowedDetection<'_>, VisionError> {
-        self.check(data, width, height)?;
+        VisionError::check_image(data, width, height, 3)?;
         let mut hit = None;
         if let Some(win) = window.clip(width, height) {
             // Label the window grown by one pixel (to see components cross its edge), from a
@@ -385,13 +361,8 @@ impl Segmenter {
             }
         }
         if let Some((searched, moments)) = hit {
-            let selected = policy.select(&self.blobs);
             return Ok(WindowedDetection {
-                detection: Detection {
-                    moments,
-                    blobs: &self.blobs,
-                    selected,
-                },
+                detection: self.detection(moments, policy),
                 searched,
                 fell_back: false,
             });
@@ -404,18 +375,6 @@ impl Segmenter {
         })
     }
 
-    /// [`Segmenter::detect_window`] for packed RGB.
-    pub fn detect_window_rgb(
-        &mut self,
-        rgb: &[u8],
-        width: u32,
-        height: u32,
-        policy: &SelectPolicy,
-        window: Window,
-    ) -> Result<WindowedDetection<'_>, VisionError> {
-        self.detect_window(rgb, width, height, ChannelOrder::Rgb, policy, window)
-    }
-
     /// Components of an external mask (non-zero = foreground), `width·height` bytes; the
     /// mask is copied into the segmenter (no morphology is applied).
     pub fn detect_mask(
@@ -425,15 +384,7 @@ impl Segmenter {
         height: u32,
         policy: &SelectPolicy,
     ) -> Result<Detection<'_>, VisionError> {
-        let n = width as usize * height as usize;
-        if width == 0 || height == 0 || mask.len() != n {
-            return Err(VisionError::BadImage {
-                len: mask.len(),
-                width,
-                height,
-                channels: 1,
-            });
-        }
+        VisionError::check_image(mask, width, height, 1)?;
         self.invalidate_mask();
         self.mask_window = Window::full(width, height);
         self.bits.clear();
@@ -441,17 +392,21 @@ impl Segmenter {
             .resize((width as usize).div_ceil(64) * height as usize, 0);
         pack_bits(mask, width as usize, &mut self.bits);
         let moments = self.components(None);
-        let selected = policy.select(&self.blobs);
-        Ok(Detection {
-            moments,
-            blobs: &self.blobs,
-            selected,
-        })
+        Ok(self.detection(moments, policy))
     }
 
     /// The blobs of the last detection.
     pub fn blobs(&self) -> &[Blob] {
         &self.blobs
+    }
+
+    /// The detection of the last labelling: `moments`, the blobs, the policy's choice.
+    fn detection(&self, moments: MaskMoments, policy: &SelectPolicy) -> Detection<'_> {
+        Detection {
+            moments,
+            blobs: &self.blobs,
+            selected: policy.select(&self.blobs),
+        }
     }
 
     /// Labels `self.bits` (the region `mask_window`); fills `self.blobs`, returns the moments
