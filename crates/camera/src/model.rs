@@ -46,7 +46,33 @@ pub struct Distortion {
     pub k6: f64,
 }
 
+/// The radial part of the model at normalised `(x, y)`: the powers of r² and the numerator and
+/// denominator of `radial` (see [`Distortion`]), in OpenCV's operation order.
+#[derive(Debug, Clone, Copy)]
+struct Radial {
+    r2: f64,
+    r4: f64,
+    r6: f64,
+    num: f64,
+    den: f64,
+}
+
 impl Distortion {
+    /// The radial terms at normalised `(x, y)` (used by every projection and its Jacobians).
+    #[inline]
+    fn radial(&self, x: f64, y: f64) -> Radial {
+        let r2 = x * x + y * y;
+        let r4 = r2 * r2;
+        let r6 = r4 * r2;
+        Radial {
+            r2,
+            r4,
+            r6,
+            num: 1.0 + self.k1 * r2 + self.k2 * r4 + self.k3 * r6,
+            den: 1.0 + self.k4 * r2 + self.k5 * r4 + self.k6 * r6,
+        }
+    }
+
     /// The largest accepted `|coefficient|` at load time: 1e6 (real calibrations, also
     /// rational-model fits of wide-angle lenses, stay below about 1e3).
     pub const MAX_ABS_COEFFICIENT: f64 = 1e6;
@@ -258,45 +284,8 @@ impl CameraModel {
         key_k: &str,
         key_d: &str,
     ) -> Result<Self, CameraError> {
-        if let Some(v) = k.iter().find(|v| !v.is_finite()) {
-            return Err(CameraError::invalid(
-                file,
-                key_k,
-                format!("camera matrix has a non-finite entry ({v})"),
-            ));
-        }
-        if k[(2, 0)] != 0.0 || k[(2, 1)] != 0.0 || k[(2, 2)] != 1.0 || k[(1, 0)] != 0.0 {
-            return Err(CameraError::invalid(
-                file,
-                key_k,
-                format!(
-                    "not a camera matrix [fx 0 cx; 0 fy cy; 0 0 1]: rows 2..3 are [{} {} {}; {} {} {}]",
-                    k[(1, 0)],
-                    k[(1, 1)],
-                    k[(1, 2)],
-                    k[(2, 0)],
-                    k[(2, 1)],
-                    k[(2, 2)]
-                ),
-            ));
-        }
-        if k[(0, 1)] != 0.0 {
-            return Err(CameraError::invalid(
-                file,
-                key_k,
-                format!("non-zero skew {} is not supported", k[(0, 1)]),
-            ));
-        }
-        if k[(0, 0)] <= 0.0 || k[(1, 1)] <= 0.0 {
-            return Err(CameraError::invalid(
-                file,
-                key_k,
-                format!(
-                    "focal lengths must be positive, got fx = {}, fy = {}",
-                    k[(0, 0)],
-                    k[(1, 1)]
-                ),
-            ));
+        if let Some(message) = camera_matrix_problem(k) {
+            return Err(CameraError::invalid(file, key_k, message));
         }
         let cam = CameraModel {
             fx: k[(0, 0)],
@@ -325,33 +314,35 @@ impl CameraModel {
     /// assert!(CameraModel::pinhole(500.0, 500.0, 320.0, 240.0, 640, 480).check("rig.yml", "M1", "D1").is_ok());
     /// ```
     pub fn check(&self, file: &str, key_k: &str, key_d: &str) -> Result<(), CameraError> {
-        let range = Self::FOCAL_RANGE_PX;
-        for (name, f) in [("fx", self.fx), ("fy", self.fy)] {
-            if !range.contains(&f) {
-                return Err(CameraError::invalid(
-                    file,
-                    key_k,
-                    format!(
-                        "focal length {name} = {f:?} px is outside the accepted [{:e}, {:e}] px",
-                        range.start(),
-                        range.end()
-                    ),
-                ));
-            }
-        }
-        for (name, c) in [("cx", self.cx), ("cy", self.cy)] {
-            if !(c.is_finite() && c.abs() <= Self::MAX_PRINCIPAL_POINT_PX) {
-                return Err(CameraError::invalid(
-                    file,
-                    key_k,
-                    format!(
-                        "principal point {name} = {c:?} px is outside the accepted ±{:e} px",
-                        Self::MAX_PRINCIPAL_POINT_PX
-                    ),
-                ));
-            }
+        if let Some(message) = self.intrinsics_problem() {
+            return Err(CameraError::invalid(file, key_k, message));
         }
         Distortion::from_opencv_slice(&self.distortion.to_array(), file, key_d).map(|_| ())
+    }
+
+    /// What [`CameraModel::check`] refuses in the focal lengths and the principal point (the
+    /// first problem found, as the message of the error), or `None`.
+    fn intrinsics_problem(&self) -> Option<String> {
+        let range = Self::FOCAL_RANGE_PX;
+        if let Some((name, f)) = [("fx", self.fx), ("fy", self.fy)]
+            .into_iter()
+            .find(|(_, f)| !range.contains(f))
+        {
+            return Some(format!(
+                "focal length {name} = {f:?} px is outside the accepted [{:e}, {:e}] px",
+                range.start(),
+                range.end()
+            ));
+        }
+        [("cx", self.cx), ("cy", self.cy)]
+            .into_iter()
+            .find(|(_, c)| !(c.is_finite() && c.abs() <= Self::MAX_PRINCIPAL_POINT_PX))
+            .map(|(name, c)| {
+                format!(
+                    "principal point {name} = {c:?} px is outside the accepted ±{:e} px",
+                    Self::MAX_PRINCIPAL_POINT_PX
+                )
+            })
     }
 
     /// The camera matrix `K = [fx 0 cx; 0 fy cy; 0 0 1]`.
@@ -365,14 +356,16 @@ impl CameraModel {
     pub fn distort_normalized(&self, xn: [f64; 2]) -> [f64; 2] {
         let d = &self.distortion;
         let [x, y] = xn;
-        let r2 = x * x + y * y;
-        let r4 = r2 * r2;
-        let r6 = r4 * r2;
+        let Radial {
+            r2,
+            num: cdist,
+            den,
+            ..
+        } = d.radial(x, y);
         let a1 = 2.0 * x * y;
         let a2 = r2 + 2.0 * x * x;
         let a3 = r2 + 2.0 * y * y;
-        let cdist = 1.0 + d.k1 * r2 + d.k2 * r4 + d.k3 * r6;
-        let icdist2 = 1.0 / (1.0 + d.k4 * r2 + d.k5 * r4 + d.k6 * r6);
+        let icdist2 = 1.0 / den;
         let xd = x * cdist * icdist2 + d.p1 * a1 + d.p2 * a2;
         let yd = y * cdist * icdist2 + d.p1 * a3 + d.p2 * a1;
         [xd, yd]
@@ -432,11 +425,14 @@ impl CameraModel {
 
         let d = &self.distortion;
         let [x, y] = xn;
-        let r2 = x * x + y * y;
-        let r4 = r2 * r2;
-        let r6 = r4 * r2;
-        let num = 1.0 + d.k1 * r2 + d.k2 * r4 + d.k3 * r6;
-        let ib = 1.0 / (1.0 + d.k4 * r2 + d.k5 * r4 + d.k6 * r6);
+        let Radial {
+            r2,
+            r4,
+            r6,
+            num,
+            den,
+        } = d.radial(x, y);
+        let ib = 1.0 / den;
         let rad = num * ib;
         let mut di = SMatrix::<f64, 2, 12>::zeros();
         di[(0, 0)] = xd[0];
@@ -479,11 +475,13 @@ impl CameraModel {
     pub fn distort_with_jacobian(&self, xn: [f64; 2]) -> ([f64; 2], Matrix2<f64>) {
         let d = &self.distortion;
         let [x, y] = xn;
-        let r2 = x * x + y * y;
-        let r4 = r2 * r2;
-        let r6 = r4 * r2;
-        let a = 1.0 + d.k1 * r2 + d.k2 * r4 + d.k3 * r6;
-        let b = 1.0 + d.k4 * r2 + d.k5 * r4 + d.k6 * r6;
+        let Radial {
+            r2,
+            r4,
+            num: a,
+            den: b,
+            ..
+        } = d.radial(x, y);
         let da = d.k1 + 2.0 * d.k2 * r2 + 3.0 * d.k3 * r4;
         let db = d.k4 + 2.0 * d.k5 * r2 + 3.0 * d.k6 * r4;
         let rad = a / b;
@@ -617,4 +615,35 @@ impl CameraModel {
         let inside = |v: f64, n: u32| n == 0 || (v >= -0.5 && v < n as f64 - 0.5);
         inside(px[0], self.width) && inside(px[1], self.height)
     }
+}
+
+/// What [`CameraModel::from_opencv`] refuses in an OpenCV camera matrix (the first problem
+/// found, as the message of the error), or `None`: a non-finite entry, rows 2..3 other than
+/// `[0 fy cy; 0 0 1]`, a non-zero skew, a focal length that is not positive.
+fn camera_matrix_problem(k: &Matrix3<f64>) -> Option<String> {
+    if let Some(v) = k.iter().find(|v| !v.is_finite()) {
+        return Some(format!("camera matrix has a non-finite entry ({v})"));
+    }
+    if k[(2, 0)] != 0.0 || k[(2, 1)] != 0.0 || k[(2, 2)] != 1.0 || k[(1, 0)] != 0.0 {
+        return Some(format!(
+            "not a camera matrix [fx 0 cx; 0 fy cy; 0 0 1]: rows 2..3 are [{} {} {}; {} {} {}]",
+            k[(1, 0)],
+            k[(1, 1)],
+            k[(1, 2)],
+            k[(2, 0)],
+            k[(2, 1)],
+            k[(2, 2)]
+        ));
+    }
+    if k[(0, 1)] != 0.0 {
+        return Some(format!("non-zero skew {} is not supported", k[(0, 1)]));
+    }
+    if k[(0, 0)] <= 0.0 || k[(1, 1)] <= 0.0 {
+        return Some(format!(
+            "focal lengths must be positive, got fx = {}, fy = {}",
+            k[(0, 0)],
+            k[(1, 1)]
+        ));
+    }
+    None
 }
