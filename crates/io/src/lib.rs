@@ -173,41 +173,16 @@ impl OutputSet {
         }
         let route = match fs::symlink_metadata(&given) {
             Ok(m) if m.file_type().is_symlink() => match fs::metadata(&given) {
-                Ok(t) if t.is_dir() => return Err(OutputError::IsDirectory { path: given }),
-                Ok(t) if t.is_file() => {
-                    if t.permissions().readonly() {
-                        return Err(OutputError::ReadOnly { path: given });
-                    }
-                    let real = fs::canonicalize(&given).map_err(io(&given, "resolve the link"))?;
-                    self.replace_route(&given, &real)?
-                }
-                Ok(t) => {
-                    special_kind(&given, &t)?;
-                    check_writable(&given)?;
-                    Route::Through {
-                        target: given.clone(),
-                    }
-                }
+                Ok(t) => self.existing_route(&given, &t, || {
+                    fs::canonicalize(&given).map_err(io(&given, "resolve the link"))
+                })?,
                 // A dangling link: written through at commit (creating its target, as `cp`).
                 Err(e) if e.kind() == std::io::ErrorKind::NotFound => Route::Through {
                     target: given.clone(),
                 },
                 Err(e) => return Err(io(&given, "follow the link")(e)),
             },
-            Ok(m) if m.is_dir() => return Err(OutputError::IsDirectory { path: given }),
-            Ok(m) if m.is_file() => {
-                if m.permissions().readonly() {
-                    return Err(OutputError::ReadOnly { path: given });
-                }
-                self.replace_route(&given, &given)?
-            }
-            Ok(m) => {
-                special_kind(&given, &m)?;
-                check_writable(&given)?;
-                Route::Through {
-                    target: given.clone(),
-                }
-            }
+            Ok(m) => self.existing_route(&given, &m, || Ok(given.clone()))?,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
                 self.create_parent(&given)?;
                 self.replace_route(&given, &given)?
@@ -388,6 +363,36 @@ impl OutputSet {
             .collect())
     }
 
+    /// The route of `given`, which exists with metadata `m` (of a link's target when it is a
+    /// link): a directory or a read-only regular file is refused; a regular file is replaced at
+    /// `real()` (the file itself, or where the link points); anything else (a device, a FIFO)
+    /// is written through once it is known to be writable.
+    fn existing_route(
+        &mut self,
+        given: &Path,
+        m: &fs::Metadata,
+        real: impl FnOnce() -> Result<PathBuf>,
+    ) -> Result<Route> {
+        if m.is_dir() {
+            return Err(OutputError::IsDirectory {
+                path: given.to_path_buf(),
+            });
+        }
+        if m.is_file() {
+            if m.permissions().readonly() {
+                return Err(OutputError::ReadOnly {
+                    path: given.to_path_buf(),
+                });
+            }
+            return self.replace_route(given, &real()?);
+        }
+        special_kind(given, m)?;
+        check_writable(given)?;
+        Ok(Route::Through {
+            target: given.to_path_buf(),
+        })
+    }
+
     fn replace_route(&mut self, given: &Path, real: &Path) -> Result<Route> {
         let dir = dir_of(real);
         let name = real.file_name().unwrap_or(OsStr::new(""));
@@ -518,6 +523,28 @@ pub fn check_plain_name(name: &str) -> Result<()> {
             name: name.to_string(),
         })
     }
+}
+
+/// `message` with its control characters escaped as Rust's `char::escape_default` writes them
+/// (`\n`, `\u{1}`), every other character kept: a message that quotes untrusted input (a parser
+/// quoting the offending character as it is) stays one line. Used for the messages of the XML
+/// readers (OpenCV FileStorage in `sightline-camera`, URDF in `sightline-kinematics`).
+///
+/// ```
+/// assert_eq!(sightline_io::escape_controls("bad char '\n' at 2:1\u{1}"), "bad char '\\n' at 2:1\\u{1}");
+/// assert_eq!(sightline_io::escape_controls("tab\there, é"), "tab\\there, é");
+/// ```
+pub fn escape_controls(message: &str) -> String {
+    message
+        .chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
 }
 
 fn identity(route: &Route) -> PathBuf {

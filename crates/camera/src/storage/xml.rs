@@ -15,7 +15,9 @@ pub(super) fn parse(text: &str, file: &str) -> Result<FileStorage, CameraError> 
     let perr = |message: String| CameraError::Parse {
         file: file.into(),
         format: FORMAT,
-        message: escape_controls(&message),
+        // roxmltree quotes the offending character as it is (a line break made a two-line
+        // message: found by the `opencv_xml` fuzz target); escaped, it stays one line.
+        message: sightline_io::escape_controls(&message),
     };
     let doc = roxmltree::Document::parse(text).map_err(|e| perr(e.to_string()))?;
     check_depth(&doc, file)?;
@@ -37,21 +39,6 @@ pub(super) fn parse(text: &str, file: &str) -> Result<FileStorage, CameraError> 
         source: file.into(),
         nodes,
     })
-}
-
-/// `message` with its control characters escaped (`\n`, `\u{1}`), so that it stays one line:
-/// roxmltree quotes the offending character as it is (found by the `opencv_xml` fuzz target).
-fn escape_controls(message: &str) -> String {
-    message
-        .chars()
-        .map(|c| {
-            if c.is_control() {
-                c.escape_default().to_string()
-            } else {
-                c.to_string()
-            }
-        })
-        .collect()
 }
 
 /// Refuses elements nested deeper than [`MAX_DEPTH`] (counting `<opencv_storage>` as 1) before

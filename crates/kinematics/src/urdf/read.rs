@@ -391,17 +391,7 @@ pub(super) fn parse(xml: &str, file: &str) -> Result<Robot, KinematicsError> {
     // (found by the `urdf` fuzz target); escaped, the message stays one line.
     let doc = parse_xml(xml, &mut storage).map_err(|e| KinematicsError::UrdfParse {
         source_name: file.to_owned(),
-        message: e
-            .to_string()
-            .chars()
-            .map(|c| {
-                if c.is_control() {
-                    c.escape_default().to_string()
-                } else {
-                    c.to_string()
-                }
-            })
-            .collect(),
+        message: sightline_io::escape_controls(&e.to_string()),
     })?;
     check_depth(&doc, file)?;
     let root = doc.root_element();
