@@ -151,3 +151,14 @@ pub enum CalibError {
     #[error(transparent)]
     Output(#[from] sightline_io::OutputError),
 }
+
+impl CalibError {
+    /// `Ok` when the left and right lists (images, detections or views) pair up one to one,
+    /// [`CalibError::ViewCountMismatch`] otherwise.
+    pub(crate) fn check_pairs(left: usize, right: usize) -> Result<(), CalibError> {
+        if left != right {
+            return Err(CalibError::ViewCountMismatch { left, right });
+        }
+        Ok(())
+    }
+}

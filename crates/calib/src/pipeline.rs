@@ -386,12 +386,7 @@ pub fn calibrate_stereo_files(
     progress: &(dyn Fn(&Path) + Sync),
 ) -> Result<StereoResult, CalibError> {
     opts.validate()?;
-    if left.len() != right.len() {
-        return Err(CalibError::ViewCountMismatch {
-            left: left.len(),
-            right: right.len(),
-        });
-    }
+    CalibError::check_pairs(left.len(), right.len())?;
     let budget = opts.memory_budget.unwrap_or_else(default_memory_budget);
     let all: Vec<&PathBuf> = left.iter().chain(right).collect();
     let infos: Vec<ImageInfo> = all
@@ -502,12 +497,7 @@ pub fn calibrate_stereo_detections(
     opts: &StereoCalibOptions,
 ) -> Result<StereoResult, CalibError> {
     opts.validate()?;
-    if left.len() != right.len() {
-        return Err(CalibError::ViewCountMismatch {
-            left: left.len(),
-            right: right.len(),
-        });
-    }
+    CalibError::check_pairs(left.len(), right.len())?;
     let first = left.first().ok_or(CalibError::TooFewViews {
         needed: 3,
         got: 0,
