@@ -252,24 +252,11 @@ fn candidates(resp: &[f32], w: usize, h: usize, min_frac: f32) -> Vec<Cand> {
                 // Quadratic peak interpolation for a sub-pixel start.
                 let i = y * w + x;
                 let (l, r, u, d) = (resp[i - 1], resp[i + 1], resp[i - w], resp[i + w]);
-                let ox = {
-                    let den = l - 2.0 * v + r;
-                    if den < 0.0 {
-                        (0.5 * (l - r) / den).clamp(-0.5, 0.5)
-                    } else {
-                        0.0
-                    }
-                };
-                let oy = {
-                    let den = u - 2.0 * v + d;
-                    if den < 0.0 {
-                        (0.5 * (u - d) / den).clamp(-0.5, 0.5)
-                    } else {
-                        0.0
-                    }
-                };
                 out.push(Cand {
-                    p: [x as f32 + ox, y as f32 + oy],
+                    p: [
+                        x as f32 + peak_offset(l, v, r),
+                        y as f32 + peak_offset(u, v, d),
+                    ],
                     score: v,
                 });
             }
@@ -285,6 +272,18 @@ fn candidates(resp: &[f32], w: usize, h: usize, min_frac: f32) -> Vec<Cand> {
     out.retain(|c| c.score >= thr);
     out.truncate(2000);
     out
+}
+
+/// The offset in [-0.5, 0.5] of the vertex of the parabola through `(-1, before)`, `(0, at)`,
+/// `(1, after)` from its middle sample: a maximum's sub-pixel position along one axis; 0 when the
+/// three samples do not curve down.
+fn peak_offset(before: f32, at: f32, after: f32) -> f32 {
+    let den = before - 2.0 * at + after;
+    if den < 0.0 {
+        (0.5 * (before - after) / den).clamp(-0.5, 0.5)
+    } else {
+        0.0
+    }
 }
 
 fn d2(a: [f32; 2], b: [f32; 2]) -> f32 {

@@ -40,23 +40,14 @@ pub struct StereoCalibration {
 }
 
 /// `E = [T]ₓ R` and `F = K₂⁻ᵀ E K₁⁻¹` normalised to `F[2][2] = 1`.
+///
+/// [`StereoRig::essential`] and [`StereoRig::fundamental`], the latter scaled as OpenCV does.
 pub fn essential_fundamental(rig: &StereoRig) -> (Matrix3<f64>, Matrix3<f64>) {
-    let e = rig.translation.cross_matrix() * rig.rotation;
-    let k1i = rig
-        .left
-        .camera_matrix()
-        .try_inverse()
-        .unwrap_or_else(Matrix3::zeros);
-    let k2i = rig
-        .right
-        .camera_matrix()
-        .try_inverse()
-        .unwrap_or_else(Matrix3::zeros);
-    let mut f = k2i.transpose() * e * k1i;
+    let mut f = rig.fundamental();
     if f[(2, 2)].abs() > 0.0 {
         f /= f[(2, 2)];
     }
-    (e, f)
+    (rig.essential(), f)
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -87,12 +78,7 @@ pub fn stereo_calibrate(
 ) -> Result<StereoCalibration, CalibError> {
     check_views(left)?;
     check_views(right)?;
-    if left.len() != right.len() {
-        return Err(CalibError::ViewCountMismatch {
-            left: left.len(),
-            right: right.len(),
-        });
-    }
+    CalibError::check_pairs(left.len(), right.len())?;
     for (i, (l, r)) in left.iter().zip(right).enumerate() {
         if l.object != r.object {
             return Err(CalibError::Degenerate {
@@ -363,30 +349,23 @@ pub fn stereo_rectify(rig: &StereoRig, alpha: Option<f64>) -> Result<Rectificati
         let (in1, out1) = rectangles(cams[0], &r1, [fc, fc, cc[0][0], cc[0][1]], w, h);
         let (in2, out2) = rectangles(cams[1], &r2, [fc, fc, cc[1][0], cc[1][1]], w, h);
         let (cx1, cy1, cx2, cy2) = (cc[0][0], cc[0][1], cc[1][0], cc[1][1]);
-        let s0 = [
-            cx1 / (cx1 - in1[0]),
-            cy1 / (cy1 - in1[1]),
-            (w - 1.0 - cx1) / (in1[2] - cx1),
-            (h - 1.0 - cy1) / (in1[3] - cy1),
-            cx2 / (cx2 - in2[0]),
-            cy2 / (cy2 - in2[1]),
-            (w - 1.0 - cx2) / (in2[2] - cx2),
-            (h - 1.0 - cy2) / (in2[3] - cy2),
-        ]
-        .into_iter()
-        .fold(f64::MIN, f64::max);
-        let s1 = [
-            cx1 / (cx1 - out1[0]),
-            cy1 / (cy1 - out1[1]),
-            (w - 1.0 - cx1) / (out1[2] - cx1),
-            (h - 1.0 - cy1) / (out1[3] - cy1),
-            cx2 / (cx2 - out2[0]),
-            cy2 / (cy2 - out2[1]),
-            (w - 1.0 - cx2) / (out2[2] - cx2),
-            (h - 1.0 - cy2) / (out2[3] - cy2),
-        ]
-        .into_iter()
-        .fold(f64::MAX, f64::min);
+        // Per image side, the scale that takes the side of the left and right rectangles (inner
+        // or outer) to the image border, seen from the principal point (OpenCV's s0/s1 terms).
+        let side_scales = |left: [f64; 4], right: [f64; 4]| {
+            [
+                cx1 / (cx1 - left[0]),
+                cy1 / (cy1 - left[1]),
+                (w - 1.0 - cx1) / (left[2] - cx1),
+                (h - 1.0 - cy1) / (left[3] - cy1),
+                cx2 / (cx2 - right[0]),
+                cy2 / (cy2 - right[1]),
+                (w - 1.0 - cx2) / (right[2] - cx2),
+                (h - 1.0 - cy2) / (right[3] - cy2),
+            ]
+            .into_iter()
+        };
+        let s0 = side_scales(in1, in2).fold(f64::MIN, f64::max);
+        let s1 = side_scales(out1, out2).fold(f64::MAX, f64::min);
         s = s0 * (1.0 - a) + s1 * a;
     }
     fc *= s;

@@ -1,6 +1,9 @@
 //! Single-camera calibration (Zhang 2000): homographies, closed-form intrinsics, LM refinement.
 
-use nalgebra::{DMatrix, Matrix3, SMatrix, Vector3};
+use nalgebra::allocator::Allocator;
+use nalgebra::{
+    DMatrix, DefaultAllocator, DimDiff, DimSub, Matrix3, OMatrix, OVector, SMatrix, U1, Vector3,
+};
 use sightline_camera::{CameraModel, Distortion};
 
 use crate::CalibError;
@@ -120,13 +123,7 @@ pub fn homography(src: &[[f64; 2]], dst: &[[f64; 2]]) -> Option<Matrix3<f64>> {
             }
         }
     }
-    let eig = ata.symmetric_eigen();
-    let (k, _) = eig
-        .eigenvalues
-        .iter()
-        .enumerate()
-        .min_by(|a, b| a.1.total_cmp(b.1))?;
-    let h = eig.eigenvectors.column(k);
+    let h = smallest_eigenvector(ata)?;
     let hn = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]);
     let hm = nd.try_inverse()? * hn * ns;
     let s = hm[(2, 2)];
@@ -178,13 +175,7 @@ fn zhang_closed_form(hs: &[Matrix3<f64>], width: f64, height: f64) -> Option<[f6
     // Zero skew: B12 = 0, strongly weighted.
     v[(2 * hs.len(), 1)] = 10.0;
     let vtv = v.transpose() * &v;
-    let eig = vtv.symmetric_eigen();
-    let (k, _) = eig
-        .eigenvalues
-        .iter()
-        .enumerate()
-        .min_by(|a, b| a.1.total_cmp(b.1))?;
-    let b = eig.eigenvectors.column(k);
+    let b = smallest_eigenvector(vtv)?;
     let (b11, b12, b22, b13, b23, b33) = (b[0], b[1], b[2], b[3], b[4], b[5]);
     let den = b11 * b22 - b12 * b12;
     let v0 = (b12 * b13 - b11 * b23) / den;
@@ -500,4 +491,24 @@ pub(crate) fn calibrate_camera_named(
         poses: sol.state.poses,
         iterations: sol.iterations,
     })
+}
+
+/// The unit eigenvector of the smallest eigenvalue of the symmetric `m`: for `m = AᵀA`, the
+/// least-squares solution of the homogeneous system `A·x = 0` with `|x| = 1`. `None` for an empty
+/// matrix.
+fn smallest_eigenvector<D>(m: OMatrix<f64, D, D>) -> Option<OVector<f64, D>>
+where
+    D: DimSub<U1>,
+    DefaultAllocator: Allocator<D, DimDiff<D, U1>>
+        + Allocator<DimDiff<D, U1>>
+        + Allocator<D, D>
+        + Allocator<D>,
+{
+    let eig = m.symmetric_eigen();
+    let (k, _) = eig
+        .eigenvalues
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))?;
+    Some(eig.eigenvectors.column(k).into_owned())
 }
