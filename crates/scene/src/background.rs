@@ -105,39 +105,51 @@ fn ifloor(x: f32) -> i32 {
     i - ((x < i as f32) as i32)
 }
 
-/// The solid checker's colour at unit direction `q` (`inv_cell` = 1 / cell size in radians).
-#[inline(always)]
-pub(crate) fn checker_color(
-    q: [f32; 3],
-    inv_cell: f32,
-    colors: &[[f32; 3]; 2],
-    variation: f32,
-    seed: u64,
-) -> [f32; 3] {
-    let a = ifloor(q[0] * inv_cell);
-    let b = ifloor(q[1] * inv_cell);
-    let c = ifloor(q[2] * inv_cell);
-    let col = colors[((a + b + c) & 1) as usize];
-    let k = 1.0 + variation * (2.0 * hash3(a, b, c, seed) - 1.0);
-    [col[0] * k, col[1] * k, col[2] * k]
+/// A backdrop's texture with its parameters converted to the renderer's `f32` once (per frame,
+/// not per pixel): [`Background::color`] and the renderer's pixel loops both paint through it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Texture<'a> {
+    /// [`Backdrop::Uniform`].
+    Uniform([f32; 3]),
+    /// [`Backdrop::Checker`].
+    Checker(Checker),
+    /// [`Backdrop::Photo`].
+    Photo {
+        image: &'a RgbImage,
+        tile_rad: [f64; 2],
+    },
 }
 
-impl Background {
-    /// Colour (linear 0..255 floats) of the backdrop in direction `q` (unit, base frame).
+/// [`Backdrop::Checker`] in `f32`: `inv_cell` = 1 / cell size in radians.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Checker {
+    inv_cell: f32,
+    colors: [[f32; 3]; 2],
+    variation: f32,
+    seed: u64,
+}
+
+impl Checker {
+    /// The solid checker's colour at unit direction `q`.
+    #[inline(always)]
+    pub(crate) fn color(&self, q: [f32; 3]) -> [f32; 3] {
+        let a = ifloor(q[0] * self.inv_cell);
+        let b = ifloor(q[1] * self.inv_cell);
+        let c = ifloor(q[2] * self.inv_cell);
+        let col = self.colors[((a + b + c) & 1) as usize];
+        let k = 1.0 + self.variation * (2.0 * hash3(a, b, c, self.seed) - 1.0);
+        [col[0] * k, col[1] * k, col[2] * k]
+    }
+}
+
+impl Texture<'_> {
+    /// Colour (linear 0..255 floats) in direction `q` (unit, base frame).
     #[inline]
-    pub fn color(&self, q: [f32; 3]) -> [f32; 3] {
-        match &self.backdrop {
-            Backdrop::Uniform(c) => [c[0] as f32, c[1] as f32, c[2] as f32],
-            Backdrop::Checker {
-                cell_rad,
-                colors,
-                variation,
-                seed,
-            } => {
-                let cols = colors.map(|c| [c[0] as f32, c[1] as f32, c[2] as f32]);
-                checker_color(q, (1.0 / cell_rad) as f32, &cols, *variation as f32, *seed)
-            }
-            Backdrop::Photo { image, tile_rad } => {
+    pub(crate) fn color(&self, q: [f32; 3]) -> [f32; 3] {
+        match self {
+            Texture::Uniform(c) => *c,
+            Texture::Checker(checker) => checker.color(q),
+            Texture::Photo { image, tile_rad } => {
                 let lon = q[1].atan2(q[0]) as f64;
                 let lat = q[2].clamp(-1.0, 1.0).asin() as f64;
                 let (w, h) = (image.width() as i64, image.height() as i64);
@@ -153,5 +165,38 @@ impl Background {
                 [p[0] as f32, p[1] as f32, p[2] as f32]
             }
         }
+    }
+}
+
+impl Backdrop {
+    /// The texture, its parameters in `f32`.
+    pub(crate) fn texture(&self) -> Texture<'_> {
+        let rgb = |c: &[u8; 3]| [c[0] as f32, c[1] as f32, c[2] as f32];
+        match self {
+            Backdrop::Uniform(c) => Texture::Uniform(rgb(c)),
+            Backdrop::Checker {
+                cell_rad,
+                colors,
+                variation,
+                seed,
+            } => Texture::Checker(Checker {
+                inv_cell: (1.0 / cell_rad) as f32,
+                colors: [rgb(&colors[0]), rgb(&colors[1])],
+                variation: *variation as f32,
+                seed: *seed,
+            }),
+            Backdrop::Photo { image, tile_rad } => Texture::Photo {
+                image,
+                tile_rad: *tile_rad,
+            },
+        }
+    }
+}
+
+impl Background {
+    /// Colour (linear 0..255 floats) of the backdrop in direction `q` (unit, base frame).
+    #[inline]
+    pub fn color(&self, q: [f32; 3]) -> [f32; 3] {
+        self.backdrop.texture().color(q)
     }
 }

@@ -5,7 +5,7 @@ use nalgebra::{Matrix3, Rotation3, Vector3};
 use rand::{Rng, RngCore, SeedableRng};
 use rayon::prelude::*;
 
-use crate::background::{Backdrop, Background, Lighting, checker_color};
+use crate::background::{Background, Lighting, Texture};
 use crate::error::{Result, SceneError};
 use crate::raymap::RayMap;
 
@@ -280,26 +280,12 @@ fn shade(
 ) {
     // One monomorphised pixel loop per texture kind (the match is hoisted out of the loop).
     let d = bg.distance_m;
-    match &bg.backdrop {
-        Backdrop::Uniform(c) => {
-            let c = [c[0] as f32, c[1] as f32, c[2] as f32];
-            shade_with(map, pose, target, d, light, out, |_| c)
+    match bg.backdrop.texture() {
+        Texture::Uniform(c) => shade_with(map, pose, target, d, light, out, |_| c),
+        Texture::Checker(checker) => {
+            shade_with(map, pose, target, d, light, out, move |q| checker.color(q))
         }
-        Backdrop::Checker {
-            cell_rad,
-            colors,
-            variation,
-            seed,
-        } => {
-            let inv = (1.0 / cell_rad) as f32;
-            let v = *variation as f32;
-            let cols = colors.map(|c| [c[0] as f32, c[1] as f32, c[2] as f32]);
-            let seed = *seed;
-            shade_with(map, pose, target, d, light, out, move |q| {
-                checker_color(q, inv, &cols, v, seed)
-            })
-        }
-        Backdrop::Photo { .. } => shade_with(map, pose, target, d, light, out, |q| bg.color(q)),
+        photo => shade_with(map, pose, target, d, light, out, move |q| photo.color(q)),
     }
 }
 
