@@ -273,19 +273,9 @@ fn pairs<'a>(whole: &str, query: &'a str) -> Result<Vec<(&'a str, &'a str)>, Liv
     for item in query.split('&').filter(|s| !s.is_empty()) {
         let (k, v) = item
             .split_once('=')
-            .ok_or_else(|| LiveError::BadParameter {
-                uri: whole.to_owned(),
-                key: item.to_owned(),
-                value: String::new(),
-                expected: "expected key=value",
-            })?;
+            .ok_or_else(|| bad_value(whole, item, "", "expected key=value"))?;
         if out.iter().any(|(k2, _)| *k2 == k) {
-            return Err(LiveError::BadParameter {
-                uri: whole.to_owned(),
-                key: k.to_owned(),
-                value: v.to_owned(),
-                expected: "given twice",
-            });
+            return Err(bad_value(whole, k, v, "given twice"));
         }
         out.push((k, v));
     }
@@ -298,6 +288,14 @@ fn bad_value(whole: &str, k: &str, v: &str, expected: &'static str) -> LiveError
         key: k.to_owned(),
         value: v.to_owned(),
         expected,
+    }
+}
+
+fn unknown_key(whole: &str, k: &str, allowed: &'static str) -> LiveError {
+    LiveError::UnknownParameter {
+        uri: whole.to_owned(),
+        key: k.to_owned(),
+        allowed,
     }
 }
 
@@ -389,11 +387,11 @@ fn parse_http(whole: &str, url_full: &str, rest: &str) -> Result<HttpSpec, LiveE
                     })?;
                 }
                 _ => {
-                    return Err(LiveError::UnknownParameter {
-                        uri: whole.to_owned(),
-                        key: k.to_owned(),
-                        allowed: "timeout_ms, reconnect (in the #fragment)",
-                    });
+                    return Err(unknown_key(
+                        whole,
+                        k,
+                        "timeout_ms, reconnect (in the #fragment)",
+                    ));
                 }
             }
         }
@@ -419,14 +417,29 @@ fn split_query(rest: &str) -> (&str, &str) {
     }
 }
 
-fn parse_v4l2(whole: &str, rest: &str) -> Result<V4l2Spec, LiveError> {
+/// [`split_query`] of a scheme whose path is required: a [`LiveError::BadUri`] saying `missing`
+/// when it is empty.
+fn path_and_query<'a>(
+    whole: &str,
+    rest: &'a str,
+    missing: &str,
+) -> Result<(&'a str, &'a str), LiveError> {
     let (path, query) = split_query(rest);
     if path.is_empty() {
         return Err(LiveError::BadUri {
             uri: whole.to_owned(),
-            message: "no device after `v4l2:` (e.g. v4l2:/dev/video0)".into(),
+            message: missing.into(),
         });
     }
+    Ok((path, query))
+}
+
+fn parse_v4l2(whole: &str, rest: &str) -> Result<V4l2Spec, LiveError> {
+    let (path, query) = path_and_query(
+        whole,
+        rest,
+        "no device after `v4l2:` (e.g. v4l2:/dev/video0)",
+    )?;
     let mut spec = V4l2Spec {
         device: PathBuf::from(path),
         width: None,
@@ -446,13 +459,7 @@ fn parse_v4l2(whole: &str, rest: &str) -> Result<V4l2Spec, LiveError> {
                     _ => return Err(bad_value(whole, k, v, "expected mjpg or yuyv")),
                 })
             }
-            _ => {
-                return Err(LiveError::UnknownParameter {
-                    uri: whole.to_owned(),
-                    key: k.to_owned(),
-                    allowed: "width, height, fps, format",
-                });
-            }
+            _ => return Err(unknown_key(whole, k, "width, height, fps, format")),
         }
     }
     if spec.width.is_some() != spec.height.is_some() {
@@ -465,13 +472,7 @@ fn parse_v4l2(whole: &str, rest: &str) -> Result<V4l2Spec, LiveError> {
 }
 
 fn parse_dir(whole: &str, rest: &str) -> Result<DirSpec, LiveError> {
-    let (path, query) = split_query(rest);
-    if path.is_empty() {
-        return Err(LiveError::BadUri {
-            uri: whole.to_owned(),
-            message: "no folder after `dir:`".into(),
-        });
-    }
+    let (path, query) = path_and_query(whole, rest, "no folder after `dir:`")?;
     let mut spec = DirSpec {
         path: PathBuf::from(path),
         fps: DEFAULT_DIR_FPS,
@@ -502,13 +503,7 @@ fn parse_dir(whole: &str, rest: &str) -> Result<DirSpec, LiveError> {
                     _ => return Err(bad_value(whole, k, v, "expected 0, 1, true or false")),
                 }
             }
-            _ => {
-                return Err(LiveError::UnknownParameter {
-                    uri: whole.to_owned(),
-                    key: k.to_owned(),
-                    allowed: "fps, loop",
-                });
-            }
+            _ => return Err(unknown_key(whole, k, "fps, loop")),
         }
     }
     Ok(spec)
