@@ -499,10 +499,8 @@ pub(crate) fn calibrate_camera_named(
 fn smallest_eigenvector<D>(m: OMatrix<f64, D, D>) -> Option<OVector<f64, D>>
 where
     D: DimSub<U1>,
-    DefaultAllocator: Allocator<D, DimDiff<D, U1>>
-        + Allocator<DimDiff<D, U1>>
-        + Allocator<D, D>
-        + Allocator<D>,
+    DefaultAllocator:
+        Allocator<D, DimDiff<D, U1>> + Allocator<DimDiff<D, U1>> + Allocator<D, D> + Allocator<D>,
 {
     let eig = m.symmetric_eigen();
     let (k, _) = eig
