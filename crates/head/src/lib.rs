@@ -352,6 +352,59 @@ pub fn check_positions(
     )
 }
 
+/// The check before a position move to `positions` at one `speed` (rad/s, the same for every
+/// joint; `None`: the unit's own speed): [`check_positions`], then, joint by joint, a finite
+/// speed inside `[min_speed[j], max_velocity]` and above 0 (`min_speed`: the unit's lowest
+/// speed for a position move, 0 where it has none; missing entries count as 0). The first
+/// refusal is the error: below a positive `min_speed` a [`HeadError::Device`] naming the bound,
+/// otherwise a [`HeadError::RateLimit`].
+///
+/// ```
+/// use sightline_head::{check_move, JointLimits};
+/// let l = [JointLimits { lower: -1.0, upper: 1.0, max_velocity: 1.5 }; 2];
+/// assert!(check_move("emu:flir", &l, &[0.1, 0.1], &[0.5, 0.5], Some(1.5)).is_ok());
+/// assert!(check_move("emu:flir", &l, &[0.1, 0.1], &[0.5, 0.5], None).is_ok());
+/// let err = check_move("emu:flir", &l, &[0.1, 0.2], &[0.5, 0.5], Some(0.15)).unwrap_err();
+/// assert_eq!(err.to_string(),
+///     "emu:flir: joint 1 speed 0.15 rad/s is below the unit's lower speed bound 0.2 rad/s");
+/// let err = check_move("emu:flir", &l, &[], &[0.5, 0.5], Some(0.0)).unwrap_err();
+/// assert_eq!(err.to_string(), "emu:flir: joint 0 rate 0 rad/s exceeds the speed bound 1.5 rad/s");
+/// assert!(check_move("emu:flir", &l, &[], &[2.0, 0.5], Some(1.0)).is_err()); // position
+/// ```
+pub fn check_move(
+    head: &str,
+    limits: &[JointLimits],
+    min_speed: &[f64],
+    positions: &[f64],
+    speed: Option<f64>,
+) -> Result<(), HeadError> {
+    check_positions(head, limits, positions)?;
+    let Some(s) = speed else { return Ok(()) };
+    for (joint, l) in limits.iter().enumerate() {
+        let lo = min_speed.get(joint).copied().unwrap_or(0.0);
+        if s.is_finite() && s > 0.0 && s >= lo && s <= l.max_velocity {
+            continue;
+        }
+        return Err(if s.is_finite() && s < lo && lo > 0.0 {
+            HeadError::Device {
+                head: head.to_owned(),
+                message: format!(
+                    "joint {joint} speed {s} rad/s is below the unit's lower speed bound {lo} rad/s"
+                ),
+                source: None,
+            }
+        } else {
+            HeadError::RateLimit {
+                head: head.to_owned(),
+                joint,
+                value: s,
+                max: l.max_velocity,
+            }
+        });
+    }
+    Ok(())
+}
+
 /// Halts the head when dropped (an early return, an error, a panic unwinding), unless
 /// [`HaltOnDrop::disarm`] was called. The live loop holds one for the whole run.
 ///

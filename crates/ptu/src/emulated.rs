@@ -337,14 +337,7 @@ fn serve_virtual(mut port: SerialPort, shared: &DxlShared) {
     while !shared.stop.load(Ordering::Relaxed) {
         let n = match port.read(&mut buf) {
             Ok(n) => n,
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::TimedOut | std::io::ErrorKind::WouldBlock
-                ) =>
-            {
-                0
-            }
+            Err(e) if crate::transport::timed_out(&e) => 0,
             Err(_) => break,
         };
         out.clear();

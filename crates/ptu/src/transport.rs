@@ -105,6 +105,17 @@ impl SerialTransport {
     }
 }
 
+/// Whether a read error only means "nothing yet": the read timed out, would block, or was
+/// interrupted by a signal (every reader here then tries again or reports a timeout).
+pub(crate) fn timed_out(e: &std::io::Error) -> bool {
+    matches!(
+        e.kind(),
+        std::io::ErrorKind::TimedOut
+            | std::io::ErrorKind::WouldBlock
+            | std::io::ErrorKind::Interrupted
+    )
+}
+
 impl Transport for SerialTransport {
     fn write_all(&mut self, bytes: &[u8]) -> Result<(), TransportError> {
         self.port.write_all(bytes).map_err(io("write"))
@@ -119,15 +130,7 @@ impl Transport for SerialTransport {
                 "end of file on the serial port".into(),
             )),
             Ok(n) => Ok(n),
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::TimedOut | std::io::ErrorKind::WouldBlock
-                ) =>
-            {
-                Ok(0)
-            }
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => Ok(0),
+            Err(e) if timed_out(&e) => Ok(0),
             Err(e) => Err(TransportError::Io {
                 what: "read",
                 source: e,
@@ -202,16 +205,7 @@ impl Transport for TcpTransport {
                 "the unit closed the connection".into(),
             )),
             Ok(n) => Ok(n),
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::TimedOut
-                        | std::io::ErrorKind::WouldBlock
-                        | std::io::ErrorKind::Interrupted
-                ) =>
-            {
-                Ok(0)
-            }
+            Err(e) if timed_out(&e) => Ok(0),
             Err(e) => Err(TransportError::Io {
                 what: "read",
                 source: e,

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use dynamixel2::Bus;
 use serial2::SerialPort;
 use sightline_head::{
-    Head, HeadError, HeadInfo, JointLimits, JointState, TimeBase, check_positions, check_rates,
+    Head, HeadError, HeadInfo, JointLimits, JointState, TimeBase, check_move, check_rates,
 };
 
 use super::headfile::{DxlHeadFile, DxlJoint};
@@ -373,13 +373,7 @@ impl DynamixelHead {
                 .ok();
             match self.input.read(&mut buf) {
                 Ok(n) => self.statuses.push(&buf[..n]),
-                Err(e)
-                    if matches!(
-                        e.kind(),
-                        std::io::ErrorKind::TimedOut
-                            | std::io::ErrorKind::WouldBlock
-                            | std::io::ErrorKind::Interrupted
-                    ) => {}
+                Err(e) if crate::transport::timed_out(&e) => {}
                 Err(e) => {
                     return Err(HeadError::Disconnected {
                         head: self.info.device.clone(),
@@ -669,20 +663,8 @@ impl DynamixelHead {
         speed: Option<f64>,
         wait: bool,
     ) -> Result<(), HeadError> {
-        if let Err(e) = check_positions(&self.info.device, &self.limits, positions) {
+        if let Err(e) = check_move(&self.info.device, &self.limits, &[], positions, speed) {
             return Err(self.refuse(e));
-        }
-        if let Some(s) = speed {
-            let max = self.limits[0].max_velocity.min(self.limits[1].max_velocity);
-            if !(s.is_finite() && s > 0.0 && s <= max) {
-                let e = HeadError::RateLimit {
-                    head: self.info.device.clone(),
-                    joint: usize::from(self.limits[0].max_velocity > self.limits[1].max_velocity),
-                    value: s,
-                    max,
-                };
-                return Err(self.refuse(e));
-            }
         }
         self.ensure_mode(3)?;
         let units = match speed {

@@ -4,7 +4,7 @@ use std::f64::consts::PI;
 use std::time::Duration;
 
 use sightline_head::{
-    Head, HeadError, HeadInfo, JointLimits, JointState, TimeBase, check_positions, check_rates,
+    Head, HeadError, HeadInfo, JointLimits, JointState, TimeBase, check_move, check_rates,
 };
 
 use super::reply::{Reply, first_number, parse_line};
@@ -357,8 +357,19 @@ impl<T: Transport> FlirPtu<T> {
     /// the unit's answer: `Ok(text after '*')` or `Err(message after '!')`. On a timeout or a
     /// reply that does not fit, re-syncs and returns the error.
     pub fn exchange(&mut self, cmds: &[Cmd]) -> Result<Vec<Result<String, String>>, HeadError> {
-        match self.exchange_raw(cmds) {
-            Ok(r) => Ok(r),
+        self.exchange_or_resync(cmds, self.config.reply_timeout)
+            .map(|(r, _)| r)
+    }
+
+    /// [`FlirPtu::exchange_timed`]; on a timeout or a reply that does not fit (anything but a
+    /// lost link), re-syncs and returns the error.
+    fn exchange_or_resync(
+        &mut self,
+        cmds: &[Cmd],
+        timeout: Duration,
+    ) -> Result<(Vec<Result<String, String>>, Duration), HeadError> {
+        match self.exchange_timed(cmds, timeout) {
+            Ok(x) => Ok(x),
             Err(e) => {
                 if !matches!(e, HeadError::Disconnected { .. }) {
                     self.resync()?;
@@ -609,6 +620,25 @@ impl<T: Transport> FlirPtu<T> {
         Ok(())
     }
 
+    /// Refuse `rates` ([`check_rates`], halting a moving unit) or switch to velocity mode.
+    fn prepare_rates(&mut self, rates: &[f64]) -> Result<(), HeadError> {
+        if let Err(e) = check_rates(&self.info.device, &self.limits, rates) {
+            return Err(self.refuse(e));
+        }
+        self.ensure_mode(Mode::Velocity)
+    }
+
+    /// Exchange a batch that starts with [`FlirPtu::state_cmds`]; returns the replies and when
+    /// the state was sampled (s, link clock): the unit samples `pp` when its delimiter arrives,
+    /// 3 bytes after the write started.
+    fn exchange_state(
+        &mut self,
+        cmds: &[Cmd],
+    ) -> Result<(Vec<Result<String, String>>, f64), HeadError> {
+        let (r, t_write) = self.exchange_or_resync(cmds, self.config.reply_timeout)?;
+        Ok((r, (t_write + self.link.byte_time() * 3).as_secs_f64()))
+    }
+
     /// Append the `ps`/`ts` commands for `rates` (rad/s) that differ from what the unit has.
     fn speed_cmds(&self, rates: &[f64], cmds: &mut Vec<Cmd>) -> [i64; 2] {
         let mut counts = [0i64; 2];
@@ -687,34 +717,22 @@ impl<T: Transport> FlirPtu<T> {
         speed: Option<f64>,
         wait: bool,
     ) -> Result<(), HeadError> {
-        if let Err(e) = check_positions(&self.info.device, &self.limits, positions) {
+        let a = &self.unit.axes;
+        let min_speed = [0, 1].map(|j| a[j].lower_speed as f64 * a[j].rad_per_position());
+        let checked = check_move(
+            &self.info.device,
+            &self.limits,
+            &min_speed,
+            positions,
+            speed,
+        );
+        if let Err(e) = checked {
             return Err(self.refuse(e));
         }
         let mut cmds: Vec<Cmd> = Vec::new();
         if let Some(s) = speed {
-            for j in 0..2 {
-                let a = &self.unit.axes[j];
-                let lo = a.lower_speed as f64 * a.rad_per_position();
-                let hi = a.upper_speed as f64 * a.rad_per_position();
-                if !(s.is_finite() && s >= lo && s <= hi) {
-                    let e = HeadError::RateLimit {
-                        head: self.info.device.clone(),
-                        joint: j,
-                        value: s,
-                        max: hi,
-                    };
-                    let e = if s.is_finite() && s < lo {
-                        self.device_error(format!(
-                            "joint {j} speed {s} rad/s is below the unit's lower speed bound {lo} rad/s"
-                        ))
-                    } else {
-                        e
-                    };
-                    return Err(self.refuse(e));
-                }
-                let p = if j == 0 { 'p' } else { 't' };
-                cmds.push((format!("{p}s{}", self.counts(j, s)), Expect::Ack));
-            }
+            cmds.push((format!("ps{}", self.counts(0, s)), Expect::Ack));
+            cmds.push((format!("ts{}", self.counts(1, s)), Expect::Ack));
         }
         self.ensure_mode(Mode::Independent)?;
         cmds.push((format!("pp{}", self.counts(0, positions[0])), Expect::Ack));
@@ -736,15 +754,7 @@ impl<T: Transport> FlirPtu<T> {
     /// `A`: wait until every pending move has finished.
     pub fn await_motion(&mut self) -> Result<(), HeadError> {
         let timeout = self.config.motion_timeout;
-        let r = match self.exchange_timed(&[("a".into(), Expect::Ack)], timeout) {
-            Ok((r, _)) => r,
-            Err(e) => {
-                if !matches!(e, HeadError::Disconnected { .. }) {
-                    self.resync()?;
-                }
-                return Err(e);
-            }
-        };
+        let (r, _) = self.exchange_or_resync(&[("a".into(), Expect::Ack)], timeout)?;
         if let Err(m) = &r[0] {
             return Err(self.refused("a", m));
         }
@@ -831,25 +841,12 @@ impl<T: Transport> Head for FlirPtu<T> {
     fn read_state(&mut self, out: &mut JointState) -> Result<(), HeadError> {
         let mut cmds = Vec::with_capacity(4);
         self.state_cmds(&mut cmds);
-        let (r, t_write) = match self.exchange_timed(&cmds, self.config.reply_timeout) {
-            Ok(x) => x,
-            Err(e) => {
-                if !matches!(e, HeadError::Disconnected { .. }) {
-                    self.resync()?;
-                }
-                return Err(e);
-            }
-        };
-        // The unit samples `pp` when its delimiter arrives: 3 bytes after the write started.
-        let t = (t_write + self.link.byte_time() * 3).as_secs_f64();
+        let (r, t) = self.exchange_state(&cmds)?;
         self.fill_state(&cmds, &r, t, out)
     }
 
     fn apply_rates(&mut self, rates: &[f64], _dt: f64) -> Result<(), HeadError> {
-        if let Err(e) = check_rates(&self.info.device, &self.limits, rates) {
-            return Err(self.refuse(e));
-        }
-        self.ensure_mode(Mode::Velocity)?;
+        self.prepare_rates(rates)?;
         let mut cmds = Vec::with_capacity(2);
         let counts = self.speed_cmds(rates, &mut cmds);
         if cmds.is_empty() {
@@ -865,24 +862,12 @@ impl<T: Transport> Head for FlirPtu<T> {
         _dt: f64,
         out: &mut JointState,
     ) -> Result<(), HeadError> {
-        if let Err(e) = check_rates(&self.info.device, &self.limits, rates) {
-            return Err(self.refuse(e));
-        }
-        self.ensure_mode(Mode::Velocity)?;
+        self.prepare_rates(rates)?;
         let mut cmds = Vec::with_capacity(6);
         self.state_cmds(&mut cmds);
         let n_state = cmds.len();
         let counts = self.speed_cmds(rates, &mut cmds);
-        let (r, t_write) = match self.exchange_timed(&cmds, self.config.reply_timeout) {
-            Ok(x) => x,
-            Err(e) => {
-                if !matches!(e, HeadError::Disconnected { .. }) {
-                    self.resync()?;
-                }
-                return Err(e);
-            }
-        };
-        let t = (t_write + self.link.byte_time() * 3).as_secs_f64();
+        let (r, t) = self.exchange_state(&cmds)?;
         self.check_speed_replies(&cmds[n_state..], &r[n_state..], counts)?;
         self.fill_state(&cmds, &r, t, out)
     }
