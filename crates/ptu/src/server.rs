@@ -92,16 +92,7 @@ trait Wire {
 fn timeout_is_none(r: std::io::Result<usize>) -> std::io::Result<Option<usize>> {
     match r {
         Ok(n) => Ok(Some(n)),
-        Err(e)
-            if matches!(
-                e.kind(),
-                std::io::ErrorKind::WouldBlock
-                    | std::io::ErrorKind::TimedOut
-                    | std::io::ErrorKind::Interrupted
-            ) =>
-        {
-            Ok(None)
-        }
+        Err(e) if crate::transport::timed_out(&e) => Ok(None),
         Err(e) => Err(e),
     }
 }
@@ -333,32 +324,18 @@ impl TcpServer {
     ) -> Result<ServeStats, PtuError> {
         let mut stats = ServeStats::default();
         while !stop.load(Ordering::Relaxed) {
-            match self.listener.accept() {
-                Ok((mut stream, _)) => {
-                    stats.connections += 1;
-                    let _ = stream.set_nonblocking(false);
-                    let _ = stream.set_nodelay(true);
-                    let mut line = Line::new(make(), opts.baud);
-                    let go_on = || !stop.load(Ordering::Relaxed);
-                    serve(
-                        &mut stream,
-                        &mut line,
-                        Instant::now(),
-                        &go_on,
-                        opts,
-                        &mut stats,
-                    );
-                    let _ = stream.shutdown(std::net::Shutdown::Both);
-                }
-                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
-                    std::thread::sleep(opts.poll.min(Duration::from_millis(10)));
-                }
-                Err(e) => {
-                    return Err(PtuError::Server {
-                        endpoint: self.addr.to_string(),
-                        message: format!("accept failed: {e}"),
-                    });
-                }
+            if let Some(mut stream) = accept_host(&self.listener, self.addr, opts, &mut stats)? {
+                let mut line = Line::new(make(), opts.baud);
+                let go_on = || !stop.load(Ordering::Relaxed);
+                serve(
+                    &mut stream,
+                    &mut line,
+                    Instant::now(),
+                    &go_on,
+                    opts,
+                    &mut stats,
+                );
+                let _ = stream.shutdown(std::net::Shutdown::Both);
             }
         }
         Ok(stats)
@@ -433,46 +410,59 @@ impl TcpServer {
             };
             control.listening.store(true, Ordering::SeqCst);
             control.acted.store(requests, Ordering::SeqCst);
-            match l.accept() {
-                Ok((mut stream, _)) => {
-                    stats.connections += 1;
-                    control.connections.fetch_add(1, Ordering::SeqCst);
-                    let _ = stream.set_nonblocking(false);
-                    let _ = stream.set_nodelay(true);
-                    // Requests counted here were made before this connection: acted on
-                    // (a drop applied to an earlier connection), unless the server is being
-                    // taken down, which the next pass does.
-                    let requests = control.requests.load(Ordering::SeqCst);
-                    let generation = control.drops.load(Ordering::SeqCst);
-                    if !control.is_down() {
-                        control.acted.store(requests, Ordering::SeqCst);
-                    }
-                    let go_on = || {
-                        !control.is_stopped()
-                            && !control.is_down()
-                            && control.drops.load(Ordering::SeqCst) == generation
-                    };
-                    let mut line = Line::new(Locked(unit.inner.clone()), opts.baud);
-                    control.connected.store(true, Ordering::SeqCst);
-                    serve(&mut stream, &mut line, unit.epoch, &go_on, opts, &mut stats);
-                    let _ = stream.shutdown(std::net::Shutdown::Both);
-                    drop(stream);
-                    line.hang_up(unit.elapsed());
-                    control.connected.store(false, Ordering::SeqCst);
+            if let Some(mut stream) = accept_host(l, self.addr, opts, &mut stats)? {
+                control.connections.fetch_add(1, Ordering::SeqCst);
+                // Requests counted here were made before this connection: acted on
+                // (a drop applied to an earlier connection), unless the server is being
+                // taken down, which the next pass does.
+                let requests = control.requests.load(Ordering::SeqCst);
+                let generation = control.drops.load(Ordering::SeqCst);
+                if !control.is_down() {
+                    control.acted.store(requests, Ordering::SeqCst);
                 }
-                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
-                    std::thread::sleep(opts.poll.min(Duration::from_millis(10)));
-                }
-                Err(e) => {
-                    return Err(PtuError::Server {
-                        endpoint: self.addr.to_string(),
-                        message: format!("accept failed: {e}"),
-                    });
-                }
+                let go_on = || {
+                    !control.is_stopped()
+                        && !control.is_down()
+                        && control.drops.load(Ordering::SeqCst) == generation
+                };
+                let mut line = Line::new(Locked(unit.inner.clone()), opts.baud);
+                control.connected.store(true, Ordering::SeqCst);
+                serve(&mut stream, &mut line, unit.epoch, &go_on, opts, &mut stats);
+                let _ = stream.shutdown(std::net::Shutdown::Both);
+                drop(stream);
+                line.hang_up(unit.elapsed());
+                control.connected.store(false, Ordering::SeqCst);
             }
         }
         control.listening.store(false, Ordering::SeqCst);
         Ok(stats)
+    }
+}
+
+/// One poll of a non-blocking `listener` (bound to `endpoint`): a host that connected (counted
+/// in `stats`, its stream blocking with `TCP_NODELAY`), or `None` after a short sleep when none
+/// is waiting; an accept that fails otherwise ends the server.
+fn accept_host(
+    listener: &TcpListener,
+    endpoint: SocketAddr,
+    opts: &ServeOptions,
+    stats: &mut ServeStats,
+) -> Result<Option<TcpStream>, PtuError> {
+    match listener.accept() {
+        Ok((stream, _)) => {
+            stats.connections += 1;
+            let _ = stream.set_nonblocking(false);
+            let _ = stream.set_nodelay(true);
+            Ok(Some(stream))
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+            std::thread::sleep(opts.poll.min(Duration::from_millis(10)));
+            Ok(None)
+        }
+        Err(e) => Err(PtuError::Server {
+            endpoint: endpoint.to_string(),
+            message: format!("accept failed: {e}"),
+        }),
     }
 }
 
