@@ -39,16 +39,31 @@ pub trait Emulator: Send {
     fn hang_up(&mut self, _now: Duration) {}
 }
 
-/// Moves every reply due by `now` (queued as `(send time, bytes)` in time order) from `queue`
-/// to `out`, in order; later ones stay queued. Both emulators send through this.
-pub(crate) fn drain_due(
-    queue: &mut VecDeque<(Duration, Vec<u8>)>,
-    now: Duration,
-    out: &mut Vec<u8>,
-) {
-    while queue.front().is_some_and(|(t, _)| *t <= now) {
-        if let Some((_, bytes)) = queue.pop_front() {
-            out.extend_from_slice(&bytes);
+/// What both emulators keep under the [`Emulator`] surface: a state they advance on the
+/// caller's clock, a queue of timed replies, and a link they can cut. Both send through
+/// [`Queued::poll_queued`], their [`Emulator::poll`].
+pub(crate) trait Queued {
+    /// Advance the unit's state (motion, pending replies) to `now`.
+    fn advance(&mut self, now: Duration);
+
+    /// The replies queued as `(send time, bytes)`, in time order.
+    fn queue(&mut self) -> &mut VecDeque<(Duration, Vec<u8>)>;
+
+    /// Whether the unit has cut the link (then it neither advances nor sends).
+    fn is_cut(&self) -> bool;
+
+    /// Advance to `now`, then move every reply due by `now` from the queue to `out`, in order;
+    /// later ones stay queued. Nothing on a cut link.
+    fn poll_queued(&mut self, now: Duration, out: &mut Vec<u8>) {
+        if self.is_cut() {
+            return;
+        }
+        self.advance(now);
+        let queue = self.queue();
+        while queue.front().is_some_and(|(t, _)| *t <= now) {
+            if let Some((_, bytes)) = queue.pop_front() {
+                out.extend_from_slice(&bytes);
+            }
         }
     }
 }

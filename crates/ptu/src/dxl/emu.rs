@@ -5,7 +5,7 @@ use std::time::Duration;
 
 use super::packet::{BROADCAST, Instruction, PacketReader, status};
 use super::table::*;
-use crate::emu::{Emulator, secs};
+use crate::emu::{Emulator, Queued, secs};
 use crate::fault::{Fault, FaultSpec};
 use crate::motion::{Axis, Goal};
 
@@ -694,6 +694,18 @@ impl DxlBus {
     }
 }
 
+impl Queued for DxlBus {
+    fn advance(&mut self, now: Duration) {
+        self.advance_to(now);
+    }
+    fn queue(&mut self) -> &mut VecDeque<(Duration, Vec<u8>)> {
+        &mut self.out
+    }
+    fn is_cut(&self) -> bool {
+        self.disconnected
+    }
+}
+
 impl Emulator for DxlBus {
     fn receive(&mut self, now: Duration, bytes: &[u8]) {
         if self.disconnected {
@@ -711,11 +723,7 @@ impl Emulator for DxlBus {
     }
 
     fn poll(&mut self, now: Duration, out: &mut Vec<u8>) {
-        if self.disconnected {
-            return;
-        }
-        self.advance_to(now);
-        crate::emu::drain_due(&mut self.out, now, out);
+        self.poll_queued(now, out);
     }
 
     fn next_event(&self) -> Option<Duration> {

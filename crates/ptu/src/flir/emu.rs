@@ -4,7 +4,7 @@ use std::collections::VecDeque;
 use std::time::Duration;
 
 use super::model::{FlirAxisModel, FlirModel, Framing};
-use crate::emu::{Emulator, secs};
+use crate::emu::{Emulator, Queued, secs};
 use crate::fault::{Fault, FaultSpec};
 use crate::motion::{Axis, Goal, Stops};
 
@@ -885,6 +885,18 @@ fn default_banner(model: &FlirModel) -> String {
     }
 }
 
+impl Queued for FlirEmu {
+    fn advance(&mut self, now: Duration) {
+        self.advance_to(now);
+    }
+    fn queue(&mut self) -> &mut VecDeque<(Duration, Vec<u8>)> {
+        &mut self.out
+    }
+    fn is_cut(&self) -> bool {
+        self.disconnected
+    }
+}
+
 impl Emulator for FlirEmu {
     fn receive(&mut self, now: Duration, bytes: &[u8]) {
         if self.disconnected {
@@ -908,11 +920,7 @@ impl Emulator for FlirEmu {
     }
 
     fn poll(&mut self, now: Duration, out: &mut Vec<u8>) {
-        if self.disconnected {
-            return;
-        }
-        self.advance_to(now);
-        crate::emu::drain_due(&mut self.out, now, out);
+        self.poll_queued(now, out);
     }
 
     fn next_event(&self) -> Option<Duration> {
