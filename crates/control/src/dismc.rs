@@ -1,8 +1,9 @@
 //! The DISMC family: the paper's law, the Xu–Abidi estimate, the tangent-projected variant.
 
 use crate::{
-    ControlError, Controller, ControllerKind, Diagnostics, StepInput, check_param, check_theorem1,
-    fail, finish_command, stability_bounds, theorem1_default_k, validate, write_pinv_times,
+    ControlError, Controller, ControllerKind, Diagnostics, StepInput, check_param,
+    check_sample_time, check_theorem1, fail, finish_command, stability_bounds, theorem1_default_k,
+    validate, write_pinv_times,
 };
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -96,12 +97,7 @@ impl Dismc {
         if let Some(k) = params.k {
             check_param("k", k, true, "must be finite")?;
         }
-        check_param(
-            "sample_time",
-            sample_time,
-            sample_time > 0.0,
-            "must be finite and > 0",
-        )?;
+        check_sample_time(sample_time)?;
         Self::check_gains(&params, sample_time)?;
         Ok(Dismc {
             params,

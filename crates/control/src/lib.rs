@@ -339,6 +339,16 @@ pub(crate) fn fail(u: &mut [f64], err: ControlError) -> Result<(), ControlError>
     Err(err)
 }
 
+/// The sample time a controller is built for: finite and > 0.
+pub(crate) fn check_sample_time(sample_time: f64) -> Result<(), ControlError> {
+    check_param(
+        "sample_time",
+        sample_time,
+        sample_time > 0.0,
+        "must be finite and > 0",
+    )
+}
+
 pub(crate) fn check_param(
     name: &'static str,
     value: f64,

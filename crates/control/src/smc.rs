@@ -1,8 +1,8 @@
 //! Classic discrete sliding mode control with a switching term (for the chattering comparison).
 
 use crate::{
-    ControlError, Controller, ControllerKind, Diagnostics, StepInput, check_param, fail,
-    finish_command, validate, write_pinv_times,
+    ControlError, Controller, ControllerKind, Diagnostics, StepInput, check_param,
+    check_sample_time, fail, finish_command, validate, write_pinv_times,
 };
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -44,12 +44,7 @@ pub struct Smc {
 impl Smc {
     /// Validate `q > 0`, `0 < qT < 2`, `ε ≥ 0`, `φ > 0` at sample time `sample_time`.
     pub fn new(params: SmcParams, sample_time: f64) -> Result<Smc, ControlError> {
-        check_param(
-            "sample_time",
-            sample_time,
-            sample_time > 0.0,
-            "must be finite and > 0",
-        )?;
+        check_sample_time(sample_time)?;
         check_param(
             "q",
             params.q,
