@@ -125,6 +125,17 @@ pub fn flir_driver(data: &[u8]) {
         Ok(h) => h,
         Err(e) => return check_head_error(&e),
     };
+    check_started(&mut head, |h| Some(h.goto(&[0.0, 0.0], None, true)));
+}
+
+/// The properties of a head that started: finite limits with `lower ≤ upper` and a positive
+/// speed bound; a state read, a rate command with a state read, `motion` (a unit's own move,
+/// `None` for none) and a halt each succeed with finite joint angles or fail with a one-line
+/// error naming the device.
+fn check_started<H: Head>(
+    head: &mut H,
+    motion: impl FnOnce(&mut H) -> Option<Result<(), HeadError>>,
+) {
     for l in head.limits() {
         assert!(
             l.lower.is_finite() && l.upper.is_finite() && l.lower <= l.upper,
@@ -134,12 +145,12 @@ pub fn flir_driver(data: &[u8]) {
     }
     let mut s = JointState::default();
     let checks = [
-        head.read_state(&mut s),
-        head.apply_and_read(&[0.01, -0.01], 0.05, &mut s),
-        head.goto(&[0.0, 0.0], None, true),
-        head.halt(),
+        Some(head.read_state(&mut s)),
+        Some(head.apply_and_read(&[0.01, -0.01], 0.05, &mut s)),
+        motion(head),
+        Some(head.halt()),
     ];
-    for r in checks {
+    for r in checks.into_iter().flatten() {
         match r {
             Ok(()) => assert!(s.theta.iter().all(|x| x.is_finite()), "state {s:?}"),
             Err(e) => check_head_error(&e),
@@ -413,25 +424,7 @@ pub fn dxl_driver(data: &[u8]) {
     match DynamixelHead::new(host, 1_000_000, file, DEVICE, config) {
         Ok(mut head) => {
             head.set_pause(Box::new(|_| {}));
-            for l in head.limits() {
-                assert!(
-                    l.lower.is_finite() && l.upper.is_finite() && l.lower <= l.upper,
-                    "limits {l:?}"
-                );
-                assert!(l.max_velocity > 0.0, "speed bound {l:?}");
-            }
-            let mut s = JointState::default();
-            let checks = [
-                head.read_state(&mut s),
-                head.apply_and_read(&[0.01, -0.01], 0.05, &mut s),
-                head.halt(),
-            ];
-            for r in checks {
-                match r {
-                    Ok(()) => assert!(s.theta.iter().all(|x| x.is_finite()), "state {s:?}"),
-                    Err(e) => check_head_error(&e),
-                }
-            }
+            check_started(&mut head, |_| None);
         }
         Err(e) => check_head_error(&e),
     }
