@@ -52,13 +52,22 @@ pub(crate) trait Queued {
     /// Whether the unit has cut the link (then it neither advances nor sends).
     fn is_cut(&self) -> bool;
 
+    /// Advance to `now` unless the link is cut; whether it is still up (then the unit takes
+    /// input and sends).
+    fn wake(&mut self, now: Duration) -> bool {
+        if self.is_cut() {
+            return false;
+        }
+        self.advance(now);
+        true
+    }
+
     /// Advance to `now`, then move every reply due by `now` from the queue to `out`, in order;
     /// later ones stay queued. Nothing on a cut link.
     fn poll_queued(&mut self, now: Duration, out: &mut Vec<u8>) {
-        if self.is_cut() {
+        if !self.wake(now) {
             return;
         }
-        self.advance(now);
         let queue = self.queue();
         while queue.front().is_some_and(|(t, _)| *t <= now) {
             if let Some((_, bytes)) = queue.pop_front() {
@@ -67,6 +76,27 @@ pub(crate) trait Queued {
         }
     }
 }
+
+/// Implements [`Queued`] for an emulator whose reply queue is its field `out`, whose cut flag
+/// is its field `disconnected`, and whose state advances with its method `advance_to`.
+macro_rules! queued_by_fields {
+    ($unit:ty) => {
+        impl $crate::emu::Queued for $unit {
+            fn advance(&mut self, now: ::std::time::Duration) {
+                self.advance_to(now);
+            }
+            fn queue(
+                &mut self,
+            ) -> &mut ::std::collections::VecDeque<(::std::time::Duration, Vec<u8>)> {
+                &mut self.out
+            }
+            fn is_cut(&self) -> bool {
+                self.disconnected
+            }
+        }
+    };
+}
+pub(crate) use queued_by_fields;
 
 impl<E: Emulator + ?Sized> Emulator for Box<E> {
     fn receive(&mut self, now: Duration, bytes: &[u8]) {

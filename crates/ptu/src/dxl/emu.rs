@@ -694,24 +694,13 @@ impl DxlBus {
     }
 }
 
-impl Queued for DxlBus {
-    fn advance(&mut self, now: Duration) {
-        self.advance_to(now);
-    }
-    fn queue(&mut self) -> &mut VecDeque<(Duration, Vec<u8>)> {
-        &mut self.out
-    }
-    fn is_cut(&self) -> bool {
-        self.disconnected
-    }
-}
+crate::emu::queued_by_fields!(DxlBus);
 
 impl Emulator for DxlBus {
     fn receive(&mut self, now: Duration, bytes: &[u8]) {
-        if self.disconnected {
+        if !self.wake(now) {
             return;
         }
-        self.advance_to(now);
         self.reader.push(bytes);
         // Bounded by the bytes buffered: every packet consumes at least 10.
         while let Some(ins) = self.reader.next_packet() {

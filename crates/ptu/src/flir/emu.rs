@@ -885,24 +885,13 @@ fn default_banner(model: &FlirModel) -> String {
     }
 }
 
-impl Queued for FlirEmu {
-    fn advance(&mut self, now: Duration) {
-        self.advance_to(now);
-    }
-    fn queue(&mut self) -> &mut VecDeque<(Duration, Vec<u8>)> {
-        &mut self.out
-    }
-    fn is_cut(&self) -> bool {
-        self.disconnected
-    }
-}
+crate::emu::queued_by_fields!(FlirEmu);
 
 impl Emulator for FlirEmu {
     fn receive(&mut self, now: Duration, bytes: &[u8]) {
-        if self.disconnected {
+        if !self.wake(now) {
             return;
         }
-        self.advance_to(now);
         if matches!(self.block, Some(Block::Boot { .. })) {
             return; // homing at power-up: input is lost
         }
