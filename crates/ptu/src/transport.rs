@@ -116,6 +116,20 @@ pub(crate) fn timed_out(e: &std::io::Error) -> bool {
     )
 }
 
+/// One read from `r`, its timeout already set: the bytes read, 0 when none came in time
+/// ([`timed_out`]), [`TransportError::Closed`] with `eof` at end of file.
+fn read_within(r: &mut impl Read, buf: &mut [u8], eof: &str) -> Result<usize, TransportError> {
+    match r.read(buf) {
+        Ok(0) => Err(TransportError::Closed(eof.into())),
+        Ok(n) => Ok(n),
+        Err(e) if timed_out(&e) => Ok(0),
+        Err(e) => Err(TransportError::Io {
+            what: "read",
+            source: e,
+        }),
+    }
+}
+
 impl Transport for SerialTransport {
     fn write_all(&mut self, bytes: &[u8]) -> Result<(), TransportError> {
         self.port.write_all(bytes).map_err(io("write"))
@@ -125,17 +139,7 @@ impl Transport for SerialTransport {
         self.port
             .set_read_timeout(timeout.max(Duration::from_millis(1)))
             .map_err(io("set read timeout"))?;
-        match self.port.read(buf) {
-            Ok(0) => Err(TransportError::Closed(
-                "end of file on the serial port".into(),
-            )),
-            Ok(n) => Ok(n),
-            Err(e) if timed_out(&e) => Ok(0),
-            Err(e) => Err(TransportError::Io {
-                what: "read",
-                source: e,
-            }),
-        }
+        read_within(&mut self.port, buf, "end of file on the serial port")
     }
 
     fn discard_input(&mut self) -> Result<(), TransportError> {
@@ -200,17 +204,7 @@ impl Transport for TcpTransport {
         self.stream
             .set_read_timeout(Some(timeout.max(Duration::from_millis(1))))
             .map_err(io("set read timeout"))?;
-        match self.stream.read(buf) {
-            Ok(0) => Err(TransportError::Closed(
-                "the unit closed the connection".into(),
-            )),
-            Ok(n) => Ok(n),
-            Err(e) if timed_out(&e) => Ok(0),
-            Err(e) => Err(TransportError::Io {
-                what: "read",
-                source: e,
-            }),
-        }
+        read_within(&mut self.stream, buf, "the unit closed the connection")
     }
 
     fn discard_input(&mut self) -> Result<(), TransportError> {
