@@ -757,16 +757,6 @@ impl Head for DynamixelHead {
         self.send_rates(rates)
     }
 
-    fn apply_and_read(
-        &mut self,
-        rates: &[f64],
-        _dt: f64,
-        out: &mut JointState,
-    ) -> Result<(), HeadError> {
-        self.send_rates(rates)?;
-        self.read_into(out)
-    }
-
     fn halt(&mut self) -> Result<(), HeadError> {
         match self.mode {
             Some(1) => self.sync_write_i32(GOAL_VELOCITY, [0, 0])?,

@@ -219,7 +219,8 @@ impl<T: Transport> FlirPtu<T> {
         // FT/ED until the unit answers both; a unit homing at power-up ignores input.
         let mut answered = false;
         while self.link.now() < deadline {
-            match self.exchange_raw(&[("ft".into(), Expect::Ack), ("ed".into(), Expect::Ack)]) {
+            let init = [("ft".into(), Expect::Ack), ("ed".into(), Expect::Ack)];
+            match self.exchange_timed(&init, self.config.reply_timeout) {
                 Ok(_) => {
                     answered = true;
                     break;
@@ -388,11 +389,6 @@ impl<T: Transport> FlirPtu<T> {
         }
     }
 
-    fn exchange_raw(&mut self, cmds: &[Cmd]) -> Result<Vec<Result<String, String>>, HeadError> {
-        self.exchange_timed(cmds, self.config.reply_timeout)
-            .map(|(r, _)| r)
-    }
-
     /// Write the batch; returns the replies and the time the write started (link clock).
     fn exchange_timed(
         &mut self,
@@ -500,18 +496,25 @@ impl<T: Transport> FlirPtu<T> {
             if now >= deadline {
                 return Ok(None);
             }
-            let n = self
-                .link
-                .read(&mut buf, deadline - now)
-                .map_err(|e| e.into_head(&self.info.device))?;
-            self.stats.bytes_in += n as u64;
-            self.rx.extend_from_slice(&buf[..n]);
+            self.receive(&mut buf, deadline - now)?;
             if self.rx.len() > 4096 {
                 // A unit sending without line ends: keep the tail only.
                 let cut = self.rx.len() - 1024;
                 self.rx.drain(..cut);
             }
         }
+    }
+
+    /// Read what arrives within `timeout` (at most `buf.len()` bytes) and append it to the
+    /// received text; returns the count (0: nothing came).
+    fn receive(&mut self, buf: &mut [u8], timeout: Duration) -> Result<usize, HeadError> {
+        let n = self
+            .link
+            .read(buf, timeout)
+            .map_err(|e| e.into_head(&self.info.device))?;
+        self.stats.bytes_in += n as u64;
+        self.rx.extend_from_slice(&buf[..n]);
+        Ok(n)
     }
 
     /// Read and return everything until nothing arrives for [`FlirConfig::quiet`], for at most
@@ -566,8 +569,8 @@ impl<T: Transport> FlirPtu<T> {
                 ("ed".to_string(), Expect::Ack),
                 ("pr".to_string(), Expect::Number),
             ];
-            match self.exchange_raw(&check) {
-                Ok(r) => {
+            match self.exchange_timed(&check, self.config.reply_timeout) {
+                Ok((r, _)) => {
                     let pr = r[2].as_ref().ok().and_then(|t| first_number(t));
                     let acks = r[0].is_ok() && r[1].is_ok();
                     // Before start-up has read PR, any number will do.
@@ -805,12 +808,7 @@ impl<T: Transport> FlirPtu<T> {
                 self.resync()?;
                 return Err(e);
             }
-            let n = self
-                .link
-                .read(&mut buf, deadline - now)
-                .map_err(|e| e.into_head(&self.info.device))?;
-            self.stats.bytes_in += n as u64;
-            self.rx.extend_from_slice(&buf[..n]);
+            self.receive(&mut buf, deadline - now)?;
         }
         self.drain_until_quiet(self.config.quiet * 2)?;
         self.events
