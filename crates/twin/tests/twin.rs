@@ -609,8 +609,17 @@ fn inspection_while_frames_are_published_never_blocks_the_camera_thread() {
     }
     stop.store(true, Ordering::Relaxed);
     assert!(inspector.join().unwrap() > 0);
-    let s = twin.stats();
-    // Served frames are counted: at least the 21 seen from `first` on.
+    // Served frames are counted: at least the 21 seen from `first` on. The camera thread counts
+    // a frame just after publishing it, so the last one may be counted a moment after the
+    // client has it: wait for that, bounded (200 × 10 ms).
+    let mut s = twin.stats();
+    for _ in 0..200 {
+        if s.frames >= first + 21 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+        s = twin.stats();
+    }
     assert!(s.frames >= first + 21, "{s:?}");
     assert_eq!(s.errors, 0);
 }
