@@ -5,7 +5,7 @@ use std::time::Duration;
 
 use super::packet::{BROADCAST, Instruction, PacketReader, status};
 use super::table::*;
-use crate::emu::{Emulator, secs};
+use crate::emu::{Emulator, Queued, secs};
 use crate::fault::{Fault, FaultSpec};
 use crate::motion::{Axis, Goal};
 
@@ -694,12 +694,13 @@ impl DxlBus {
     }
 }
 
+crate::emu::queued_by_fields!(DxlBus);
+
 impl Emulator for DxlBus {
     fn receive(&mut self, now: Duration, bytes: &[u8]) {
-        if self.disconnected {
+        if !self.wake(now) {
             return;
         }
-        self.advance_to(now);
         self.reader.push(bytes);
         // Bounded by the bytes buffered: every packet consumes at least 10.
         while let Some(ins) = self.reader.next_packet() {
@@ -711,11 +712,7 @@ impl Emulator for DxlBus {
     }
 
     fn poll(&mut self, now: Duration, out: &mut Vec<u8>) {
-        if self.disconnected {
-            return;
-        }
-        self.advance_to(now);
-        crate::emu::drain_due(&mut self.out, now, out);
+        self.poll_queued(now, out);
     }
 
     fn next_event(&self) -> Option<Duration> {

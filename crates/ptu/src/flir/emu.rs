@@ -4,7 +4,7 @@ use std::collections::VecDeque;
 use std::time::Duration;
 
 use super::model::{FlirAxisModel, FlirModel, Framing};
-use crate::emu::{Emulator, secs};
+use crate::emu::{Emulator, Queued, secs};
 use crate::fault::{Fault, FaultSpec};
 use crate::motion::{Axis, Goal, Stops};
 
@@ -885,12 +885,13 @@ fn default_banner(model: &FlirModel) -> String {
     }
 }
 
+crate::emu::queued_by_fields!(FlirEmu);
+
 impl Emulator for FlirEmu {
     fn receive(&mut self, now: Duration, bytes: &[u8]) {
-        if self.disconnected {
+        if !self.wake(now) {
             return;
         }
-        self.advance_to(now);
         if matches!(self.block, Some(Block::Boot { .. })) {
             return; // homing at power-up: input is lost
         }
@@ -908,11 +909,7 @@ impl Emulator for FlirEmu {
     }
 
     fn poll(&mut self, now: Duration, out: &mut Vec<u8>) {
-        if self.disconnected {
-            return;
-        }
-        self.advance_to(now);
-        crate::emu::drain_due(&mut self.out, now, out);
+        self.poll_queued(now, out);
     }
 
     fn next_event(&self) -> Option<Duration> {
