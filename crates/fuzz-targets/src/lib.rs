@@ -200,3 +200,28 @@ pub fn check_error(e: &dyn Display, name: &str) {
         "error message without `{name}`: {msg:?}"
     );
 }
+
+/// Lets a panic raised inside the zune-jpeg decoder unwind to the `catch_unwind` around it
+/// (in `sightline_vision::image_io` and `sightline_live::decode_jpeg`) instead of ending the
+/// fuzzer: libFuzzer's panic hook aborts on every panic, even one the code under test catches.
+/// Every other panic still goes to the previous hook (and aborts). Installed once; call it at
+/// the start of each input of the targets that decode JPEG.
+///
+/// Why: zune-jpeg 0.5.15 multiplies the DC prediction by the quantiser unchecked
+/// (`bitstream.rs`, finding `image_io/dc_times_quantiser_overflows`), which panics where
+/// overflow checks are on (debug builds, fuzz builds) and wraps in release builds. Our decoders
+/// turn that panic into an error naming the file; the fuzzer goes on past it.
+pub fn let_decoder_panics_unwind() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let next = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            let in_decoder = info
+                .location()
+                .is_some_and(|l| l.file().contains("/zune-jpeg-"));
+            if !in_decoder {
+                next(info);
+            }
+        }));
+    });
+}

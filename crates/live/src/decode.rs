@@ -2,6 +2,10 @@
 
 use image::{ImageFormat, RgbImage};
 
+/// The most pixels a camera frame may have (8192 × 4096: twice a 4K UHD side-by-side pair).
+/// Larger frames are refused from the JPEG header, before decoding.
+pub const MAX_FRAME_PIXELS: u64 = 8192 * 4096;
+
 /// Decode one JPEG into RGB (greyscale JPEGs are replicated into the three channels). The
 /// error is one line saying why (it is attached to a frame number by the caller).
 ///
@@ -11,7 +15,8 @@ use image::{ImageFormat, RgbImage};
 ///
 /// A JPEG cut short (a frame lost mid-transfer) is refused: it must end with the end-of-image
 /// marker `FF D9`, after any padding of `00`/`FF` bytes or white space some cameras append. The
-/// decoder alone would fill the missing rows with grey, which a tracker must never see.
+/// decoder alone would fill the missing rows with grey, which a tracker must never see. A frame
+/// whose header declares more than [`MAX_FRAME_PIXELS`] pixels is refused before decoding.
 ///
 /// ```
 /// let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"),
@@ -51,15 +56,34 @@ pub fn decode_jpeg(bytes: &[u8]) -> Result<RgbImage, String> {
         }
         None => bytes,
     };
-    let img = image::load_from_memory_with_format(data, ImageFormat::Jpeg)
-        .map_err(|e| {
-            // The decoder's message may end in a line break (found by the `live_jpeg` fuzz
-            // target): the reason stays one line.
-            let e = e.to_string();
-            let e = e.trim_end().replace(['\r', '\n'], " ");
-            format!("undecodable JPEG ({} bytes): {e}", bytes.len())
-        })?
-        .to_rgb8();
+    let one_line = |e: image::ImageError| {
+        // The decoder's message may end in a line break (found by the `live_jpeg` fuzz
+        // target): the reason stays one line.
+        let e = e.to_string();
+        let e = e.trim_end().replace(['\r', '\n'], " ");
+        format!("undecodable JPEG ({} bytes): {e}", bytes.len())
+    };
+    let reader = || image::ImageReader::with_format(std::io::Cursor::new(data), ImageFormat::Jpeg);
+    // A few hundred bytes can declare 65285 × 2047 pixels, which took the decoder over 10 s
+    // (fuzz finding `live_jpeg/huge_frame_from_a_short_file`): the header is read first and a
+    // frame over MAX_FRAME_PIXELS is refused before anything is allocated.
+    let (w, h) = reader().into_dimensions().map_err(one_line)?;
+    if u64::from(w) * u64::from(h) > MAX_FRAME_PIXELS {
+        return Err(format!(
+            "JPEG of {w}x{h} pixels ({} bytes) is over the frame limit of {MAX_FRAME_PIXELS} pixels",
+            bytes.len()
+        ));
+    }
+    // The decoder may panic on malformed data (fuzz finding
+    // `live_jpeg/dc_times_quantiser_overflows`: zune-jpeg 0.5.15 multiplies the DC prediction by
+    // the quantiser unchecked, which panics where overflow checks are on): an error too.
+    let decoded = std::panic::catch_unwind(|| reader().decode()).map_err(|_| {
+        format!(
+            "undecodable JPEG ({} bytes): the decoder failed on malformed data",
+            bytes.len()
+        )
+    })?;
+    let img = decoded.map_err(one_line)?.to_rgb8();
     if img.width() == 0 || img.height() == 0 {
         return Err("JPEG of zero size".into());
     }

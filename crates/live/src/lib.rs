@@ -59,7 +59,7 @@ pub mod uri;
 #[cfg(feature = "v4l2")]
 pub mod v4l2;
 
-pub use decode::{decode_jpeg, yuyv_to_rgb};
+pub use decode::{MAX_FRAME_PIXELS, decode_jpeg, yuyv_to_rgb};
 pub use dir::{DirCamera, IMAGE_EXTENSIONS, list_images};
 pub use error::{LiveError, Result};
 pub use frame::{

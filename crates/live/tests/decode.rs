@@ -141,3 +141,50 @@ fn fuzz_live_jpeg_decoder_message_ending_in_a_line_break_is_one_line() {
     assert!(!e.contains(['\r', '\n']), "{e:?}");
     assert!(e.starts_with("undecodable JPEG (338 bytes): "), "{e:?}");
 }
+
+#[test]
+fn fuzz_live_jpeg_huge_frame_from_a_short_file_is_refused_from_the_header() {
+    // Finding of the `live_jpeg` fuzz target (fuzz/regressions/live_jpeg/
+    // huge_frame_from_a_short_file): 672 bytes whose SOF0 segment declares 65285 × 2047 pixels
+    // (bytes FF C0 00 0B 08 07 FF FF 05: height 0x07FF, width 0xFF05, ITU T.81 B.2.2) kept the
+    // decoder busy for over 10 s. Expected: refused from the header, before decoding, naming the
+    // size and the limit (MAX_FRAME_PIXELS = 8192 × 4096).
+    let found = include_bytes!(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../fuzz/regressions/live_jpeg/huge_frame_from_a_short_file"
+    ));
+    let e = decode_jpeg(found).unwrap_err();
+    assert_eq!(
+        e,
+        "JPEG of 65285x2047 pixels (672 bytes) is over the frame limit of 33554432 pixels"
+    );
+}
+
+#[test]
+fn fuzz_live_jpeg_decoder_panic_is_an_error() {
+    // Finding of the `image_io` fuzz target (fuzz/regressions/image_io/
+    // dc_times_quantiser_overflows), a JPEG on which zune-jpeg 0.5.15 overflows `dc × quantiser`
+    // (bitstream.rs:400): with overflow checks on (this test profile) the decoder panics.
+    // Expected: an error saying the decoder failed, never a panic of the caller; without
+    // overflow checks (release) the multiplication wraps, and whatever decodes must be whole.
+    let found = include_bytes!(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../fuzz/regressions/image_io/dc_times_quantiser_overflows"
+    ));
+    match decode_jpeg(found) {
+        Err(e) => assert_eq!(
+            e,
+            "undecodable JPEG (927 bytes): the decoder failed on malformed data"
+        ),
+        Ok(img) => {
+            assert!(
+                !cfg!(debug_assertions),
+                "decoded in a build with overflow checks"
+            );
+            assert_eq!(
+                img.as_raw().len(),
+                3 * (img.width() * img.height()) as usize
+            );
+        }
+    }
+}

@@ -485,3 +485,25 @@ fn fuzz_dxl_driver_limits_do_not_intersect() {
     );
     assert_eq!(m.lines().count(), 1, "{m}");
 }
+
+#[test]
+fn fuzz_dxl_driver_velocity_limit_above_i32_max() {
+    // Fuzz finding (fuzz/regressions/dxl_driver/velocity_limit_above_i32_max): a servo whose
+    // Velocity Limit (address 44, 4 bytes unsigned) reads 0xFF000000 used to open, and the first
+    // rate command panicked: the bound was cast to i32 (negative) and clamp(−lim, lim) asserts
+    // min ≤ max. Goal Velocity (address 104) is a signed 4-byte value (ROBOTIS X-series
+    // e-manual), so such a limit bounds nothing. Expected: refused at open, one line naming the
+    // servo and the value.
+    let mut model = DxlModel::xm430_w350();
+    model.velocity_limit = 0xFF00_0000;
+    let h = DxlHeadFile::parse("[pan]\nid = 1\n[tilt]\nid = 2\n", "head.toml").unwrap();
+    let Err(e) = EmulatedDynamixel::new(DxlBus::new(model, &[1, 2]), h) else {
+        panic!("a servo with Velocity Limit 0xFF000000 was opened");
+    };
+    let m = e.to_string();
+    assert!(
+        m.contains("ID 1: Velocity Limit 4278190080 or Position Limits 0..4095 are not usable"),
+        "{m}"
+    );
+    assert_eq!(m.lines().count(), 1, "{m}");
+}

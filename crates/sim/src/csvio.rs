@@ -45,7 +45,7 @@ pub(crate) fn parse_columns(
                 return Err(SimError::CsvMissingColumn {
                     file: file.to_owned(),
                     column: (*c).to_owned(),
-                    found: headers.iter().collect::<Vec<_>>().join(","),
+                    found: header_list(&headers),
                 });
             }
         }
@@ -67,7 +67,7 @@ pub(crate) fn parse_columns(
                     "line {line}: {} fields, but the header has {} ({})",
                     rec.len(),
                     headers.len(),
-                    headers.iter().collect::<Vec<_>>().join(",")
+                    header_list(&headers)
                 ),
             });
         }
@@ -78,7 +78,7 @@ pub(crate) fn parse_columns(
                 file: file.to_owned(),
                 line,
                 column: (*c).to_owned(),
-                value: cell.to_owned(),
+                value: cell.escape_debug().to_string(),
                 reason: "not a number",
             })?;
             if !v.is_finite() {
@@ -86,7 +86,7 @@ pub(crate) fn parse_columns(
                     file: file.to_owned(),
                     line,
                     column: (*c).to_owned(),
-                    value: cell.to_owned(),
+                    value: cell.escape_debug().to_string(),
                     reason: "not finite",
                 });
             }
@@ -95,6 +95,17 @@ pub(crate) fn parse_columns(
         out.push((line, row));
     }
     Ok(out)
+}
+
+/// The header cells for a message, comma-separated, each escaped (`\n`, `\0`): a quoted
+/// cell may hold a line break, and a message stays one line (fuzz finding
+/// `points_csv/line_break_in_a_header_cell`).
+fn header_list(headers: &csv::StringRecord) -> String {
+    let cells: Vec<String> = headers
+        .iter()
+        .map(|h| h.escape_debug().to_string())
+        .collect();
+    cells.join(",")
 }
 
 /// Check that a `k` column runs 0, 1, 2, … in order.
@@ -135,5 +146,24 @@ mod tests {
         let ok = "k,ad_x,ad_y,ad_z,note\n# c\n0,1,0,0,5\n\n1,1,0,0,6\n";
         let rows = parse_columns(ok, "ref.csv", &["k", "ad_x", "ad_y", "ad_z"]).unwrap();
         assert_eq!(rows.len(), 2);
+    }
+
+    // Fuzz finding `points_csv/line_break_in_a_header_cell`: a quoted header cell may hold a
+    // line break (RFC 4180 §2.6), and the missing-column message quoted it as is: two lines.
+    // Expected: one line, the cell escaped as Rust's `escape_debug` writes it.
+    #[test]
+    fn fuzz_points_csv_line_break_in_a_header_cell_is_escaped() {
+        let text = "\"a\nb\",x\n1,2\n";
+        let e = parse_columns(text, "path.csv", &["t"]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "path.csv: missing column `t` (header has: a\\nb,x)"
+        );
+        let cell = "t\n\"1\n2\"\n";
+        let e = parse_columns(cell, "path.csv", &["t"]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "path.csv: line 2, column `t`: not a number: `1\\n2`"
+        );
     }
 }

@@ -292,3 +292,32 @@ fn fuzz_image_io_decoder_message_ending_in_a_line_break_is_one_line() {
     assert!(!msg.contains(['\r', '\n']), "{msg:?}");
     assert!(msg.starts_with("frame.jpg: "), "{msg:?}");
 }
+
+#[test]
+fn fuzz_image_io_decoder_panic_is_an_error_naming_the_file() {
+    // Finding of the `image_io` fuzz target (fuzz/regressions/image_io/
+    // dc_times_quantiser_overflows): zune-jpeg 0.5.15 overflows `dc × quantiser`
+    // (bitstream.rs:400) on this JPEG and panics where overflow checks are on (this test
+    // profile). Expected: the loader's error, one line naming the file; never a panic. Without
+    // overflow checks (release) the multiplication wraps, and whatever decodes must be whole.
+    let found = include_bytes!(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../fuzz/regressions/image_io/dc_times_quantiser_overflows"
+    ));
+    match image_io::decode_rgb(found, "frame.jpg") {
+        Err(e) => assert_eq!(
+            e.to_string(),
+            "frame.jpg: cannot decode JPEG: the decoder failed on malformed data"
+        ),
+        Ok(img) => {
+            assert!(
+                !cfg!(debug_assertions),
+                "decoded in a build with overflow checks"
+            );
+            assert_eq!(
+                img.as_raw().len(),
+                3 * (img.width() * img.height()) as usize
+            );
+        }
+    }
+}

@@ -252,7 +252,13 @@ impl DynamixelHead {
                 return_delay_us: 2 * u32::from(rdt[0]),
                 status_return_level: srl,
             };
-            if s.velocity_limit == 0 || s.position_limits.0 >= s.position_limits.1 {
+            // Goal Velocity (address 104) is a signed 4-byte value, so a Velocity Limit above
+            // i32::MAX cannot bound it (fuzz finding `dxl_driver/velocity_limit_above_i32_max`:
+            // 0xFF000000 wrapped to a negative bound and panicked in the command's clamp).
+            if s.velocity_limit == 0
+                || s.velocity_limit > i32::MAX as u32
+                || s.position_limits.0 >= s.position_limits.1
+            {
                 return Err(self.device_error(format!(
                     "ID {id}: Velocity Limit {} or Position Limits {}..{} are not usable",
                     s.velocity_limit, s.position_limits.0, s.position_limits.1
@@ -315,6 +321,7 @@ impl DynamixelHead {
     }
 
     fn velocity_units(&self, j: usize, rate: f64) -> i32 {
+        // In 1..=i32::MAX: checked at open.
         let lim = self.servos[j].velocity_limit as i32;
         (i32::from(self.joints[j].sign) * (rate / RAD_S_PER_VELOCITY_UNIT).round() as i32)
             .clamp(-lim, lim)

@@ -345,7 +345,9 @@ impl<T: Transport> FlirPtu<T> {
         HeadError::Refused {
             head: self.info.device.clone(),
             command: command.to_owned(),
-            message: message.to_owned(),
+            // The unit's text may hold a bare CR inside a line (fuzz finding
+            // `flir_driver/carriage_return_inside_an_error_reply`): the message stays one line.
+            message: message.replace(char::is_control, " "),
         }
     }
 
