@@ -88,7 +88,8 @@ enum State {
     Headers(Vec<(String, String)>),
     /// Reading a body of known length.
     Sized(Vec<(String, String)>, usize),
-    /// Reading a body up to the next delimiter; `scanned` = bytes already searched.
+    /// Reading a body up to the next delimiter; the `usize` is where the next search starts
+    /// (relative to the body's start: no delimiter begins before it).
     Open(Vec<(String, String)>, usize),
     /// The close delimiter was seen.
     Closed,
@@ -288,7 +289,7 @@ impl MultipartParser {
             }
         }
         let core = self.core.clone().unwrap_or_default();
-        match find_delimiter(window, &core, 0) {
+        match find_delimiter(window, &core, 0).ok() {
             // The limit holds for junk however the stream is split (found by fuzzing: a
             // delimiter arriving in the same read as the junk used to lift it).
             Some(d) if d.start > self.max_part => self.no_boundary_yet(d.start),
@@ -383,18 +384,15 @@ impl MultipartParser {
         }
     }
 
-    /// Open body: search the next delimiter from `scanned`. `Ok((body_end, delimiter_start))`
-    /// relative to `start`, or `Err(new_scanned)` when more bytes are needed.
-    fn open_body(
-        &mut self,
-        scanned: usize,
-    ) -> Result<Result<(usize, usize), usize>, MultipartError> {
+    /// Open body: search the next delimiter from `from`. `Ok((body_end, delimiter_start))`
+    /// relative to `start`, or `Err(resume)` when more bytes are needed (the next search starts
+    /// there: a delimiter split across feeds, or one whose line end has not come, starts at or
+    /// after it).
+    fn open_body(&mut self, from: usize) -> Result<Result<(usize, usize), usize>, MultipartError> {
         let core = self.core.clone().unwrap_or_default();
         let window = &self.buf[self.start..];
-        // Re-search the tail that could hold the start of a delimiter split across feeds.
-        let from = scanned.saturating_sub(core.len() + 64);
         match find_delimiter(window, &core, from) {
-            Some(d) => {
+            Ok(d) => {
                 let mut end = d.start;
                 // The delimiter's dashes and the line break before it are not the body's.
                 while end > 0 && window[end - 1] == b'-' {
@@ -417,7 +415,7 @@ impl MultipartParser {
                 }
                 Ok(Ok((end, d.start)))
             }
-            None => {
+            Err(resume) => {
                 if window.len() > self.max_part {
                     return Err(MultipartError::PartTooLarge {
                         part: self.stats.parts,
@@ -425,7 +423,7 @@ impl MultipartParser {
                         detail: String::new(),
                     });
                 }
-                Ok(Err(window.len()))
+                Ok(Err(resume))
             }
         }
     }
@@ -441,14 +439,24 @@ struct Delimiter {
 
 /// Find the first delimiter at or after `from`: `--core` anywhere (its leading dashes may be
 /// any number ≥ 2), or `core` alone at the start of a line, followed by an optional `--`,
-/// optional white space and a line end. Returns `None` when none is complete yet.
-fn find_delimiter(window: &[u8], core: &[u8], from: usize) -> Option<Delimiter> {
+/// optional white space and a line end. Returns `Err(resume)` when none is complete yet: no
+/// delimiter starts before `resume`, so a later search of the grown window may start there.
+/// `resume` is the first candidate still arriving (its `--` or the end of its line missing,
+/// however long its white space), else where a core cut by the window's end could start.
+fn find_delimiter(window: &[u8], core: &[u8], from: usize) -> Result<Delimiter, usize> {
+    // Where a core cut by the window's end could start (its dashes are looked for backwards).
+    let tail = window
+        .len()
+        .saturating_sub(core.len())
+        .max(from.min(window.len()));
     if core.is_empty() {
-        return None;
+        return Err(tail);
     }
     let mut i = from;
     while i + core.len() <= window.len() {
-        let rel = find(&window[i..], core)?;
+        let Some(rel) = find(&window[i..], core) else {
+            return Err(tail);
+        };
         let at = i + rel;
         // What precedes the core: ≥ 2 dashes, or a line start (or the window start in Seek).
         let mut d = at;
@@ -460,6 +468,12 @@ fn find_delimiter(window: &[u8], core: &[u8], from: usize) -> Option<Delimiter> 
         if dashes >= 2 || (dashes == 0 && line_start) {
             // What follows: optional `--`, white space, then LF (must be present: complete).
             let mut j = at + core.len();
+            if window[j..].len() < 2 && window[j..].iter().all(|&b| b == b'-') {
+                // `--` may still come: this candidate is incomplete (found by fuzzing: with
+                // more than 64 bytes of white space after a delimiter split across feeds, the
+                // search used to restart past it, and the part depended on the split).
+                return Err(at);
+            }
             let mut close = false;
             if window.len() >= j + 2 && &window[j..j + 2] == b"--" {
                 close = true;
@@ -472,11 +486,11 @@ fn find_delimiter(window: &[u8], core: &[u8], from: usize) -> Option<Delimiter> 
                 k += 1;
             }
             if k == window.len() {
-                // Incomplete: the line end has not arrived (or `--` may still come).
-                return None;
+                // Incomplete: the line end has not arrived.
+                return Err(at);
             }
             if window[k] == b'\n' {
-                return Some(Delimiter {
+                return Ok(Delimiter {
                     start: d,
                     next: k + 1,
                     close,
@@ -485,7 +499,7 @@ fn find_delimiter(window: &[u8], core: &[u8], from: usize) -> Option<Delimiter> 
             if close && k == j {
                 // `--core--` followed by anything but a line end: treat as close (some servers
                 // end the stream without a final line break and more junk).
-                return Some(Delimiter {
+                return Ok(Delimiter {
                     start: d,
                     next: k,
                     close,
@@ -494,7 +508,7 @@ fn find_delimiter(window: &[u8], core: &[u8], from: usize) -> Option<Delimiter> 
         }
         i = at + 1;
     }
-    None
+    Err(tail)
 }
 
 /// A line without its leading dashes.

@@ -466,3 +466,31 @@ proptest! {
         let _ = p.finish();
     }
 }
+
+#[test]
+fn fuzz_mjpeg_multipart_long_padding_after_a_split_delimiter_is_still_a_delimiter() {
+    // Found by the `mjpeg_multipart` fuzz target (fuzz/regressions/mjpeg_multipart/
+    // long_padding_after_a_split_delimiter): a body without Content-Length ends at a delimiter
+    // followed by more than 64 spaces before its line end. RFC 2046 §5.1.1 allows any amount of
+    // such "transport padding". Fed whole, the part came out; fed in pieces that cut the
+    // padding, the search restarted 64 bytes before the end of what it had seen, past the
+    // delimiter, and the part never came. Expected: the same two parts for every split.
+    let mut stream = b"--b\r\n\r\nfirst".to_vec();
+    stream.extend(b"\r\n--b");
+    stream.extend(std::iter::repeat_n(b' ', 200));
+    stream.extend(b"\r\n\r\nsecond\r\n--b-");
+    stream.extend(b"-\r\n");
+    for split in [stream.len(), 100, 7, 1] {
+        let mut p = MultipartParser::new(Some("b"));
+        let mut bodies = Vec::new();
+        for piece in stream.chunks(split) {
+            p.feed(piece);
+            while let Some(part) = p.next_part().unwrap() {
+                bodies.push(String::from_utf8(part.body).unwrap());
+            }
+        }
+        assert_eq!(bodies, ["first", "second"], "split {split}");
+        assert!(p.is_closed(), "split {split}");
+        p.finish().unwrap();
+    }
+}
