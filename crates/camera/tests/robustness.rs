@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{Matrix3, Vector3};
 use sightline_camera::{
-    CameraError, CameraModel, FileStorage, MAX_DEPTH, MAX_SOLVER_ITERATIONS, MiddleburyCalib,
+    CameraError, CameraModel, FileStorage, MAX_DEPTH, MAX_SOLVER_ITERATIONS, MiddleburyCalib, Node,
     RosCameraInfo, StereoRig, TriangulateOptions, TriangulationMethod, UndistortMethod,
     triangulate,
 };
@@ -349,4 +349,30 @@ fn every_real_calibration_loads() {
     for f in ["cv2_written.yml", "cv2_written.xml"] {
         FileStorage::read(&fixture(f)).unwrap();
     }
+}
+
+#[test]
+fn fuzz_opencv_yaml_dt_n_read_as_false() {
+    // Finding of the `opencv_yaml` fuzz target (fuzz/regressions/opencv_yaml/dt_n_read_as_false):
+    // `dt: n` is a FileStorage element-type symbol (OpenCV's list: ucwsifdhHbUIn), but the YAML
+    // reader took the plain scalar `n` for YAML 1.1's `false`; the matrix became a map with
+    // `dt: 0`, which the writer wrote and the reader then refused: the writer's output did not
+    // parse. Expected: `n` stays the text `n` (OpenCV's reader has no booleans), the matrix
+    // round-trips, and `dt: false` is an unknown type named with its key, not a map.
+    let text =
+        "%YAML:1.0\n---\nM: !!opencv-matrix\n   rows: 1\n   cols: 1\n   dt: n\n   data: [ 1. ]\n";
+    let fs = FileStorage::parse_named(text, "m.yml", false).unwrap();
+    let again = FileStorage::parse_named(&fs.to_yaml_string(), "m.yml", false).unwrap();
+    assert_eq!(again, fs);
+    assert!(
+        matches!(&fs.nodes[0].1, Node::Matrix(m) if m.dt == "n"),
+        "{fs:?}"
+    );
+    let e = FileStorage::parse_named(&text.replace("dt: n", "dt: false"), "m.yml", false)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("m.yml: `M`: unknown matrix element type dt = \"false\""),
+        "{e}"
+    );
 }

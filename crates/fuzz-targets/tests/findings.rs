@@ -23,3 +23,13 @@ fn fuzz_dxl_driver_velocity_limit_above_i32_max_is_refused_not_a_panic() {
         "../../../fuzz/regressions/dxl_driver/velocity_limit_above_i32_max"
     ));
 }
+
+#[test]
+fn fuzz_flir_driver_carriage_return_inside_an_unexpected_reply_is_one_line() {
+    // fuzz/regressions/flir_driver/carriage_return_inside_an_unexpected_reply: the unit answers
+    // `pr` with `*\r^&` (a bare CR inside one line); the out-of-step error quoted it with the CR.
+    // Expected: one line naming the device (the CR written `\r`).
+    sightline_fuzz_targets::flir_driver(include_bytes!(
+        "../../../fuzz/regressions/flir_driver/carriage_return_inside_an_unexpected_reply"
+    ));
+}

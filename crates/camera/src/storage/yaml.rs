@@ -45,6 +45,9 @@ pub(super) fn parse(text: &str, file: &str) -> Result<FileStorage, CameraError> 
     budget.max_depth = MAX_DEPTH;
     budget.flow_nesting_limit = MAX_DEPTH;
     options.budget = Some(budget);
+    // OpenCV's reader has no booleans: `dt: n` is the element type `n`, not YAML 1.1's `false`
+    // (fuzz finding `opencv_yaml/dt_n_read_as_false`). Only YAML 1.2's true/false are booleans.
+    options.strict_booleans = true;
     let raw: Raw = serde_saphyr::from_str_with_options(body, options).map_err(|e| {
         let too_deep = matches!(
             &e,
@@ -382,6 +385,7 @@ fn raw_matrix(m: &[(String, Raw)]) -> Option<MatNode> {
     let dt = match dt {
         Raw::Str(s) => s.clone(),
         Raw::Int(i) => i.to_string(),
+        Raw::Bool(b) => b.to_string(),
         Raw::Null => String::new(),
         _ => return None,
     };

@@ -347,7 +347,7 @@ impl<T: Transport> FlirPtu<T> {
             command: command.to_owned(),
             // The unit's text may hold a bare CR inside a line (fuzz finding
             // `flir_driver/carriage_return_inside_an_error_reply`): the message stays one line.
-            message: message.replace(char::is_control, " "),
+            message: message.escape_debug().to_string(),
         }
     }
 
@@ -449,7 +449,7 @@ impl<T: Transport> FlirPtu<T> {
             if !line.echo.is_empty() && !line.echo.eq_ignore_ascii_case(cmd) {
                 return Err(self.device_error(format!(
                     "reply `{}` echoes another command than `{cmd}` (out of step)",
-                    text.trim()
+                    text.trim().escape_debug()
                 )));
             }
             return match reply {
@@ -465,7 +465,9 @@ impl<T: Transport> FlirPtu<T> {
                     } else {
                         Err(self.device_error(format!(
                             "reply `{}` does not answer `{cmd}` (out of step)",
-                            text.trim()
+                            // A bare CR may sit inside a line (fuzz finding
+                            // `flir_driver/carriage_return_inside_an_unexpected_reply`).
+                            text.trim().escape_debug()
                         )))
                     }
                 }
