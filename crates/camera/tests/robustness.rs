@@ -376,3 +376,23 @@ fn fuzz_opencv_yaml_dt_n_read_as_false() {
         "{e}"
     );
 }
+
+#[test]
+fn fuzz_opencv_yaml_control_character_in_a_string() {
+    // Finding of the `opencv_yaml` fuzz target (fuzz/regressions/opencv_yaml/
+    // control_character_in_a_string): a plain scalar holding ESC (0x1B) was read, and the
+    // writer put it raw inside double quotes, where YAML 1.2 §5.1 allows only printable
+    // characters: the writer's output did not parse. Expected: control characters (and NEL,
+    // LS, PS, BOM) written as escapes (§5.7), read back as the same string.
+    let mut fs = FileStorage::default();
+    let name = "le\u{1b}e\r\u{85}\u{2028}\u{7f}\u{1}";
+    fs.nodes
+        .push(("camera_name".into(), Node::Str(name.into())));
+    let text = fs.to_yaml_string();
+    assert!(
+        text.contains(r#"camera_name: "le\x1Be\r\x85\u2028\x7F\x01""#),
+        "{text}"
+    );
+    let again = FileStorage::parse_named(&text, "c.yml", false).unwrap();
+    assert_eq!(again.nodes, fs.nodes);
+}

@@ -104,11 +104,32 @@ fn yaml_scalar_string(s: &str) -> String {
             '\\' => out.push_str("\\\\"),
             '\n' => out.push_str("\\n"),
             '\t' => out.push_str("\\t"),
+            '\r' => out.push_str("\\r"),
+            // Outside YAML 1.2's printable set (§5.1), or a line break of YAML 1.1 (NEL, LS,
+            // PS), or the BOM: written as an escape (§5.7), which the reader turns back into
+            // the same character (fuzz finding `opencv_yaml/control_character_in_a_string`).
+            c if needs_escape(c) => {
+                let n = u32::from(c);
+                let _ = if n <= 0xFF {
+                    write!(out, "\\x{n:02X}")
+                } else {
+                    write!(out, "\\u{n:04X}")
+                };
+            }
             c => out.push(c),
         }
     }
     out.push('"');
     out
+}
+
+/// Whether `c` must be escaped inside a double-quoted YAML scalar.
+fn needs_escape(c: char) -> bool {
+    c.is_control()
+        || matches!(
+            c,
+            '\u{2028}' | '\u{2029}' | '\u{FEFF}' | '\u{FFFE}' | '\u{FFFF}'
+        )
 }
 
 fn yaml_flow_numbers(out: &mut String, indent: usize, values: impl Iterator<Item = String>) {
