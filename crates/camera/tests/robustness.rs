@@ -396,3 +396,20 @@ fn fuzz_opencv_yaml_control_character_in_a_string() {
     let again = FileStorage::parse_named(&text, "c.yml", false).unwrap();
     assert_eq!(again.nodes, fs.nodes);
 }
+
+#[test]
+fn fuzz_opencv_yaml_numeric_keys_kept_as_text() {
+    // Finding of the `opencv_yaml` fuzz target (fuzz/regressions/opencv_yaml/
+    // numeric_keys_kept_as_text): the keys `-0` and `-.0` were read as the numbers 0 and -0.0,
+    // printed as `0` and `-0`, which YAML reads as the same integer: the writer's output had a
+    // duplicate key and did not parse. Expected: a key is its text, written back as read.
+    let text = "%YAML:1.0\n---\nYs:\n  -0: 1\n  -.0: 2\n  0x10: 3\n";
+    let fs = FileStorage::parse_named(text, "k.yml", false).unwrap();
+    let Node::Map(m) = &fs.nodes[0].1 else {
+        panic!("{fs:?}")
+    };
+    let keys: Vec<&str> = m.iter().map(|(k, _)| k.as_str()).collect();
+    assert_eq!(keys, ["-0", "-.0", "0x10"]);
+    let again = FileStorage::parse_named(&fs.to_yaml_string(), "k.yml", false).unwrap();
+    assert_eq!(again.nodes, fs.nodes);
+}

@@ -368,7 +368,10 @@ impl<'de> Deserialize<'de> for KeyString {
                 Ok(KeyString(v.to_string()))
             }
         }
-        d.deserialize_any(V)
+        // As a string: a key keeps its text (`-0` and `-.0` are two keys, not the numbers 0
+        // and -0 that print as `0` and `-0` and then collide: fuzz finding
+        // `opencv_yaml/numeric_keys_kept_as_text`).
+        d.deserialize_string(V)
     }
 }
 
