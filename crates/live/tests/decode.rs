@@ -177,10 +177,9 @@ fn fuzz_live_jpeg_decoder_panic_is_an_error() {
             "undecodable JPEG (927 bytes): the decoder failed on malformed data"
         ),
         Ok(img) => {
-            assert!(
-                !cfg!(debug_assertions),
-                "decoded in a build with overflow checks"
-            );
+            if cfg!(debug_assertions) {
+                panic!("decoded in a build with overflow checks");
+            }
             assert_eq!(
                 img.as_raw().len(),
                 3 * (img.width() * img.height()) as usize

@@ -310,10 +310,9 @@ fn fuzz_image_io_decoder_panic_is_an_error_naming_the_file() {
             "frame.jpg: cannot decode JPEG: the decoder failed on malformed data"
         ),
         Ok(img) => {
-            assert!(
-                !cfg!(debug_assertions),
-                "decoded in a build with overflow checks"
-            );
+            if cfg!(debug_assertions) {
+                panic!("decoded in a build with overflow checks");
+            }
             assert_eq!(
                 img.as_raw().len(),
                 3 * (img.width() * img.height()) as usize
