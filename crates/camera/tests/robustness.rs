@@ -413,3 +413,21 @@ fn fuzz_opencv_yaml_numeric_keys_kept_as_text() {
     let again = FileStorage::parse_named(&fs.to_yaml_string(), "k.yml", false).unwrap();
     assert_eq!(again.nodes, fs.nodes);
 }
+
+#[test]
+fn fuzz_opencv_yaml_duplicate_key_behind_tags() {
+    // Finding of the `opencv_yaml` fuzz target (fuzz/regressions/opencv_yaml/
+    // duplicate_key_behind_tags): the keys `! a` and `!( a` differ to the YAML parser (two
+    // tags) but are both the key `a` once tags are dropped; both were kept, and the writer's
+    // output had a duplicate key. Expected: refused as a duplicate key, naming the file and the
+    // key, on one line (as YAML 1.2 §3.2.1.1 requires of keys that are equal).
+    let text = "%YAML:1.0\n---\n! a: 1\n!( a: 2\n";
+    let e = FileStorage::parse_named(text, "d.yml", false)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("d.yml: ") && e.contains("duplicate key `a`"),
+        "{e}"
+    );
+    assert_eq!(e.lines().count(), 1, "{e}");
+}

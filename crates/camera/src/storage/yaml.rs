@@ -330,8 +330,17 @@ impl<'de> Deserialize<'de> for Raw {
                 Ok(Raw::Seq(v))
             }
             fn visit_map<A: MapAccess<'de>>(self, mut a: A) -> Result<Raw, A::Error> {
-                let mut v = Vec::new();
+                let mut v: Vec<(String, Raw)> = Vec::new();
                 while let Some((k, x)) = a.next_entry::<KeyString, Raw>()? {
+                    // Two keys of one text (`! a` and `!( a`: tags are dropped) are one key
+                    // twice; kept, the writer wrote a file that does not parse (fuzz finding
+                    // `opencv_yaml/duplicate_key_behind_tags`).
+                    if v.iter().any(|(seen, _)| *seen == k.0) {
+                        return Err(serde::de::Error::custom(format_args!(
+                            "duplicate key `{}`",
+                            k.0.escape_debug()
+                        )));
+                    }
                     v.push((k.0, x));
                 }
                 Ok(Raw::Map(v))
