@@ -5,7 +5,7 @@
 #   fuzz/stats.sh [TARGET...]        (default: every target with a log)
 cd "$(dirname "$0")/.."
 targets=("$@")
-[ ${#targets[@]} -eq 0 ] && targets=($(ls fuzz/artifacts/*.log 2>/dev/null | sed -n 's|.*/\([a-z_0-9]*\)\.log$|\1|p' | grep -v -e '^run-all$' -e '^build$' -e '^testbuild$'))
+[ ${#targets[@]} -eq 0 ] && targets=($(ls fuzz/artifacts/*.log 2>/dev/null | sed -n 's|.*/\([a-z_0-9]*\)\.log$|\1|p' | grep -v -e '^run-all$' -e '^build' -e '^testbuild$'))
 printf '%-20s %10s %6s %7s %6s %7s %6s %9s %s\n' target execs secs exec/s cov ft files bytes crash
 for t in "${targets[@]}"; do
     log=fuzz/artifacts/$t.log
