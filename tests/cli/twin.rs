@@ -316,8 +316,8 @@ fn refused(args: &[&str], want: &str) {
 fn bad_inputs_are_one_line_errors_and_a_non_zero_exit() {
     // Loopback only unless asked (the library's message, with the flag to ask).
     refused(
-        &["--ptu-tcp", "10.1.2.3:4000", "--http", "127.0.0.1:0"],
-        "PTU address `10.1.2.3:4000`: 10.1.2.3 is not a loopback address",
+        &["--ptu-tcp", "192.0.2.2:4000", "--http", "127.0.0.1:0"],
+        "PTU address `192.0.2.2:4000`: 192.0.2.2 is not a loopback address",
     );
     refused(
         &["--ptu-tcp", "127.0.0.1:0", "--http", "192.0.2.1:0"],

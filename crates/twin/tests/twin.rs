@@ -498,7 +498,8 @@ fn bad_options_are_one_line_errors_naming_the_field_and_value() {
         "HTTP address `192.0.2.1:0`: 192.0.2.1 is not a loopback address; serving beyond this \
          machine must be asked for (allow_non_loopback)"
     );
-    assert!(start(&|o| o.ptu_addr = "10.1.2.3:4000".into()).starts_with("PTU address"));
+    // RFC 5737 documentation addresses too: refused before anything is bound.
+    assert!(start(&|o| o.ptu_addr = "192.0.2.2:4000".into()).starts_with("PTU address"));
     assert!(start(&|o| o.ptu_addr = "nonsense".into()).contains("not an address"));
     assert_eq!(
         start(&|o| o.faults = "cameras-down@soon".into()),
