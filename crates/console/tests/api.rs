@@ -668,6 +668,11 @@ fn mjpeg_parts_are_jpegs_with_the_overlays_and_are_made_only_while_watched() {
             "green ring {ring:?}"
         );
     }
+    // The server counts a part as sent after writing it, so the client may read the third part
+    // before the count moves (seen once: frames_sent 2 right after the third part arrived).
+    wait_for("the third part counted as sent", SECS, || {
+        console.stats().frames_sent >= 3
+    });
     let st = console.stats();
     assert!(
         st.frames_rendered >= 3 && st.frames_sent >= 3 && st.mjpeg_clients == 1,
